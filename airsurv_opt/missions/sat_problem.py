@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from airsurv_opt.missions.sat_sensors import S1, S2, SensorModel
+
 
 @dataclass(frozen=True)
 class SatParams:
@@ -30,6 +32,9 @@ class SatParams:
     b: tuple[int, int, int, int] = (1, 1, 1, 1)  # constraint switches of (3.43), §3.7
     penalty_u: float = 1e6  # 𝒰 of (3.39)–(3.42) (not stated; chosen)
     scan_m: int = 6  # M of (3.30), §3.7
+    s1: SensorModel = S1  # radar on the centroid (3.25); noise / P_d not stated; chosen (sat_sensors)
+    s2: SensorModel = S2  # passive scanner (3.26)–(3.27); noise / P_d not stated; chosen (sat_sensors)
+    g: float = 9.80665  # m/s², g of (3.20)
 
 
 @dataclass(frozen=True)
@@ -63,3 +68,5 @@ class SatDecision:
     scan_targets: tuple[tuple[int, ...], ...]  # per group: indices of scanned detected targets (β = 1)
     objective: float = float("nan")  # 𝓕(k) (3.43) as evaluated by the one objective function
     bound: float = float("nan")  # certified upper bound on max 𝓕(k) (exact solver only)
+    status: str = ""  # decision maker's verdict, e.g. "optimal" (gap ≤ tol), "time_limit", "heuristic"
+    solve_time: float = float("nan")  # s, wall-clock time of the decision
