@@ -293,28 +293,27 @@ def evaluate(problem: SatStepProblem, decision: SatDecision) -> float:
 
 # ----------------------------------------------------------------------------- CasADi twin
 
-def casadi_objective(problem: SatStepProblem):
-    """casadi.Function F(bank (Ns), fpa (Ns), alpha (n_groups·Nc), beta (n_groups·Nd)) → 𝓕 (3.43).
+def casadi_expression(bank, fpa, alpha, beta, data: dict, params: SatParams, groups, scanning: bool):
+    """𝓕 (3.43) as a CasADi expression of controls, scan bits and step data (numeric or symbolic).
 
-    alpha/beta are continuous (row-major per group); the twin of :func:`evaluate_batch`
-    (``tests/test_sat_objective.py`` checks agreement and gradients).  max(·, 0) of the
-    penalties is ``fmax``.  Supports clutter-free IRM (Q = P_d) only.
+    ``data``: pos0 (Ns×3 rows), head0 (Ns), centroid (3), cubes (Nc×3), targets (Nd×3), delta (Nc),
+    rho (Nd), weights (3) — each indexable as ``data[key][i]`` / ``data[key][i, j]``.
     """
     import casadi as ca
 
     from airsurv_opt.estimation import kinematics_casadi as kc
 
-    p = problem.params
+    p = params
     if p.s1.clutter_density or p.s2.clutter_density:
         raise ParameterError("casadi_objective: clutter_density must be 0 (IRM Q = P_d)")
-    ns, nc, nd, ng = n_uavs(problem), n_cubes(problem), n_targets(problem), len(problem.groups)
-    bank, fpa = ca.SX.sym("bank", ns), ca.SX.sym("fpa", ns)
-    alpha, beta = ca.SX.sym("alpha", ng * nc), ca.SX.sym("beta", ng * nd)
-    pos0 = np.asarray(problem.uav_pos, dtype=float)
-    head0 = np.asarray(problem.uav_heading, dtype=float)
-    s = [kc.step(ca.DM(pos0[i]), float(head0[i]), bank[i], fpa[i], p.speed, p.dt, p.g)[0] for i in range(ns)]
+    ns = bank.shape[0]
+    nc = data["cubes"].shape[0]
+    nd = data["targets"].shape[0]
+    pos0, head0 = data["pos0"], data["head0"]
+    s = [kc.step(ca.vertcat(pos0[i, 0], pos0[i, 1], pos0[i, 2]), head0[i], bank[i], fpa[i],
+                 p.speed, p.dt, p.g)[0] for i in range(ns)]  # (3.20)–(3.22)
 
-    def trace(si, pt, sm: SensorModel):
+    def trace(si, pt, sm: SensorModel):  # Q(P_d) tr(Hᵀ Σ⁻¹ H)  (3.25)–(3.27)
         dx, dy, dz = pt[0] - si[0], pt[1] - si[1], pt[2] - si[2]
         rho2 = dx**2 + dy**2
         d2 = rho2 + dz**2
@@ -324,31 +323,56 @@ def casadi_objective(problem: SatStepProblem):
         pd = sm.pd_max / (1.0 + ca.exp((ca.sqrt(d2) - sm.pd_r50) / sm.pd_width))
         return pd * tr
 
-    w = np.asarray(problem.weights, dtype=float)
-    cen = np.asarray(problem.centroid_pred, dtype=float).reshape(3)
-    f = w[0] * sum(trace(s[i], cen, p.s1) for i in range(ns))  # (3.34)
-    if problem.scanning:
-        cubes = np.asarray(problem.cube_centers_pred, dtype=float).reshape(-1, 3)
-        tg = _targets(problem)
-        delta = np.asarray(problem.cube_importance, dtype=float)
-        rho = np.asarray(problem.target_importance, dtype=float).reshape(-1)
-        for g, members in enumerate(problem.groups):
+    w, cen = data["weights"], data["centroid"]
+    cen3 = ca.vertcat(cen[0], cen[1], cen[2])
+    f = w[0] * sum(trace(s[i], cen3, p.s1) for i in range(ns))  # w_o G_o (3.34)
+    if scanning:
+        cubes, tg, delta, rho = data["cubes"], data["targets"], data["delta"], data["rho"]
+        for g, members in enumerate(groups):
             for tau in range(nc):
-                f = f + alpha[g * nc + tau] * w[1] * delta[tau] * sum(trace(s[i], cubes[tau], p.s2) for i in members)  # (3.35)
+                pt = [cubes[tau, 0], cubes[tau, 1], cubes[tau, 2]]
+                f = f + alpha[g * nc + tau] * w[1] * delta[tau] * sum(trace(s[i], pt, p.s2) for i in members)  # (3.35)
             for t in range(nd):
-                f = f + beta[g * nd + t] * w[2] * rho[t] * sum(trace(s[i], tg[t], p.s2) for i in members)  # (3.36)
+                pt = [tg[t, 0], tg[t, 1], tg[t, 2]]
+                f = f + beta[g * nd + t] * w[2] * rho[t] * sum(trace(s[i], pt, p.s2) for i in members)  # (3.36)
     u, b = p.penalty_u, p.b
     pen = [0, 0, 0, 0]
     for i in range(ns):
         pen[0] += -u * (ca.fmax(p.h_min - s[i][2], 0) + ca.fmax(s[i][2] - p.h_max, 0))  # (3.39)
-        pen[1] += -u * ca.fmax(p.d_target_min - ca.norm_2(s[i] - ca.DM(cen)), 0)  # (3.40)
+        pen[1] += -u * ca.fmax(p.d_target_min - ca.norm_2(s[i] - cen3), 0)  # (3.40)
         for j in range(ns):
             if i != j:
                 dij = ca.norm_2(s[i] - s[j])
                 pen[2] += -u * ca.fmax(p.d_ss_min - dij, 0)  # (3.41)
                 if np.isfinite(p.d_ss_max):
                     pen[3] += -u * ca.fmax(dij - p.d_ss_max, 0)  # (3.42)
-    f = f + sum(b[q] * pen[q] for q in range(4))  # (3.43)
+    return f + sum(b[q] * pen[q] for q in range(4) if b[q])  # (3.43)
+
+
+def problem_data(problem: SatStepProblem) -> dict:
+    """The numeric step data of :func:`casadi_expression`."""
+    return {"pos0": np.asarray(problem.uav_pos, dtype=float), "head0": np.asarray(problem.uav_heading, dtype=float),
+            "centroid": np.asarray(problem.centroid_pred, dtype=float).reshape(3),
+            "cubes": np.asarray(problem.cube_centers_pred, dtype=float).reshape(-1, 3), "targets": _targets(problem),
+            "delta": np.asarray(problem.cube_importance, dtype=float),
+            "rho": np.asarray(problem.target_importance, dtype=float).reshape(-1),
+            "weights": np.asarray(problem.weights, dtype=float)}
+
+
+def casadi_objective(problem: SatStepProblem):
+    """casadi.Function F(bank (Ns), fpa (Ns), alpha (n_groups·Nc), beta (n_groups·Nd)) → 𝓕 (3.43).
+
+    alpha/beta are continuous (row-major per group); the twin of :func:`evaluate_batch`
+    (``tests/test_sat_objective.py`` checks agreement and gradients).  max(·, 0) of the
+    penalties is ``fmax``.  Supports clutter-free IRM (Q = P_d) only.
+    """
+    import casadi as ca
+
+    ns, nc, nd, ng = n_uavs(problem), n_cubes(problem), n_targets(problem), len(problem.groups)
+    bank, fpa = ca.SX.sym("bank", ns), ca.SX.sym("fpa", ns)
+    alpha, beta = ca.SX.sym("alpha", ng * nc), ca.SX.sym("beta", ng * nd)
+    f = casadi_expression(bank, fpa, alpha, beta, problem_data(problem), problem.params, problem.groups,
+                          problem.scanning)
     return ca.Function("sat_F", [bank, fpa, alpha, beta], [f], ["bank", "fpa", "alpha", "beta"], ["F"])
 
 
@@ -380,19 +404,19 @@ def sample_problem(rng: np.random.Generator, n_cubes: int = 42, n_targets: int =
     if not 1 <= n_cubes <= 42:
         raise ParameterError("n_cubes must be in 1..42")
     centroid = rng.uniform([-200.0, -100.0, -20.0], [200.0, 100.0, 20.0])
+    vel = np.array([36.0 * params.dt, 0.0, 0.0])  # the space moves east at 36 m/s (§3.7)
+    cen_pred = centroid + vel
     pos = _STARTS[:n_uavs] + rng.normal(0.0, [200.0, 200.0, 40.0], (n_uavs, 3))
     heading = rng.uniform(-0.6, 0.6, n_uavs)
     for i in range(n_uavs):
-        if rng.random() < 0.25:  # just outside the centroid distance (3.17)
-            hz = pos[i, :2] - centroid[:2]
-            dz = pos[i, 2] - centroid[2]
-            rad = np.sqrt(max((params.d_target_min + rng.uniform(5.0, 60.0)) ** 2 - dz**2, 1.0))
-            pos[i, :2] = centroid[:2] + hz / np.linalg.norm(hz) * rad
-            heading[i] = np.arctan2(-hz[1], -hz[0]) + rng.uniform(-0.8, 0.8)  # towards the space
         if rng.random() < 0.25:  # just above the altitude floor (3.15)
             pos[i, 2] = params.h_min + rng.uniform(1.0, 12.0)
-    vel = np.array([36.0 * params.dt, 0.0, 0.0])  # the space moves east at 36 m/s (§3.7)
-    cen_pred = centroid + vel
+        if rng.random() < 0.25:  # just outside the predicted-centroid distance (3.17)
+            hz = pos[i, :2] - cen_pred[:2]
+            dz = pos[i, 2] - cen_pred[2]
+            rad = np.sqrt(max((params.d_target_min + rng.uniform(5.0, 150.0)) ** 2 - dz**2, 1.0))
+            pos[i, :2] = cen_pred[:2] + hz / np.linalg.norm(hz) * rad
+            heading[i] = np.arctan2(-hz[1], -hz[0]) + rng.choice([-1, 1]) * rng.uniform(0.6, 1.6)  # roughly tangential
     cubes = _cube_grid(cen_pred, n_cubes)
     half = np.array([525.0, 225.0, 150.0])
     tg = cen_pred + rng.uniform(-half, half, (n_targets, 3))

@@ -70,3 +70,4 @@ class SatDecision:
     bound: float = float("nan")  # certified upper bound on max 𝓕(k) (exact solver only)
     status: str = ""  # decision maker's verdict, e.g. "optimal" (gap ≤ tol), "time_limit", "heuristic"
     solve_time: float = float("nan")  # s, wall-clock time of the decision
+    nodes: int = 0  # boxes scored (exact solver) or fitness evaluations (GA)

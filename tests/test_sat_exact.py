@@ -1,0 +1,115 @@
+"""Certified per-step JPPS decision: top-M exactness, valid box bounds, bound ≥ every feasible objective."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import numpy as np
+import pytest
+
+from airsurv_opt.missions import sat_objective as so
+from airsurv_opt.missions.sat_problem import SatDecision
+from airsurv_opt.solve import sat_exact as se
+
+
+def _random_feasible(pb, rng, n):
+    th, ps = so.max_angles(pb.params)
+    ns, nc, nd, m = so.n_uavs(pb), so.n_cubes(pb), so.n_targets(pb), so.scan_count(pb)
+    out = []
+    for _ in range(n):
+        cubes, targets = [], []
+        for _g in pb.groups:
+            pick = rng.choice(nc + nd, size=m, replace=False)
+            cubes.append(tuple(int(i) for i in pick if i < nc))
+            targets.append(tuple(int(i - nc) for i in pick if i >= nc))
+        out.append(SatDecision(bank=rng.uniform(-th, th, ns), fpa=rng.uniform(-ps, ps, ns),
+                               scan_cubes=tuple(cubes), scan_targets=tuple(targets)))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_box_bounds_are_valid_inside_random_boxes(seed):
+    rng = np.random.default_rng(100 + seed)
+    pb = so.sample_problem(rng, scanning=seed != 5)
+    th, ps = so.max_angles(pb.params)
+    full = np.array([th, th, ps, ps])
+    # random boxes of several sizes, 200 random points each
+    for scale in (1.0, 0.3, 0.05, 0.005):
+        c = rng.uniform(-1, 1, (20, 4)) * full
+        h = rng.uniform(0.2, 1.0, (20, 4)) * scale * full
+        lo, hi = np.maximum(c - h, -full), np.minimum(c + h, full)
+        ub = se.box_upper_bounds(pb, lo, hi)
+        u = lo[:, None, :] + (hi - lo)[:, None, :] * rng.random((20, 200, 4))
+        f = so.best_objective(pb, u[..., :2], u[..., 2:])
+        assert np.all(f.max(1) <= ub + 1e-12 * np.abs(ub))
+
+
+def test_bound_tightens_on_small_boxes():
+    rng = np.random.default_rng(7)
+    pb = so.sample_problem(rng)
+    u = np.array([0.1, -0.2, 0.05, -0.1])
+    f = so.best_objective(pb, u[None, :2], u[None, 2:])[0]
+    ub = se.box_upper_bounds(pb, (u - 1e-6)[None], (u + 1e-6)[None])[0]
+    assert f <= ub <= f + 1e-5 * abs(f)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_exact_decision_is_certified(seed):
+    rng = np.random.default_rng(seed)
+    pb = so.sample_problem(rng, n_targets=seed % 3, scanning=seed != 3)
+    d = se.solve_exact(pb)
+    so.check_decision(pb, d)
+    assert d.objective == pytest.approx(so.evaluate(pb, d), rel=1e-12)
+    assert d.bound >= d.objective
+    if d.status == "optimal":
+        assert d.bound - d.objective <= 1e-3 * abs(d.objective) * (1 + 1e-9)
+    # the bound dominates many random feasible decisions and a dense sample of controls with top-M scans
+    vals = [so.evaluate(pb, x) for x in _random_feasible(pb, rng, 300)]
+    assert max(vals) <= d.bound
+    th, ps = so.max_angles(pb.params)
+    u = rng.uniform(-1, 1, (20000, 4)) * np.array([th, th, ps, ps])
+    assert so.best_objective(pb, u[:, :2], u[:, 2:]).max() <= d.bound
+    if not pb.scanning:
+        assert d.scan_cubes == ((),) and d.scan_targets == ((),)
+
+
+def test_exact_scan_set_is_top_m_by_brute_force():
+    rng = np.random.default_rng(21)
+    pb = so.sample_problem(rng, n_cubes=7, n_targets=1)
+    pb = dataclasses.replace(pb, params=dataclasses.replace(pb.params, scan_m=3))
+    d = se.solve_exact(pb)
+    best = -np.inf
+    for pick in itertools.combinations(range(8), 3):
+        x = SatDecision(bank=d.bank, fpa=d.fpa, scan_cubes=(tuple(i for i in pick if i < 7),),
+                        scan_targets=(tuple(i - 7 for i in pick if i >= 7),))
+        best = max(best, so.evaluate(pb, x))
+    assert d.objective == pytest.approx(best, rel=1e-12)
+
+
+def test_two_groups_and_three_uavs():
+    rng = np.random.default_rng(5)
+    pb = so.sample_problem(rng, n_cubes=7, n_targets=1, n_uavs=3, groups=((0, 2), (1,)))
+    pb = dataclasses.replace(pb, params=dataclasses.replace(pb.params, scan_m=2))
+    d = se.solve_exact(pb, time_limit=1.0)
+    so.check_decision(pb, d)
+    assert d.bound >= d.objective
+    # per-group top-M is the brute-force best for the returned controls
+    best = -np.inf
+    combos = list(itertools.combinations(range(8), 2))
+    for p0, p1 in itertools.product(combos, combos):
+        x = SatDecision(bank=d.bank, fpa=d.fpa,
+                        scan_cubes=(tuple(i for i in p0 if i < 7), tuple(i for i in p1 if i < 7)),
+                        scan_targets=(tuple(i - 7 for i in p0 if i >= 7), tuple(i - 7 for i in p1 if i >= 7)))
+        best = max(best, so.evaluate(pb, x))
+    assert d.objective == pytest.approx(best, rel=1e-12)
+    vals = [so.evaluate(pb, x) for x in _random_feasible(pb, rng, 300)]
+    assert max(vals) <= d.bound
+
+
+def test_without_ipopt_still_certified():
+    rng = np.random.default_rng(9)
+    pb = so.sample_problem(rng)
+    a = se.solve_exact(pb, refine=False)
+    b = se.solve_exact(pb)
+    assert a.bound >= b.objective - 1e-12 and b.bound >= a.objective - 1e-12
