@@ -17,6 +17,7 @@ from airsurv_opt.instances.placement import make_placement_instance
 
 _BUILDERS = {"op": make_op_instance, "coverage": make_coverage_instance, "placement": make_placement_instance}
 _BUILDERS["ecm"] = __import__("airsurv_opt.instances.ecm", fromlist=["make_ecm_instance"]).make_ecm_instance
+_BUILDERS["sat"] = __import__("airsurv_opt.instances.sat", fromlist=["make_sat_instance"]).make_sat_instance
 
 
 def _root():

@@ -1,0 +1,215 @@
+"""§3.7 mobile 3D search-and-track scenarios (thesis §3.4–3.5, §3.7) as validated instances.
+
+Embedded as ``sat/fixed-target`` and ``sat/random-target`` (JSON under
+``instances/library/data/sat/``).  Every value the thesis states is taken from §3.7;
+every other value is in the JSON with a ``chosen`` entry saying "not stated; chosen"
+(listed again in ``SatInstance.chosen``).  SI units inside (m, s, rad); degrees only in
+the JSON fields that end in ``_deg``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from airsurv_opt.errors import InstanceError
+from airsurv_opt.instances.validation import build_validated, read_json_file
+
+Vec3 = tuple[float, float, float]
+
+
+class SatInstance(BaseModel):
+    """One §3.7 scenario: UAV group, mobile search space, targets, sensors, rules."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    chosen: dict[str, str] = Field(default_factory=dict, description="values not stated in the thesis; chosen")
+    # --- UAVs (§3.7)
+    uav_start: tuple[Vec3, ...] = Field(description="initial UAV positions (m)")
+    uav_heading_deg: tuple[float, ...] = Field(description="initial headings χ (deg, from east, CCW)")
+    groups: tuple[tuple[int, ...], ...] = Field(description="UAV indices per group (3.31)")
+    speed: float = Field(gt=0, description="V (m/s)")
+    dt: float = Field(gt=0, description="T (s)")
+    max_bank_deg: float = Field(gt=0, lt=90, description="Θ (3.23)")
+    max_fpa_deg: float = Field(gt=0, lt=90, description="Ψ (3.24)")
+    h_min: float = Field(description="(3.15) minimum altitude (m)")
+    h_max: float = Field(description="(3.15) maximum altitude (m)")
+    d_centroid_min: float = Field(ge=0, description="d_s-p of (3.17): UAV-to-centroid (m)")
+    d_ss_min: float = Field(ge=0, description="(3.18) minimum UAV-to-UAV distance (m)")
+    d_ss_max: float = Field(gt=0, description="(3.19) maximum UAV-to-UAV distance (m)")
+    b: tuple[int, int, int, int] = Field(description="constraint switches of (3.43)")
+    penalty_u: float = Field(gt=0, description="𝒰 of (3.39)–(3.42)")
+    # --- search space (§3.7)
+    space_size: Vec3 = Field(description="true cuboid length, width, height (m)")
+    space_est_size: Vec3 = Field(description="estimated cuboid used for the cube layout (m)")
+    cube_size: float = Field(gt=0, description="cube edge (m)")
+    centroid0: Vec3 = Field(description="initial centroid (m)")
+    centroid_velocity: Vec3 = Field(description="centroid velocity (m/s)")
+    psd: Vec3 = Field(description="process-noise PSD diag[S_x, S_y, S_z] of the centroid (m²/s³)")
+    init_pos_sigma: float = Field(gt=0, description="initial centroid track position error std (m)")
+    init_vel_sigma: float = Field(gt=0, description="initial centroid track velocity error std (m/s)")
+    centroid_fusion: Literal["information", "ci"] = Field(description="track-to-track fuser of the centroid tracks")
+    # --- scanning and rules (§3.4, §3.7)
+    scan_m: int = Field(ge=1, description="M of (3.30)")
+    n_end: int = Field(ge=1, description="N_end: scans per cube before the mission ends")
+    start_threshold: float = Field(gt=0, description="start-rule threshold on the largest eigenvalue")
+    start_rule: Literal["eigenvalue", "sqrt_eigenvalue"] = Field(
+        description="compare the largest eigenvalue (m²) or its square root (m) with the threshold")
+    max_steps: int = Field(ge=1, description="guard: a mission stops here if its end rule has not fired")
+    # --- targets
+    target_mode: Literal["fixed", "random"]
+    target_offset: Vec3 | None = Field(None, description="fixed target position w.r.t. the centroid (m)")
+    track_steps_after_detection: int | None = Field(
+        None, ge=1, description="random-target variant: steps tracked after the detection step")
+    target_psd: Vec3 = Field(description="process-noise PSD of the target tracks' CV model")
+    target_init_vel_sigma: float = Field(gt=0, description="velocity std of a new target track (m/s)")
+    clutter_density_s1: float = Field(gt=0, description="λ assumed by the centroid IPDA (per m·rad²)")
+    clutter_density_s2: float = Field(gt=0, description="λ assumed by the target IPDA (per rad²)")
+    # --- sensors (§3.7 says radar / passive; noise and P_d(range) of Fig. 3.23)
+    s1_sigma_range: float = Field(gt=0, description="S1 range noise std (m)")
+    s1_sigma_angle_deg: float = Field(gt=0, description="S1 azimuth/elevation noise std (deg)")
+    s1_pd: tuple[float, float, float] = Field(description="S1 P_d(r) law: p_max, r_50 (m), width (m)")
+    s2_sigma_angle_deg: float = Field(gt=0, description="S2 azimuth/elevation noise std (deg)")
+    s2_pd: tuple[float, float, float] = Field(description="S2 P_d(r) law: p_max, r_50 (m), width (m)")
+    # --- importance factors (3.33) and weights (3.44)
+    delta_recovery_steps: float = Field(gt=0, description="τ_δ of δ_τ = 1 − exp(−(k − k_τ)/τ_δ)")
+    rho_ref: float = Field(gt=0, description="r_ref of ρ_t = min(1, √tr P_pos / r_ref) (m)")
+    w_search: tuple[float, float, float] = Field(description="w_o, w_c, w_d while no target is detected")
+    w_track: tuple[float, float, float] = Field(description="w once a target is detected, some cube never scanned")
+    w_track_all: tuple[float, float, float] = Field(description="w once a target is detected and all cubes scanned")
+    w_o_uncertain: float = Field(ge=0, le=1, description="w_o when the centroid uncertainty exceeds the threshold")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        n = len(self.uav_start)
+        if n < 1:
+            raise ValueError("uav_start: at least one UAV")
+        if len(self.uav_heading_deg) != n:
+            raise ValueError(f"uav_heading_deg: has {len(self.uav_heading_deg)} entries for {n} UAVs")
+        flat = sorted(i for g in self.groups for i in g)
+        if flat != list(range(n)) or any(len(g) == 0 for g in self.groups):
+            raise ValueError(f"groups: must partition the UAV indices 0..{n - 1}, got {list(self.groups)}")
+        if self.h_min > self.h_max:
+            raise ValueError(f"h_min: {self.h_min} > h_max {self.h_max}")
+        for i, p in enumerate(self.uav_start):
+            if not all(math.isfinite(v) for v in p):
+                raise ValueError(f"uav_start: UAV {i} position not finite")
+            if not self.h_min <= p[2] <= self.h_max:
+                raise ValueError(f"uav_start: UAV {i} altitude {p[2]} outside [{self.h_min}, {self.h_max}]")
+        if self.d_ss_max < self.d_ss_min:
+            raise ValueError(f"d_ss_max: {self.d_ss_max} < d_ss_min {self.d_ss_min}")
+        if any(v not in (0, 1) for v in self.b):
+            raise ValueError(f"b: entries must be 0 or 1, got {list(self.b)}")
+        for i, (s, e) in enumerate(zip(self.space_size, self.space_est_size)):
+            if s <= 0 or e <= 0:
+                raise ValueError("space_size: dimensions must be > 0")
+            if e < s:
+                raise ValueError(f"space_est_size: axis {i} ({e} m) smaller than the true space ({s} m)")
+            q = e / self.cube_size
+            if abs(q - round(q)) > 1e-9:
+                raise ValueError(f"space_est_size: axis {i} ({e} m) is not a multiple of cube_size {self.cube_size}")
+        if any(v < 0 for v in self.psd) or any(v < 0 for v in self.target_psd):
+            raise ValueError("psd: spectral densities must be >= 0")
+        nc = self.n_cubes
+        if self.scan_m > nc:
+            raise ValueError(f"scan_m: M = {self.scan_m} exceeds the {nc} cubes")
+        if self.target_mode == "fixed":
+            if self.target_offset is None:
+                raise ValueError("target_offset: a fixed-target scenario needs target_offset")
+            for i, (o, s) in enumerate(zip(self.target_offset, self.space_size)):
+                if abs(o) > s / 2:
+                    raise ValueError(f"target_offset: axis {i} offset {o} outside the space (±{s / 2})")
+        if self.target_mode == "random" and self.track_steps_after_detection is None:
+            raise ValueError("track_steps_after_detection: the random-target variant needs it")
+        for key in ("s1_pd", "s2_pd"):
+            pmax, r50, w = getattr(self, key)
+            if not 0 < pmax <= 1 or r50 <= 0 or w <= 0:
+                raise ValueError(f"{key}: need 0 < p_max <= 1, r_50 > 0, width > 0")
+        for key in ("w_search", "w_track", "w_track_all"):
+            if any(v < 0 for v in getattr(self, key)):
+                raise ValueError(f"{key}: weights must be >= 0")
+        return self
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def n_uavs(self) -> int:
+        return len(self.uav_start)
+
+    @property
+    def grid(self) -> tuple[int, int, int]:
+        return tuple(int(round(e / self.cube_size)) for e in self.space_est_size)  # type: ignore[return-value]
+
+    @property
+    def n_cubes(self) -> int:
+        nx, ny, nz = self.grid
+        return nx * ny * nz
+
+    def cube_offsets(self) -> np.ndarray:
+        """(Nc, 3) cube centres relative to the estimated centroid; index = (ix·ny + iy)·nz + iz."""
+        nx, ny, nz = self.grid
+        c = self.cube_size
+        ax = [(np.arange(n) - (n - 1) / 2) * c for n in (nx, ny, nz)]
+        X, Y, Z = np.meshgrid(*ax, indexing="ij")
+        return np.stack([X.ravel(), Y.ravel(), Z.ravel()], -1)
+
+    def cube_index(self) -> np.ndarray:
+        """(Nc, 3) integer (ix, iy, iz) of every cube, in the order of :meth:`cube_offsets`."""
+        nx, ny, nz = self.grid
+        I, J, K = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
+        return np.stack([I.ravel(), J.ravel(), K.ravel()], -1)
+
+    def sat_params(self):
+        """The decision contract's :class:`SatParams` (sensors built from this instance)."""
+        from airsurv_opt.missions.sat_problem import SatParams
+        from airsurv_opt.missions.sat_sensors import SensorModel
+
+        s1 = SensorModel(kind="radar", sigma_range=self.s1_sigma_range,
+                         sigma_angle=math.radians(self.s1_sigma_angle_deg), pd_max=self.s1_pd[0],
+                         pd_r50=self.s1_pd[1], pd_width=self.s1_pd[2])
+        s2 = SensorModel(kind="aoa", sigma_range=float("nan"), sigma_angle=math.radians(self.s2_sigma_angle_deg),
+                         pd_max=self.s2_pd[0], pd_r50=self.s2_pd[1], pd_width=self.s2_pd[2])
+        return SatParams(speed=self.speed, dt=self.dt, max_bank_deg=self.max_bank_deg, max_fpa_deg=self.max_fpa_deg,
+                         h_min=self.h_min, h_max=self.h_max, d_target_min=self.d_centroid_min,
+                         d_ss_min=self.d_ss_min, d_ss_max=self.d_ss_max, b=tuple(self.b),
+                         penalty_u=self.penalty_u, scan_m=self.scan_m, s1=s1, s2=s2)
+
+    def with_(self, **changes) -> "SatInstance":
+        data = self.model_dump()
+        data.update(changes)
+        return make_sat_instance(source=f"{self.name} (modified)", **data)
+
+
+def make_sat_instance(source: str = "<data>", **fields) -> SatInstance:
+    """Build a :class:`SatInstance`; validation errors become one-line InstanceErrors naming the field."""
+    return build_validated(SatInstance, source, dict(fields))
+
+
+def load(name_or_path: str) -> SatInstance:
+    """An embedded scenario (``sat/fixed-target``, ``fixed-target``) or a JSON file."""
+    from pathlib import Path
+
+    from airsurv_opt.instances import library
+
+    stem = name_or_path.removeprefix("sat/")
+    if f"sat/{stem}" in library.available():
+        return library.load(f"sat/{stem}")
+    p = Path(name_or_path)
+    if p.suffix == ".json" or p.exists():
+        data = read_json_file(p)
+        if not isinstance(data, dict):
+            raise InstanceError(f"{p}: expected a JSON object of instance fields")
+        data.setdefault("name", p.stem)
+        return make_sat_instance(source=str(p), **data)
+    avail = [n for n in library.available() if n.startswith("sat/")]
+    raise InstanceError(f"unknown sat instance '{name_or_path}'; available: {', '.join(avail)}")
+
+
+def available() -> list[str]:
+    from airsurv_opt.instances import library
+
+    return [n for n in library.available() if n.startswith("sat/")]

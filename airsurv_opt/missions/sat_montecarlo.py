@@ -1,0 +1,138 @@
+"""Monte Carlo of the §3.7 search-and-track mission through ``airsurv_opt.runner`` and its metrics.
+
+Metrics (Figs. 3.25–3.27), position PCRLB = trace of the position block of J⁻¹ (m²):
+
+* centroid position PCRLB vs step counted from the start of scanning (Fig. 3.25);
+* detected-target position PCRLB vs measurement step, step 0 = the detection step (Figs. 3.26,
+  3.27); the random-target variant tracks 10 steps after detection, so steps 0..10;
+* per step: mean over the runs that reach it and a 95 % confidence interval of the mean
+  (mean ± 1.96 s/√n, normal approximation);
+* summary: target PCRLB at measurement step 10 and its mean over steps 1..10, with 95 % CIs;
+  the paired difference to another method on the same seeds (common random numbers, see
+  ``missions.search_track``); steps to finish, scan start step, decision times.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from airsurv_opt.errors import ParameterError
+
+METHODS = ("jpps-ga", "jpps-exact", "lawnmower", "spiral")
+TARGET_STEP = 10  # measurement step of the summary (the random-target variant tracks 10 steps)
+
+
+def decision_maker(method: str, inst, seed: int, ga_options: dict | None = None, exact_options: dict | None = None):
+    """``decide(problem) -> SatDecision`` for one mission of ``method`` (fresh state per mission)."""
+    if method == "jpps-ga":
+        from airsurv_opt.heuristics.ga_sat import solve_ga
+
+        rng = np.random.default_rng([int(seed), 4])
+        opts = dict(ga_options or {})
+        return lambda pb: solve_ga(pb, rng, **opts)
+    if method == "jpps-exact":
+        from airsurv_opt.solve.sat_exact import solve_exact
+
+        opts = {"gap_tol": 1e-3, "time_limit": 2.0, **(exact_options or {})}
+        return lambda pb: solve_exact(pb, **opts)
+    if method in ("lawnmower", "spiral"):
+        from airsurv_opt.missions.baselines_sat import PatternDecisionMaker
+
+        return PatternDecisionMaker(method, inst.grid, inst.n_end)
+    raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+
+
+def run_task(task: dict) -> dict:
+    """Runner task: {"key", "instance", "method", "seed", ...} → the run's metrics (JSON-able)."""
+    from airsurv_opt.instances.sat import load
+    from airsurv_opt.missions.search_track import run_mission
+
+    inst = load(task["instance"])
+    dm = decision_maker(task["method"], inst, int(task["seed"]), task.get("ga_options"), task.get("exact_options"))
+    r = run_mission(inst, dm, int(task["seed"]), record=bool(task.get("record", False)))
+    r.pop("problems", None)
+    r.pop("decisions", None)
+    r.update({"instance": inst.name, "method": task["method"], "seed": task["seed"]})
+    return r
+
+
+def tasks(instance: str, method: str, runs: int, seed0: int = 0, **extra) -> list[dict]:
+    if method not in METHODS:
+        raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    out = []
+    for i in range(runs):
+        t = {"key": f"{instance}|{method}|{seed0 + i}", "instance": instance, "method": method, "seed": seed0 + i}
+        t.update({k: v for k, v in extra.items() if v is not None})
+        out.append(t)
+    return out
+
+
+def mean_ci(x) -> tuple[float | None, tuple[float | None, float | None]]:
+    """Mean and 95 % CI of the mean (normal approximation); (None, (None, None)) when empty."""
+    x = np.asarray([v for v in x if v is not None and np.isfinite(v)], dtype=float)
+    if x.size == 0:
+        return None, (None, None)
+    m = float(x.mean())
+    if x.size == 1:
+        return m, (m, m)
+    h = 1.96 * float(x.std(ddof=1)) / np.sqrt(x.size)
+    return m, (m - h, m + h)
+
+
+def curve(rows: list[list[float]], n: int | None = None) -> dict:
+    """Per-index mean, CI and count over ragged rows (runs of different lengths)."""
+    n = max((len(r) for r in rows), default=0) if n is None else n
+    mean, lo, hi, cnt = [], [], [], []
+    for j in range(n):
+        m, (a, b) = mean_ci([r[j] for r in rows if len(r) > j])
+        mean.append(m)
+        lo.append(a)
+        hi.append(b)
+        cnt.append(sum(len(r) > j for r in rows))
+    return {"mean": mean, "lo": lo, "hi": hi, "n": cnt}
+
+
+def target_summary(r: dict, q: int = 0) -> dict:
+    """Target PCRLB at measurement step 10, mean over steps 1..10, last value (None if undetected)."""
+    t = r["target_pcrlb"][q]
+    return {"at10": t[TARGET_STEP] if len(t) > TARGET_STEP else None,
+            "mean1_10": float(np.mean(t[1:TARGET_STEP + 1])) if len(t) > TARGET_STEP else None,
+            "last": t[-1] if t else None}
+
+
+def aggregate(results: list[dict], max_curve: int = 40) -> dict:
+    """Figs. 3.25–3.27 curves and summary metrics of a list of run results (one method, one scenario)."""
+    if not results:
+        raise ParameterError("no results to aggregate")
+    cen = [r["centroid_pcrlb"][r["start_step"]:] for r in results if r["start_step"] is not None]
+    tgt = [r["target_pcrlb"][0] for r in results if r["target_pcrlb"][0]]
+    summ = [target_summary(r) for r in results]
+    out = {"runs": len(results),
+           "detected": sum(r["detect_step"][0] is not None for r in results),
+           "centroid_curve": curve(cen, min(max_curve, max((len(c) for c in cen), default=0))),
+           "target_curve": curve(tgt, min(max_curve, max((len(t) for t in tgt), default=0))),
+           "finished_end_rule": sum(r["end"] in ("end", "tracked") for r in results)}
+    for key in ("at10", "mean1_10", "last"):
+        m, ci = mean_ci([s[key] for s in summ])
+        out[f"target_pcrlb_{key}"], out[f"target_pcrlb_{key}_ci95"] = m, ci
+    m, ci = mean_ci([r["centroid_pcrlb"][-1] for r in results])
+    out["centroid_pcrlb_last"], out["centroid_pcrlb_last_ci95"] = m, ci
+    for key, vals in (("steps", [r["steps"] for r in results]), ("start_step", [r["start_step"] for r in results]),
+                      ("steps_scanning", [r["steps_scanning"] for r in results])):
+        m, ci = mean_ci(vals)
+        out[f"{key}_mean"], out[f"{key}_ci95"] = m, ci
+    out["decision_ms_mean"] = float(np.mean([r["decision_ms_mean"] for r in results]))
+    out["decision_ms_p95_max"] = float(max(r["decision_ms_p95"] for r in results))
+    out["decision_ms_max"] = float(max(r["decision_ms_max"] for r in results))
+    out["claimed_mismatch"] = int(sum(r.get("claimed_mismatch", 0) for r in results))
+    return out
+
+
+def paired(a: list[dict], b: list[dict], key: str = "at10") -> dict:
+    """Paired difference a − b of the target summary ``key`` over the seeds both detected."""
+    bs = {r["seed"]: target_summary(r)[key] for r in b}
+    d = [target_summary(r)[key] - bs[r["seed"]] for r in a
+         if r["seed"] in bs and target_summary(r)[key] is not None and bs[r["seed"]] is not None]
+    m, ci = mean_ci(d)
+    return {"key": key, "pairs": len(d), "mean_diff": m, "ci95": ci,
+            "a_lower_share": float(np.mean([x < 0 for x in d])) if d else None}

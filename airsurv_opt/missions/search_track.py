@@ -1,0 +1,470 @@
+"""Closed-loop §3.4–3.5 / §3.7 search-and-track mission: one group of UAVs, a mobile search space.
+
+One cycle per step k (T = dt, the cooperative control of §3.5 / Fig. 3.4):
+
+1. **Truth.**  The search-space centroid follows a CV model driven by zero-mean white
+   acceleration noise of PSD diag[S_x, S_y, S_z] (continuous white-noise acceleration,
+   Bar-Shalom et al. 2001 §6.2.2: per axis Q = S [[T³/3, T²/2], [T²/2, T]]; F from
+   ``estimation.motion.cv``).  Targets keep a fixed offset w.r.t. the centroid (§3.7).
+   The UAVs fly the controls decided at k−1 through (3.20)–(3.22).
+2. **S1 (radar) on the centroid.**  Every UAV detects the centroid with P_d(range) of the
+   chosen Fig. 3.23 law and measures (d, θ, φ); every UAV runs its own EKF + IPDA track
+   (``estimation.association.ipda_update``), and the UAVs' tracks are fused by covariance
+   intersection (``estimation.fusion``, track-to-track fusion [21]).  The centroid's position
+   PCRLB is the information recursion J_k = [Q + F J_{k−1}⁻¹ Fᵀ]⁻¹ + Σ_i P_d,i Hᵢᵀ Σ⁻¹ Hᵢ
+   (``estimation.pcrlb.pcrlb_step`` / ``measurement_information``, IRM Q = P_d) along the truth.
+3. **Cube layout.**  The 7×3×2 cubes of the *estimated* space are laid out around the fused
+   centroid estimate of step k (so they move with the estimate, not with the truth).
+4. **S2 (passive) scanning** of the M cubes / detected targets chosen at k−1 (3.28)–(3.32),
+   the same set for every UAV of a group (3.31).  A target whose true position lies in a
+   scanned cube, or whose track is scanned, is detected by each UAV of the group with
+   P_d(range) and measured (θ, φ).  The first detection opens a track on every UAV (prior:
+   the scanned cube's centre, uniform-cube covariance c²/12 per axis, the fused centroid
+   velocity); tracks are EKF + IPDA per UAV, fused by covariance intersection.  The
+   detected target's position PCRLB runs from the same prior with the S2 information of the
+   UAVs that looked at it.  Cube status (3.33): scan count and k_τ.
+5. **Importance factors** δ_τ(k) (3.33) and ρ_t(k), updated after the scans (used for k+1):
+   δ_τ = 1 for a never-scanned cube, 0 once scanned N_end times, else
+   1 − exp(−(k − k_τ)/τ_δ); ρ_t = min(1, √tr P_pos,t / r_ref)  (functions chosen here).
+6. **Start rule.**  Scanning starts when the largest eigenvalue of the fused centroid
+   position covariance is ≤ the threshold (25).  The thesis calls the eigenvalues "the lengths
+   of the semi-axes" and gives the threshold in metres; strictly the semi-axes are the square
+   roots of the eigenvalues.  The instance's ``start_rule`` says which is compared:
+   ``"eigenvalue"`` (default: the rule as literally written, λ_max ≤ 25 m², i.e. the largest
+   1-σ semi-axis ≤ 5 m; with the chosen sensors this takes a few tens of tracking steps, like the
+   thesis's 44) or ``"sqrt_eigenvalue"`` (√λ_max ≤ 25 m, which the chosen sensors reach within
+   a couple of steps).
+7. **End rule.**  The mission ends when every cube has been scanned N_end times (fixed
+   target), or — random-target variant — ``track_steps_after_detection`` steps after the
+   target's detection (by the end rule if it is never detected); ``max_steps`` is a guard.
+8. **Decision.**  A ``SatStepProblem`` (predicted centroid, cubes, targets for k+1, δ, ρ and the
+   weights w(k) of (3.44) divided by Ḡ_o, Ḡ_c, Ḡ_d (3.45)–(3.47), computed with
+   ``sat_objective.information_traces`` at the current UAV positions, the scan set of k−1 and
+   δ(k−1), ρ(k−1)) is handed to ``decide(problem) -> SatDecision``; every decision is checked
+   (``sat_objective.check_decision``: (3.23), (3.24), (3.30), (3.31)) and scored by
+   ``sat_objective.evaluate``.
+
+Weight policy w = [w_o, w_c, w_d] (chosen here, following the thesis's examples after (3.47)):
+[1, 0, 0] before the start rule; ``w_search`` while no target is detected (w_d = 0, as the
+thesis requires); ``w_track`` once a target is detected; ``w_track_all`` once, in addition,
+every cube has been scanned at least once; w_o is raised to ``w_o_uncertain`` while the
+centroid uncertainty exceeds the start threshold again.  When Ḡ_c or Ḡ_d of (3.46)–(3.47) is 0
+(nothing of that kind was scanned at k−1, e.g. the first scanning step or a just-detected
+target), the normalizer is the value the best scan would gather now: per group, the top-M of
+δ_τ Σ_{i∈g} tr Φ_{iτ}(k) (resp. ρ_t Σ_{i∈g} tr Φ_{it}(k)) — chosen here.
+
+Random numbers: the centroid truth, the random target, the initial track error and every
+step's detection draws / measurement noises come from separate streams of the run's seed,
+drawn whether or not they are used, so that different decision methods see the same world
+(common random numbers).  The decision maker gets its own stream.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.estimation import association as asc
+from airsurv_opt.estimation import fusion, kinematics, measurement, motion, pcrlb
+from airsurv_opt.instances.sat import SatInstance
+from airsurv_opt.missions import sat_objective as so
+from airsurv_opt.missions.sat_problem import SatDecision, SatStepProblem
+
+POS = motion.pos_index(6)  # [x, vx, y, vy, z, vz]
+VEL = motion.vel_index(6)
+
+
+def cwna_q(dt: float, psd) -> np.ndarray:
+    """Process noise of the CV model driven by continuous white acceleration of PSD diag[S_x, S_y, S_z]:
+    per axis S [[T³/3, T²/2], [T²/2, T]] (state [x, vx, y, vy, z, vz])."""
+    q2 = np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    Q = np.zeros((6, 6))
+    for a, s in enumerate(psd):
+        Q[2 * a:2 * a + 2, 2 * a:2 * a + 2] = s * q2
+    return Q
+
+
+def importance_delta(k: int, n_scans: np.ndarray, k_last: np.ndarray, n_end: int, tau: float) -> np.ndarray:
+    """δ_τ(k) as a function of k − k_τ (3.33) and the scan count (chosen here, module doc)."""
+    n_scans = np.asarray(n_scans)
+    age = k - np.asarray(k_last, dtype=float)
+    d = 1.0 - np.exp(-np.maximum(age, 0.0) / tau)
+    d = np.where(n_scans == 0, 1.0, d)
+    return np.where(n_scans >= n_end, 0.0, d)
+
+
+def importance_rho(P_pos: np.ndarray, r_ref: float) -> np.ndarray:
+    """ρ_t(k) = min(1, √tr P_pos,t / r_ref): a target with a large uncertainty region is more valuable."""
+    P_pos = np.asarray(P_pos, dtype=float).reshape(-1, 3, 3)
+    return np.minimum(1.0, np.sqrt(np.trace(P_pos, axis1=-2, axis2=-1)) / r_ref)
+
+
+def start_quantity(P_pos: np.ndarray, rule: str) -> float:
+    """Largest eigenvalue of the centroid position covariance (m²), or its square root (m)."""
+    lam = float(np.linalg.eigvalsh(0.5 * (P_pos + P_pos.T))[-1])
+    if rule == "eigenvalue":
+        return lam
+    if rule == "sqrt_eigenvalue":
+        return float(np.sqrt(max(lam, 0.0)))
+    raise ParameterError(f"start_rule must be 'eigenvalue' or 'sqrt_eigenvalue', got {rule!r}")
+
+
+def in_cube(points: np.ndarray, centres: np.ndarray, edge: float) -> np.ndarray:
+    """(P, Nc) bool: point p lies in the cube of centre c (half-open on the upper faces)."""
+    d = np.asarray(points, dtype=float)[:, None, :] - np.asarray(centres, dtype=float)[None, :, :]
+    return np.all((d >= -edge / 2) & (d < edge / 2), axis=-1)
+
+
+@dataclass
+class _Tracks:
+    """One object's per-UAV EKF/IPDA tracks (x (S, 6), P (S, 6, 6), existence (S,)) and their fusion."""
+
+    x: np.ndarray
+    P: np.ndarray
+    ex: np.ndarray
+    method: str = "ci"
+    fx: np.ndarray = field(default=None)
+    fP: np.ndarray = field(default=None)
+
+    def fuse(self):
+        self.fx, self.fP = fusion.fuse(self.x, self.P, self.method) if len(self.x) > 1 else (self.x[0], self.P[0])
+
+
+class SatMission:
+    """World, sensors and trackers of one run; :func:`run_mission` drives it."""
+
+    def __init__(self, inst: SatInstance, seed: int):
+        self.inst = inst
+        self.seed = int(seed)
+        self.params = inst.sat_params()
+        self.S = inst.n_uavs
+        self.groups = tuple(tuple(g) for g in inst.groups)
+        self.group_of = np.empty(self.S, dtype=int)
+        for g, members in enumerate(self.groups):
+            self.group_of[list(members)] = g
+        dt = inst.dt
+        self.F = motion.cv(dt, 0.0, 6)[0]  # (4.13) / §3.7 CV transition
+        self.Qc = cwna_q(dt, inst.psd)
+        self.Qt = cwna_q(dt, inst.target_psd)
+        self.R1 = self.params.s1.noise_cov()
+        self.R2 = self.params.s2.noise_cov()
+        self.offsets = inst.cube_offsets()
+        self.Nc = len(self.offsets)
+        # truth (common random numbers: streams by purpose)
+        n = inst.max_steps + 1
+        x0 = np.zeros(6)
+        x0[POS], x0[VEL] = inst.centroid0, inst.centroid_velocity
+        self.centroid_truth = motion.simulate(x0, self.F, self.Qc, n - 1, np.random.default_rng([self.seed, 0]))
+        if inst.target_mode == "fixed":
+            off = np.array([inst.target_offset], dtype=float)
+        else:
+            half = np.asarray(inst.space_size) / 2
+            off = np.random.default_rng([self.seed, 1]).uniform(-half, half, (1, 3))
+        self.target_offsets = off  # (Q, 3) w.r.t. the true centroid, constant (§3.7)
+        self.Qn = len(off)
+        # UAVs
+        self.pos = np.array(inst.uav_start, dtype=float)
+        self.heading = np.deg2rad(np.array(inst.uav_heading_deg, dtype=float))
+        # centroid tracks: every UAV starts from its own hand-off estimate (independent errors),
+        # P0 = diag(σp², σv²) per axis; the PCRLB starts from the information of all these priors
+        r0 = np.random.default_rng([self.seed, 2])
+        P0 = np.diag(np.tile([inst.init_pos_sigma**2, inst.init_vel_sigma**2], 3))
+        xe = np.tile(x0, (self.S, 1))
+        xe[:, POS] += r0.normal(0, inst.init_pos_sigma, (self.S, 3))
+        xe[:, VEL] += r0.normal(0, inst.init_vel_sigma, (self.S, 3))
+        self.cen = _Tracks(xe, np.tile(P0, (self.S, 1, 1)), np.ones(self.S), method=inst.centroid_fusion)
+        self.cen.fuse()
+        self.J_cen = self.S * np.linalg.inv(P0)
+        # targets: index of the track (None until detected), tracks and PCRLB information
+        self.tracks: list[_Tracks] = []
+        self.track_of: list[int | None] = [None] * self.Qn
+        self.target_of_track: list[int] = []
+        self.J_t: list[np.ndarray] = []
+        self.detect_step: list[int | None] = [None] * self.Qn
+        # cubes (3.33)
+        self.n_scans = np.zeros(self.Nc, dtype=int)
+        self.k_last = np.zeros(self.Nc)
+        self.delta = np.ones(self.Nc)
+        self.rho = np.zeros(0)
+        self.scanning = False
+        self.start_step: int | None = None
+        self.k = 0
+
+    # ------------------------------------------------------------------ truth
+    def centroid_pos(self, k: int) -> np.ndarray:
+        return self.centroid_truth[k, POS]
+
+    def target_truth(self, k: int) -> np.ndarray:
+        """(Q, 6) true target states at k (centroid state shifted by the fixed offsets)."""
+        x = np.tile(self.centroid_truth[k], (self.Qn, 1))
+        x[:, POS] += self.target_offsets
+        return x
+
+    def cube_centres(self) -> np.ndarray:
+        """Cube centres laid out around the fused centroid estimate (§3.5, Fig. 3.4)."""
+        return self.cen.fx[POS] + self.offsets
+
+    # ------------------------------------------------------------------ one step
+    def step(self, k: int, decision: SatDecision | None) -> None:
+        inst, p = self.inst, self.params
+        self.k = k
+        if decision is not None:  # (3.20)–(3.22)
+            self.pos, self.heading = kinematics.step(self.pos, self.heading, np.asarray(decision.bank, float),
+                                                     np.asarray(decision.fpa, float), speed=p.speed, dt=p.dt, g=p.g)
+        rng = np.random.default_rng([self.seed, 3, k])
+        u1 = rng.random(self.S)
+        n1 = rng.standard_normal((self.S, 3))
+        u2 = rng.random((self.S, self.Qn))
+        n2 = rng.standard_normal((self.S, self.Qn, 2))
+        # --- S1 on the centroid: per-UAV EKF + IPDA, CI fusion, PCRLB
+        xc = self.centroid_truth[k]
+        L1 = np.linalg.cholesky(self.R1)
+        tr = self.cen
+        tr.x, tr.P = (self.F @ tr.x.T).T, self.F @ tr.P @ self.F.T + self.Qc
+        rng_c = np.linalg.norm(xc[POS] - self.pos, axis=-1)
+        pd1 = p.s1.pd(rng_c)
+        for i in range(self.S):
+            Z = np.zeros((0, 3))
+            if u1[i] < pd1[i]:
+                Z = (measurement.h("radar", xc, self.pos[i]) + L1 @ n1[i])[None]
+                Z[:, 1] = measurement.wrap_angle(Z[:, 1])
+            pd_pred = float(p.s1.pd(np.linalg.norm(tr.x[i, POS] - self.pos[i])))
+            res = asc.ipda_update(tr.x[i], tr.P[i], Z, "radar", self.pos[i], self.R1, pd_pred,
+                                  inst.clutter_density_s1, existence=asc.predict_existence(tr.ex[i]))
+            tr.x[i], tr.P[i], tr.ex[i] = res.x[0], res.P[0], max(res.existence, 1e-3)
+        tr.fuse()
+        Jz = pcrlb.measurement_information("radar", xc, self.pos, self.R1, pd=pd1)  # (4.18) with IRM = P_d
+        self.J_cen = pcrlb.pcrlb_step(self.J_cen, self.F, self.Qc, Jz)  # (4.16)–(4.17)
+        # --- S2: the scans decided at k-1 (3.28)–(3.31)
+        xt = self.target_truth(k)
+        centres = self.cube_centres()
+        looked = np.zeros((self.S, self.Qn), dtype=bool)
+        cube_of_target = in_cube(xt[:, POS], centres, inst.cube_size)  # (Q, Nc)
+        scan_cubes = scan_targets = None
+        if decision is not None and self.scanning_prev:
+            scan_cubes, scan_targets = decision.scan_cubes, decision.scan_targets
+            for g, members in enumerate(self.groups):
+                cubes = list(scan_cubes[g])
+                for q in range(self.Qn):
+                    hit = bool(cube_of_target[q, cubes].any()) if cubes else False
+                    t = self.track_of[q]
+                    if t is not None and t in scan_targets[g]:
+                        hit = True
+                    if hit:
+                        looked[list(members), q] = True
+                self.n_scans[cubes] += 1  # cube status (3.33)
+                self.k_last[cubes] = k
+        rng_t = np.linalg.norm(xt[None, :, POS] - self.pos[:, None, :], axis=-1)  # (S, Q)
+        pd2 = p.s2.pd(rng_t)
+        det = looked & (u2 < pd2)
+        L2 = np.linalg.cholesky(self.R2)
+        for q in range(self.Qn):
+            t = self.track_of[q]
+            if t is None:
+                if not det[:, q].any():
+                    continue
+                # new track: prior at the centre of the scanned cube that contains the target
+                g0 = int(self.group_of[np.flatnonzero(det[:, q])[0]])
+                cubes = [c for c in scan_cubes[g0] if cube_of_target[q, c]]
+                c0 = centres[cubes[0]] if cubes else self.cen.fx[POS]
+                x0 = np.zeros(6)
+                x0[POS], x0[VEL] = c0, self.cen.fx[VEL]
+                pv = np.diag(self.cen.fP)[VEL] + inst.target_init_vel_sigma**2
+                P0 = np.diag(np.ravel(np.column_stack([np.full(3, inst.cube_size**2 / 12), pv])))
+                t = len(self.tracks)
+                self.tracks.append(_Tracks(np.tile(x0, (self.S, 1)), np.tile(P0, (self.S, 1, 1)), np.ones(self.S)))
+                self.track_of[q] = t
+                self.target_of_track.append(q)
+                self.detect_step[q] = k
+                J = np.linalg.inv(P0)
+            else:
+                trk = self.tracks[t]
+                trk.x, trk.P = (self.F @ trk.x.T).T, self.F @ trk.P @ self.F.T + self.Qt
+                J = pcrlb.prior_information(self.J_t[t], self.F, self.Qt)  # (4.17)
+            trk = self.tracks[t]
+            for i in range(self.S):
+                Z = np.zeros((0, 2))
+                if det[i, q]:
+                    Z = (measurement.h("aoa", xt[q], self.pos[i]) + L2 @ n2[i, q])[None]
+                    Z[:, 0] = measurement.wrap_angle(Z[:, 0])
+                pd_pred = float(p.s2.pd(np.linalg.norm(trk.x[i, POS] - self.pos[i]))) if looked[i, q] else 0.0
+                res = asc.ipda_update(trk.x[i], trk.P[i], Z, "aoa", self.pos[i], self.R2, pd_pred,
+                                      inst.clutter_density_s2, existence=asc.predict_existence(trk.ex[i]))
+                trk.x[i], trk.P[i], trk.ex[i] = res.x[0], res.P[0], max(res.existence, 1e-3)
+            trk.fuse()
+            Jz = pcrlb.measurement_information("aoa", xt[q], self.pos, self.R2, pd=pd2[:, q] * looked[:, q])
+            J = J + Jz  # (4.16)
+            if len(self.J_t) <= t:
+                self.J_t.append(J)
+            else:
+                self.J_t[t] = J
+        self.looked = looked
+        # --- importance factors for k+1 (3.33)
+        self.delta = importance_delta(k, self.n_scans, self.k_last, inst.n_end, inst.delta_recovery_steps)
+        self.rho = importance_rho(np.array([t.fP[np.ix_(POS, POS)] for t in self.tracks]).reshape(-1, 3, 3),
+                                  inst.rho_ref)
+        # --- start rule
+        self.start_q = start_quantity(self.cen.fP[np.ix_(POS, POS)], inst.start_rule)
+        if not self.scanning and self.start_q <= inst.start_threshold:
+            self.scanning = True
+            self.start_step = k
+
+    scanning_prev = False  # whether the decision executed at this step carried scans
+
+    # ------------------------------------------------------------------ decision problem
+    def _weights(self, prev: SatDecision | None) -> np.ndarray:
+        inst, p = self.inst, self.params
+        if not self.scanning:
+            w = np.array([1.0, 0.0, 0.0])
+        elif not self.tracks:
+            w = np.array(inst.w_search, dtype=float)
+        elif (self.n_scans == 0).any():
+            w = np.array(inst.w_track, dtype=float)
+        else:
+            w = np.array(inst.w_track_all, dtype=float)
+        if self.scanning and self.start_q > inst.start_threshold and w[0] < inst.w_o_uncertain:
+            rest = w[1:].sum()
+            w = np.concatenate([[inst.w_o_uncertain], w[1:] * (1 - inst.w_o_uncertain) / rest if rest > 0 else w[1:]])
+        # Ḡ of (3.45)–(3.47) at the current UAV positions
+        g_o = so.information_traces(self.pos, self.cen.fx[POS][None], "s1", p).sum()  # (3.45)
+        out = np.zeros(3)
+        out[0] = w[0] / g_o
+        if w[1] > 0:
+            tc = so.information_traces(self.pos, self.cube_centres(), "s2", p)  # (Ns, Nc)
+            g_c = 0.0
+            if prev is not None and self.scanning_prev:
+                for g, members in enumerate(self.groups):
+                    c = list(prev.scan_cubes[g])
+                    g_c += float((self.delta_prev[c] * tc[list(members)][:, c]).sum())  # (3.46)
+            if not g_c > 0:  # nothing scanned at k−1: the best scan's value now (chosen)
+                g_c = sum(so.top_m_sum(self.delta * tc[list(m)].sum(0), inst.scan_m) for m in self.groups)
+            out[1] = w[1] / g_c if g_c > 0 else 0.0
+        if w[2] > 0 and self.tracks:
+            tp = np.array([t.fx[POS] for t in self.tracks])
+            td = so.information_traces(self.pos, tp, "s2", p)  # (Ns, Nd)
+            g_d = 0.0
+            if prev is not None and self.scanning_prev:
+                for g, members in enumerate(self.groups):
+                    ts = [t for t in prev.scan_targets[g] if t < len(self.rho_prev)]
+                    g_d += float((self.rho_prev[ts] * td[list(members)][:, ts]).sum())  # (3.47)
+            if not g_d > 0:
+                g_d = sum(so.top_m_sum(self.rho * td[list(m)].sum(0), inst.scan_m) for m in self.groups)
+            out[2] = w[2] / g_d if g_d > 0 else 0.0
+        return out
+
+    def problem(self, prev: SatDecision | None) -> SatStepProblem:
+        F = self.F
+        c_pred = (F @ self.cen.fx)[POS]
+        Pc = self.cen.fP[np.ix_(POS, POS)]
+        tp = np.array([(F @ t.fx)[POS] for t in self.tracks]).reshape(-1, 3)
+        return SatStepProblem(uav_pos=self.pos.copy(), uav_heading=self.heading.copy(), centroid_pred=c_pred,
+                              centroid_info=np.linalg.inv(Pc), cube_centers_pred=c_pred + self.offsets,
+                              cube_importance=self.delta.copy(), target_pred=tp,
+                              target_importance=self.rho.copy(), weights=self._weights(prev), groups=self.groups,
+                              params=self.params, scanning=self.scanning)
+
+    def finished(self) -> str | None:
+        """"end" (every cube N_end times), "tracked" (random target: tracked long enough), "max_steps", or None."""
+        inst = self.inst
+        if inst.target_mode == "random":
+            ks = [d for d in self.detect_step if d is not None]
+            if ks and self.k - max(ks) >= inst.track_steps_after_detection:
+                return "tracked"
+            if not ks and self.scanning and (self.n_scans >= inst.n_end).all():
+                return "end"
+        elif self.scanning and (self.n_scans >= inst.n_end).all():
+            return "end"
+        if self.k >= inst.max_steps:
+            return "max_steps"
+        return None
+
+
+def run_mission(inst: SatInstance, decide, seed: int, record: bool = False) -> dict:
+    """One Monte Carlo run with decision maker ``decide(problem) -> SatDecision``; JSON-able metrics.
+
+    Per step k (0 = start): UAV positions, centroid truth / estimate / position PCRLB trace (m²),
+    the start-rule quantity, the scans executed at k, and per detected target the truth,
+    fused estimate and position PCRLB trace (m²).  Every decision is checked and scored by
+    ``sat_objective.evaluate``; ``record=True`` also keeps the step problems and decisions.
+    """
+    m = SatMission(inst, seed)
+    steps = []
+    problems, decisions = [], []
+    dec: SatDecision | None = None
+    dec_ms, objectives = [], []
+    k = 0
+    end = None
+    while True:
+        if k > 0:
+            m.scanning_prev = dec is not None and prob.scanning
+            m.delta_prev, m.rho_prev = m.delta.copy(), m.rho.copy()
+            m.step(k, dec)
+        else:
+            m.start_q = start_quantity(m.cen.fP[np.ix_(POS, POS)], inst.start_rule)
+            m.delta_prev, m.rho_prev = m.delta.copy(), m.rho.copy()
+        rec = {"k": k, "uav": m.pos.tolist(), "heading": m.heading.tolist(),
+               "centroid_true": m.centroid_pos(k).tolist(), "centroid_est": m.cen.fx[POS].tolist(),
+               "centroid_pcrlb": float(np.trace(np.linalg.inv(m.J_cen)[np.ix_(POS, POS)])),
+               "centroid_err2": float(np.sum((m.cen.fx[POS] - m.centroid_pos(k)) ** 2)),
+               "start_q": m.start_q, "scanning": m.scanning,
+               "scan_cubes": [list(c) for c in dec.scan_cubes] if (dec is not None and m.scanning_prev) else [],
+               "scan_targets": [list(t) for t in dec.scan_targets] if (dec is not None and m.scanning_prev) else [],
+               "targets": []}
+        for q in range(m.Qn):
+            t = m.track_of[q]
+            entry = {"true": m.target_truth(k)[q, POS].tolist(), "detected": t is not None}
+            if t is not None:
+                entry.update({"est": m.tracks[t].fx[POS].tolist(),
+                              "pcrlb": float(np.trace(np.linalg.inv(m.J_t[t])[np.ix_(POS, POS)])),
+                              "err2": float(np.sum((m.tracks[t].fx[POS] - m.target_truth(k)[q, POS]) ** 2)),
+                              "looked": bool(m.looked[:, q].any()) if k > 0 else False})
+            rec["targets"].append(entry)
+        steps.append(rec)
+        end = m.finished()
+        if end:
+            break
+        prob = m.problem(dec)
+        t0 = time.perf_counter()
+        new = decide(prob)
+        ms = 1e3 * (time.perf_counter() - t0)
+        new_obj = so.evaluate(prob, new)  # checks (3.23), (3.24), (3.30), (3.31); the one evaluator
+        dec = new
+        dec_ms.append(ms)
+        objectives.append(new_obj)
+        rec["objective"] = new_obj
+        rec["decision_ms"] = ms
+        if np.isfinite(new.objective) and abs(new.objective - new_obj) > 1e-6 * max(1.0, abs(new_obj)):
+            rec["claimed_objective"] = float(new.objective)
+        if record:
+            problems.append(prob)
+            decisions.append(new)
+        k += 1
+    dm = np.array(dec_ms) if dec_ms else np.zeros(1)
+    start = m.start_step
+    out = {
+        "end": end, "steps": k, "start_step": start,
+        "steps_scanning": (k - start) if start is not None else 0,
+        "detect_step": m.detect_step,
+        "centroid_pcrlb": [s["centroid_pcrlb"] for s in steps],
+        "centroid_err2": [s["centroid_err2"] for s in steps],
+        "target_pcrlb": [[s["targets"][q]["pcrlb"] for s in steps if s["targets"][q]["detected"]]
+                         for q in range(m.Qn)],
+        "target_err2": [[s["targets"][q]["err2"] for s in steps if s["targets"][q]["detected"]]
+                        for q in range(m.Qn)],
+        "target_looked": [[s["targets"][q]["looked"] for s in steps if s["targets"][q]["detected"]]
+                          for q in range(m.Qn)],
+        "target_offset": m.target_offsets.tolist(),
+        "n_scans": m.n_scans.tolist(),
+        "decision_ms_mean": float(dm.mean()), "decision_ms_p95": float(np.percentile(dm, 95)),
+        "decision_ms_max": float(dm.max()),
+        "objective_mean": float(np.mean(objectives)) if objectives else float("nan"),
+        "claimed_mismatch": int(sum("claimed_objective" in s for s in steps)),
+    }
+    if record:
+        out["record"] = steps
+        out["problems"] = problems
+        out["decisions"] = decisions
+    return out
