@@ -1,0 +1,98 @@
+"""GA of §3.5 for the JPPS step: scan feasibility after every operator, reproducibility, never above the bound."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from airsurv_opt.heuristics import ga_sat
+from airsurv_opt.missions import sat_objective as so
+from airsurv_opt.solve import sat_exact as se
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(1, 50), m_frac=st.floats(0, 1), p=st.floats(0, 1), seed=st.integers(0, 2**32 - 1))
+def test_repair_gives_exactly_m_ones(n, m_frac, p, seed):
+    rng = np.random.default_rng(seed)
+    m = int(round(m_frac * n))
+    bits = (rng.random((7, n)) < p).astype(np.int64)
+    out = ga_sat.repair(rng, bits, m)
+    assert np.all(out.sum(1) == m)
+    for b, o in zip(bits, out):
+        if b.sum() >= m:  # only ones cleared
+            assert np.all(o <= b)
+        else:  # only ones set
+            assert np.all(o >= b)
+
+
+@settings(max_examples=100, deadline=None)
+@given(n_bits=st.integers(0, 45), n_ang=st.integers(2, 6), m_frac=st.floats(0, 1), pc=st.floats(0, 1),
+       pm=st.floats(0, 1), seed=st.integers(0, 2**32 - 1))
+def test_operators_keep_scan_feasibility(n_bits, n_ang, m_frac, pc, pm, seed):
+    rng = np.random.default_rng(seed)
+    m = int(round(m_frac * n_bits))
+    levels = 11
+    pop = ga_sat.init_population(rng, 12, n_bits, m, n_ang, levels)
+    assert pop.shape == (12, n_bits + n_ang)
+    assert np.all(pop[:, :n_bits].sum(1) == m)
+    assert np.all((pop[:, n_bits:] >= 0) & (pop[:, n_bits:] < levels))
+    fit = rng.random(12)
+    par = ga_sat.tournament(rng, fit, 12)
+    assert np.all((par >= 0) & (par < 12))
+    c1, c2 = ga_sat.crossover(rng, pop[par[:6]], pop[par[6:]], pc)
+    # one-point crossover: at every locus the children carry the parents' genes
+    pa, pb = pop[par[:6]], pop[par[6:]]
+    assert np.all(((c1 == pa) & (c2 == pb)) | ((c1 == pb) & (c2 == pa)))
+    kids = ga_sat.mutate(rng, np.concatenate([c1, c2]), n_bits, pm, levels)
+    assert np.all(np.isin(kids[:, :n_bits], [0, 1]))
+    assert np.all((kids[:, n_bits:] >= 0) & (kids[:, n_bits:] < levels))
+    kids[:, :n_bits] = ga_sat.repair(rng, kids[:, :n_bits], m)
+    assert np.all(kids[:, :n_bits].sum(1) == m)  # (3.30) after repair
+
+
+def test_tournament_prefers_fitter():
+    rng = np.random.default_rng(0)
+    fit = np.arange(10.0)
+    par = ga_sat.tournament(rng, fit, 20000)
+    # P(select i) = (2i + 1)/100 for a binary tournament with replacement
+    freq = np.bincount(par, minlength=10) / 20000
+    np.testing.assert_allclose(freq, (2 * np.arange(10) + 1) / 100, atol=0.01)
+
+
+def test_decode_angles_maps_levels_to_bounds():
+    b, f = ga_sat.decode_angles(np.array([[0, 20, 10, 5]]), 21, 0.5, 0.2, 2)
+    np.testing.assert_allclose(b, [[-0.5, 0.5]])
+    np.testing.assert_allclose(f, [[0.0, -0.1]])
+
+
+def test_ga_is_reproducible_and_feasible():
+    pb = so.sample_problem(np.random.default_rng(3))
+    a = ga_sat.solve_ga(pb, np.random.default_rng(42))
+    b = ga_sat.solve_ga(pb, np.random.default_rng(42))
+    so.check_decision(pb, a)
+    assert a.objective == b.objective and a.scan_cubes == b.scan_cubes
+    np.testing.assert_array_equal(a.bank, b.bank)
+    assert a.objective == pytest.approx(so.evaluate(pb, a), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ga_never_beats_the_certificate(seed):
+    rng = np.random.default_rng(200 + seed)
+    pb = so.sample_problem(rng, n_targets=seed % 2, scanning=seed != 4)
+    ex = se.solve_exact(pb, gap_tol=1e-3)
+    ga = ga_sat.solve_ga(pb, np.random.default_rng(seed))
+    so.check_decision(pb, ga)
+    assert ga.objective <= ex.bound
+    assert ga.objective <= ex.objective + 1e-3 * abs(ex.objective)
+
+
+def test_ga_groups_in_order():
+    rng = np.random.default_rng(8)
+    pb = so.sample_problem(rng, n_cubes=12, n_targets=1, n_uavs=3, groups=((0, 2), (1,)))
+    d = ga_sat.solve_ga(pb, np.random.default_rng(1), generations=20)
+    so.check_decision(pb, d)
+    assert len(d.scan_cubes) == 2
+    ex = se.solve_exact(pb, time_limit=1.0)
+    assert d.objective <= ex.bound
