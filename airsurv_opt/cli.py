@@ -30,10 +30,12 @@ app.add_typer(bench_app, name="bench")
 
 # Problem families plug in here: each module has its group `app` and a `bench` command.
 from airsurv_opt import cli_coverage, cli_coverage_exact, cli_ecm, cli_estimation, cli_placement  # noqa: E402
+from airsurv_opt import cli_sat  # noqa: E402
 
 app.add_typer(cli_coverage.app, name="coverage")
 app.add_typer(cli_placement.app, name="placement")
 app.add_typer(cli_ecm.app, name="ecm")
+app.add_typer(cli_sat.app, name="sat")
 cli_coverage.app.command("solve")(cli_coverage_exact.solve)
 crossval_app.command("coverage")(cli_coverage_exact.crossval)
 bench_app.command("coverage")(cli_coverage.bench)
@@ -41,6 +43,7 @@ bench_app.command("coverage-exact")(cli_coverage_exact.bench)
 bench_app.command("placement")(cli_placement.bench)
 bench_app.command("estimation")(cli_estimation.bench)
 bench_app.command("ecm")(cli_ecm.bench)
+bench_app.command("sat")(cli_sat.bench)
 
 out = Console()
 err = Console(stderr=True)

@@ -1,0 +1,301 @@
+"""``bench sat``: §3.7 — Monte Carlo JPPS vs 3D lawnmower / 3D spiral, GA vs exact per step, speed.
+
+1. **Monte Carlo** (Figs. 3.25–3.27) through ``runner.run_many`` (JSON lines under ``out_dir``,
+   resumable): per scenario and method the detected-target position PCRLB (trace, m²) at
+   measurement step 10, its mean over steps 1..10, at the last step, the centroid PCRLB, steps
+   to finish, decision times — means with 95 % CIs — and the paired JPPS − baseline differences
+   on the same seeds (common random numbers).  Wall time and load average of every method's run.
+2. **GA vs exact on real mission steps.**  A jpps-ga mission is flown; on every ``every``-th step
+   the same ``SatStepProblem`` is also solved by ``solve.sat_exact.solve_exact`` and both
+   decisions are scored by ``sat_objective.evaluate``: exact ≥ GA on every sampled step
+   (violations counted), the GA's relative gap (exact − GA)/|exact|, the certified bound's
+   tightness (bound − exact)/|exact|, decision times.
+3. **Sampled problems**: ``solve.sat_exact.measure_decisions(n, seed)`` when the decision module
+   provides it (else the same comparison on ``sat_objective.sample_problem`` problems here).
+Results: ``sat.md`` / ``sat.json`` with the machine stamp; plots under ``sat-plots/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from airsurv_opt.benchmarks.machine import machine_info
+
+TARGET_GA_MS, TARGET_EXACT_MS, TARGET_RUN_MIN = 100.0, 2000.0, 20.0
+
+
+def _stats(x) -> dict:
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return {"n": 0}
+    return {"n": int(x.size), "median": float(np.median(x)), "p95": float(np.percentile(x, 95)),
+            "max": float(x.max()), "min": float(x.min()), "mean": float(x.mean())}
+
+
+def _compare(pb, ga, ex) -> dict:
+    from airsurv_opt.missions import sat_objective as so
+
+    fg, fe = so.evaluate(pb, ga), so.evaluate(pb, ex)
+    scale = max(abs(fe), 1e-12)
+    return {"ga": fg, "exact": fe, "bound": float(ex.bound), "status": ex.status,
+            "gap": (fe - fg) / scale, "bound_gap": (float(ex.bound) - fe) / scale,
+            "exact_ge_ga": bool(fe >= fg - 1e-9 * max(1.0, abs(fg))), "scanning": bool(pb.scanning),
+            "n_targets": int(so.n_targets(pb))}
+
+
+class _GapRecorder:
+    """jpps-ga decision maker that also solves every ``every``-th step exactly and records both."""
+
+    def __init__(self, seed: int, every: int, ga_options=None, exact_options=None):
+        self.rng = np.random.default_rng([seed, 4])
+        self.every, self.k, self.rows = every, 0, []
+        self.ga_options = ga_options or {}
+        self.exact_options = {"gap_tol": 1e-3, "time_limit": 2.0, **(exact_options or {})}
+        self.warm = False
+
+    def __call__(self, pb):
+        from airsurv_opt.heuristics.ga_sat import solve_ga
+        from airsurv_opt.solve.sat_exact import solve_exact
+
+        t0 = time.perf_counter()
+        ga = solve_ga(pb, self.rng, **self.ga_options)
+        ga_ms = 1e3 * (time.perf_counter() - t0)
+        if self.k % self.every == 0:
+            if not self.warm:
+                solve_exact(pb, **self.exact_options)  # warm-up (CasADi / IPOPT build), untimed
+                self.warm = True
+            t1 = time.perf_counter()
+            ex = solve_exact(pb, **self.exact_options)
+            row = _compare(pb, ga, ex)
+            row.update({"k": self.k, "ga_ms": ga_ms, "exact_ms": 1e3 * (time.perf_counter() - t1)})
+            self.rows.append(row)
+        self.k += 1
+        return ga
+
+
+def _summarize_rows(rows: list[dict]) -> dict:
+    return {"steps_sampled": len(rows), "exact_ge_ga_violations": int(sum(not r["exact_ge_ga"] for r in rows)),
+            "exact_optimal": int(sum(r["status"] == "optimal" for r in rows)),
+            "gap": _stats([r["gap"] for r in rows]), "bound_gap": _stats([r["bound_gap"] for r in rows]),
+            "ga_ms": _stats([r["ga_ms"] for r in rows]), "exact_ms": _stats([r["exact_ms"] for r in rows])}
+
+
+def gap_study(instance: str, seeds: list[int], every: int = 5) -> dict:
+    from airsurv_opt.instances.sat import load
+    from airsurv_opt.missions.search_track import run_mission
+
+    inst = load(instance)
+    rows = []
+    for s in seeds:
+        rec = _GapRecorder(s, every)
+        run_mission(inst, rec, s)
+        rows += [dict(r, seed=s) for r in rec.rows]
+    out = {"instance": inst.name, "seeds": seeds, "every": every, **_summarize_rows(rows)}
+    scan_rows = [r for r in rows if r["scanning"]]
+    out["scanning_steps"] = _summarize_rows(scan_rows) if scan_rows else {}
+    out["rows"] = rows
+    return out
+
+
+def measure_sampled(n: int, seed: int = 0) -> dict:
+    """GA vs exact on sampled §3.7-like problems (the decision module's measure_decisions if present)."""
+    from airsurv_opt.solve import sat_exact
+
+    if hasattr(sat_exact, "measure_decisions"):
+        res = sat_exact.measure_decisions(n, seed)
+        return {"source": "solve.sat_exact.measure_decisions", "result": res}
+    from airsurv_opt.heuristics.ga_sat import solve_ga
+    from airsurv_opt.missions import sat_objective as so
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    warm = False
+    for i in range(n):
+        pb = so.sample_problem(rng, n_cubes=42, n_targets=int(rng.integers(0, 3)))
+        t0 = time.perf_counter()
+        ga = solve_ga(pb, np.random.default_rng([seed, i]))
+        ga_ms = 1e3 * (time.perf_counter() - t0)
+        if not warm:
+            sat_exact.solve_exact(pb)
+            warm = True
+        t1 = time.perf_counter()
+        ex = sat_exact.solve_exact(pb)
+        rows.append(dict(_compare(pb, ga, ex), ga_ms=ga_ms, exact_ms=1e3 * (time.perf_counter() - t1)))
+    return {"source": "benchmarks.sat (sample_problem; measure_decisions not available)",
+            "result": _summarize_rows(rows)}
+
+
+def monte_carlo(instance: str, method: str, runs: int, out_dir: Path, executor: str = "local",
+                scheduler: str | None = None, workers: int | None = None, resume: bool = True,
+                progress: bool = True) -> tuple[dict, list[dict]]:
+    from airsurv_opt.missions import sat_montecarlo as mc
+    from airsurv_opt.runner import run_many
+
+    out = Path(out_dir) / f"sat-{instance.split('/')[-1]}-{method}.jsonl"
+    load0 = os.getloadavg()
+    t0 = time.perf_counter()
+    recs = run_many(mc.tasks(instance, method, runs), mc.run_task, out=out, executor=executor,
+                    scheduler=scheduler, workers=workers, progress=progress, resume=resume)
+    wall = time.perf_counter() - t0
+    res = [r["result"] for r in recs if "result" in r]
+    errors = [r["error"] for r in recs if "error" in r]
+    agg = mc.aggregate(res) if res else {"runs": 0}
+    agg.update({"method": method, "instance": instance, "errors": len(errors), "first_error": errors[0] if errors else "",
+                "wall_s": wall, "loadavg_before": load0, "loadavg_after": os.getloadavg(), "jsonl": str(out)})
+    return agg, res
+
+
+def _ci(v, ci, fmt="{:.1f}"):
+    if v is None:
+        return "–"
+    return f"{fmt.format(v)} [{fmt.format(ci[0])}, {fmt.format(ci[1])}]"
+
+
+def verdicts(mc_rows: list[dict], paired_rows: list[dict]) -> list[dict]:
+    """Does JPPS reach a lower detected-target PCRLB than both baselines (per scenario)?"""
+    out = []
+    for inst in sorted({r["instance"] for r in mc_rows}):
+        rows = {r["method"]: r for r in mc_rows if r["instance"] == inst and r.get("runs")}
+        j = rows.get("jpps-ga")
+        if not j:
+            continue
+        for key in ("at10", "mean1_10"):
+            ok_all, detail = True, []
+            for b in ("lawnmower", "spiral"):
+                if b not in rows:
+                    ok_all = False
+                    detail.append(f"{b}: not run")
+                    continue
+                jm, jci = j[f"target_pcrlb_{key}"], j[f"target_pcrlb_{key}_ci95"]
+                bm, bci = rows[b][f"target_pcrlb_{key}"], rows[b][f"target_pcrlb_{key}_ci95"]
+                pr = next((p for p in paired_rows if p["instance"] == inst and p["baseline"] == b
+                           and p["key"] == key), None)
+                sep = jm is not None and bm is not None and jci[1] < bci[0]
+                paired_ok = pr is not None and pr["ci95"][1] is not None and pr["ci95"][1] < 0
+                ok_all &= bool(sep and paired_ok)
+                detail.append(f"{b}: CIs separated {sep}, paired diff CI below 0 {paired_ok}")
+            out.append({"instance": inst, "metric": key, "holds": ok_all, "detail": "; ".join(detail)})
+    return out
+
+
+def write(out_dir: Path, mc_rows, paired_rows, gap, measured, plots, name: str = "sat") -> Path:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ver = verdicts(mc_rows, paired_rows)
+    data = {"machine": machine_info(), "monte_carlo": mc_rows, "paired": paired_rows, "verdicts": ver,
+            "gap": gap, "measured": measured, "plots": [str(p) for p in plots]}
+    (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
+    m = data["machine"]
+    md = [f"# bench sat — {m['date']} on {m['cpu']} ({m['cores']} cores, shared)", "",
+          "Thesis §3.7: JPPS (GA per step) vs the 3D lawnmower and 3D spiral search patterns with independent "
+          "path planning. Position PCRLB = trace of the position block of J⁻¹ (m²), evaluated along the truth; "
+          "measurement step 0 = the target's detection step. Means over runs with 95 % CIs "
+          "(mean ± 1.96 s/√n); paired differences on the same seeds (common random numbers). "
+          "Command: `airsurv-opt bench sat`.", ""]
+    if mc_rows:
+        md += ["## Monte Carlo (Figs. 3.25–3.27)", ""]
+        for inst in sorted({r["instance"] for r in mc_rows}):
+            md += [f"### {inst}", "",
+                   "| method | runs | detected | target PCRLB @ step 10 | mean steps 1–10 | at last step | "
+                   "centroid PCRLB at end | steps to finish | scan start | decision ms mean / max p95 | wall s (load before→after) |",
+                   "|---|---|---|---|---|---|---|---|---|---|---|"]
+            for r in [r for r in mc_rows if r["instance"] == inst]:
+                if not r.get("runs"):
+                    md.append(f"| {r['method']} | 0 | | | | | | | | | {r.get('first_error', '')} |")
+                    continue
+                lb, la = r["loadavg_before"], r["loadavg_after"]
+                md.append(
+                    f"| {r['method']} | {r['runs']} | {r['detected']} | "
+                    f"{_ci(r['target_pcrlb_at10'], r['target_pcrlb_at10_ci95'])} | "
+                    f"{_ci(r['target_pcrlb_mean1_10'], r['target_pcrlb_mean1_10_ci95'])} | "
+                    f"{_ci(r['target_pcrlb_last'], r['target_pcrlb_last_ci95'])} | "
+                    f"{_ci(r['centroid_pcrlb_last'], r['centroid_pcrlb_last_ci95'])} | "
+                    f"{_ci(r['steps_mean'], r['steps_ci95'])} | {r['start_step_mean']:.1f} | "
+                    f"{r['decision_ms_mean']:.1f} / {r['decision_ms_p95_max']:.1f} | "
+                    f"{r['wall_s']:.0f} ({lb[0]:.2f}→{la[0]:.2f}) |")
+            md.append("")
+            prs = [p for p in paired_rows if p["instance"] == inst]
+            if prs:
+                md += ["| paired: jpps-ga − baseline | metric | pairs | mean diff (m²) [95% CI] | share of seeds JPPS lower |",
+                       "|---|---|---|---|---|"]
+                for p in prs:
+                    share = "–" if p["a_lower_share"] is None else f"{100 * p['a_lower_share']:.0f} %"
+                    md.append(f"| {p['baseline']} | {p['key']} | {p['pairs']} | {_ci(p['mean_diff'], p['ci95'])} | "
+                              f"{share} |")
+                md.append("")
+        md += ["### Does the thesis's result hold? (JPPS lower detected-target PCRLB than both baselines)", ""]
+        md += [f"* {v['instance']} ({v['metric']}): **{'holds' if v['holds'] else 'does not hold'}** — {v['detail']}"
+               for v in ver]
+        md.append("")
+    if gap:
+        md += ["## GA vs exact on real mission steps (same evaluator)", "",
+               "| instance | seeds | sampled steps | exact ≥ GA violations | exact optimal | GA gap median / p95 / max | "
+               "bound tightness median / p95 / max | GA ms median / p95 / max | exact ms median / p95 / max |",
+               "|---|---|---|---|---|---|---|---|---|"]
+        for g in gap:
+            if not g["steps_sampled"]:
+                continue
+            ga, bg, gm, em = g["gap"], g["bound_gap"], g["ga_ms"], g["exact_ms"]
+            md.append(f"| {g['instance']} | {len(g['seeds'])} | {g['steps_sampled']} | {g['exact_ge_ga_violations']} | "
+                      f"{g['exact_optimal']} | {ga['median']:.2e} / {ga['p95']:.2e} / {ga['max']:.2e} | "
+                      f"{bg['median']:.2e} / {bg['p95']:.2e} / {bg['max']:.2e} | "
+                      f"{gm['median']:.0f} / {gm['p95']:.0f} / {gm['max']:.0f} | "
+                      f"{em['median']:.0f} / {em['p95']:.0f} / {em['max']:.0f} |")
+        md += ["", "Gap = (𝓕_exact − 𝓕_GA)/|𝓕_exact|; bound tightness = (certified bound − 𝓕_exact)/|𝓕_exact|. "
+               f"Targets: GA < {TARGET_GA_MS:g} ms, exact < {TARGET_EXACT_MS:g} ms per decision; 100 runs of one "
+               f"method < {TARGET_RUN_MIN:g} min.", ""]
+    if measured:
+        md += ["## Sampled problems", "", f"Source: {measured['source']}", "", "```",
+               json.dumps(measured["result"], indent=1, default=float)[:4000], "```", ""]
+    if plots:
+        md += ["## Plots", ""] + [f"* `{Path(p).relative_to(out_dir) if Path(p).is_relative_to(out_dir) else p}`"
+                                  for p in plots] + [""]
+    (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
+    return out_dir / f"{name}.md"
+
+
+def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fixed-target", "sat/random-target"),
+        methods=("lawnmower", "spiral", "jpps-ga"), gap_seeds: int = 2, gap_every: int = 5, measure_n: int = 30,
+        executor: str = "local", scheduler: str | None = None, workers: int | None = None,
+        resume: bool = True) -> Path:
+    from airsurv_opt.instances.sat import load
+    from airsurv_opt.missions import sat_montecarlo as mc
+    from airsurv_opt.missions import sat_plots
+
+    out_dir = Path(out_dir)
+    plot_dir = out_dir / "sat-plots"
+    mc_rows, paired_rows, plots = [], [], []
+    for inst_name in scenarios:
+        inst = load(inst_name)
+        aggs, results = {}, {}
+        plan = [(m, runs) for m in methods] + ([("jpps-exact", exact_runs)] if exact_runs else [])
+        for method, n in plan:
+            if n <= 0:
+                continue
+            agg, res = monte_carlo(inst_name, method, n, out_dir, executor=executor, scheduler=scheduler,
+                                   workers=workers, resume=resume)
+            mc_rows.append(agg)
+            if res:
+                aggs[method], results[method] = agg, res
+        if "jpps-ga" in results:
+            for b in ("lawnmower", "spiral"):
+                if b in results:
+                    for key in ("at10", "mean1_10"):
+                        paired_rows.append({"instance": inst.name, "baseline": b,
+                                            **mc.paired(results["jpps-ga"], results[b], key)})
+        if aggs:
+            plots += sat_plots.plot_curves(aggs, inst.name, plot_dir)
+            for method in [m for m in ("jpps-ga", "lawnmower", "spiral") if m in aggs]:
+                one = mc.run_task({"key": "plot", "instance": inst_name, "method": method, "seed": 0, "record": True})
+                plots.append(sat_plots.plot_trajectories(one, inst, plot_dir / f"sat-{inst.name.split('/')[-1]}-"
+                                                                            f"{method}-3d.png"))
+    for m_ in mc_rows:
+        m_["instance"] = load(m_["instance"]).name
+    gap = [gap_study(s, list(range(gap_seeds)), every=gap_every) for s in scenarios] if gap_seeds else []
+    measured = measure_sampled(measure_n) if measure_n else None
+    return write(out_dir, mc_rows, paired_rows, gap, measured, plots)

@@ -1,0 +1,140 @@
+"""`airsurv-opt sat run|list` and `airsurv-opt bench sat` (thesis §3.4–3.5, §3.7).
+
+Registered in cli.py: ``app.add_typer(cli_sat.app, name="sat")`` and
+``bench_app.command("sat")(cli_sat.bench)``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from airsurv_opt.cli_common import clean_errors, json_stdout
+
+app = typer.Typer(no_args_is_help=True, help="Chapter 3: joint path planning and scanning for mobile 3D search-and-track.")
+
+
+@app.callback()
+def _group() -> None:
+    """Chapter 3 (§3.4–3.7): joint path planning and scanning (JPPS) for mobile 3D search-and-track."""
+
+
+@app.command("list")
+@clean_errors
+def list_instances(as_json: bool = typer.Option(False, "--json", help="Print the names as a JSON list.")) -> None:
+    """Embedded §3.7 scenarios."""
+    import json
+
+    from airsurv_opt.instances import sat
+
+    names = sat.available()
+    if as_json:
+        print(json.dumps(names))
+        return
+    from rich.console import Console
+
+    for n in names:
+        Console().print(f"{n}: {sat.load(n).description}")
+
+
+@app.command("run")
+@clean_errors
+def run(
+    instance: str = typer.Argument("sat/fixed-target", help="sat/fixed-target | sat/random-target | a JSON file"),
+    method: str = typer.Option("jpps-ga", "--method", help="jpps-ga | jpps-exact | lawnmower | spiral"),
+    runs: int = typer.Option(1, "--runs", help="Monte Carlo runs (seeds seed..seed+runs-1)."),
+    seed: int = typer.Option(0, "--seed"),
+    executor: str = typer.Option("local", "--executor", help="local | serial | dask"),
+    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (implies --executor dask)."),
+    workers: int = typer.Option(None, "--workers"),
+    out: Path = typer.Option(None, "--out", help="JSON-lines file of the runs (resumable)."),
+    plot: Path = typer.Option(None, "--plot", help="Write Figs. 3.25–3.27-like plots and the 3D trajectories here."),
+    as_json: bool = typer.Option(False, "--json", help="Print only the Result JSON (metrics in solution)."),
+) -> None:
+    """Closed-loop Monte Carlo of INSTANCE with one decision method; prints PCRLB metrics with 95 % CIs."""
+    import time
+
+    from airsurv_opt.errors import ParameterError
+    from airsurv_opt.instances.sat import load
+    from airsurv_opt.missions import sat_montecarlo as mc
+    from airsurv_opt.result import Result, Status
+    from airsurv_opt.runner import run_many
+
+    if method not in mc.METHODS:
+        raise ParameterError(f"--method must be one of {', '.join(mc.METHODS)}, got {method!r}")
+    if runs < 1:
+        raise ParameterError(f"--runs must be >= 1, got {runs}")
+    inst = load(instance)
+    if scheduler:
+        executor = "dask"
+    with json_stdout(as_json) as emit:
+        t0 = time.perf_counter()
+        recs = run_many(mc.tasks(instance, method, runs, seed), mc.run_task, out=out, executor=executor,
+                        scheduler=scheduler, workers=workers, progress=not as_json)
+        res = [r["result"] for r in recs if "result" in r]
+        errors = [r["error"] for r in recs if "error" in r]
+        if not res:
+            raise ParameterError(f"every run failed: {errors[0] if errors else 'no runs'}")
+        agg = mc.aggregate(res)
+        if plot:
+            from airsurv_opt.missions import sat_plots
+
+            one = mc.run_task({"key": "plot", "instance": instance, "method": method, "seed": seed, "record": True})
+            sat_plots.plot_trajectories(one, inst, Path(plot) / f"sat-{inst.name.split('/')[-1]}-{method}-3d.png")
+            sat_plots.plot_curves({method: agg}, inst.name, Path(plot), tag=method)
+        r = Result(problem="sat", instance=inst.name, method=method,
+                   status=Status.FEASIBLE if not errors else Status.ERROR,
+                   objective=agg["target_pcrlb_at10"], time_s=time.perf_counter() - t0, solver=method, seed=seed,
+                   sense="min", solution=agg,
+                   stats={"runs": len(res), "errors": len(errors), "decision_ms_mean": agg["decision_ms_mean"],
+                          "objective": "mean detected-target position PCRLB (m², trace) at measurement step 10"},
+                   message="; ".join(errors[:3]))
+        if as_json:
+            emit(r.to_json())
+            return
+    from rich.console import Console
+    from rich.table import Table
+
+    def f(v, ci):
+        return "–" if v is None else f"{v:.1f} [{ci[0]:.1f}, {ci[1]:.1f}]"
+
+    t = Table(title=f"sat {inst.name} {method}: {len(res)} runs ({len(errors)} errors), position PCRLB = tr, m²")
+    for c in ("metric", "mean [95% CI]"):
+        t.add_column(c)
+    t.add_row("target PCRLB at measurement step 10", f(agg["target_pcrlb_at10"], agg["target_pcrlb_at10_ci95"]))
+    t.add_row("target PCRLB mean over steps 1..10", f(agg["target_pcrlb_mean1_10"], agg["target_pcrlb_mean1_10_ci95"]))
+    t.add_row("target PCRLB at the last step", f(agg["target_pcrlb_last"], agg["target_pcrlb_last_ci95"]))
+    t.add_row("centroid PCRLB at the last step", f(agg["centroid_pcrlb_last"], agg["centroid_pcrlb_last_ci95"]))
+    t.add_row("steps (scan start)", f(agg["steps_mean"], agg["steps_ci95"]) + f"  ({agg['start_step_mean']:.1f})")
+    t.add_row("detected", f"{agg['detected']} / {agg['runs']}")
+    t.add_row("decision ms mean / max p95 / max",
+              f"{agg['decision_ms_mean']:.1f} / {agg['decision_ms_p95_max']:.1f} / {agg['decision_ms_max']:.1f}")
+    Console().print(t)
+
+
+@clean_errors
+def bench(
+    out_dir: Path = typer.Option(Path("benchmarks/results"), "--out", help="Folder for sat.md / sat.json / *.jsonl."),
+    runs: int = typer.Option(100, "--runs", min=0, help="Monte Carlo runs per method and scenario (thesis: 100)."),
+    exact_runs: int = typer.Option(10, "--exact-runs", min=0, help="Monte Carlo runs of jpps-exact per scenario."),
+    scenarios: str = typer.Option("sat/fixed-target,sat/random-target", "--scenarios"),
+    methods: str = typer.Option("lawnmower,spiral,jpps-ga", "--methods"),
+    gap_seeds: int = typer.Option(2, "--gap-seeds", min=0, help="jpps-ga missions of the per-step GA vs exact study."),
+    gap_every: int = typer.Option(5, "--gap-every", min=1, help="Solve exactly every n-th step of those missions."),
+    measure_n: int = typer.Option(30, "--measure-n", min=0, help="sat_exact.measure_decisions sample problems."),
+    executor: str = typer.Option("local", "--executor"),
+    scheduler: str = typer.Option(None, "--scheduler"),
+    workers: int = typer.Option(None, "--workers"),
+    no_resume: bool = typer.Option(False, "--no-resume", help="Recompute the Monte Carlo JSON-lines files."),
+) -> None:
+    """Monte Carlo comparison (Figs. 3.25–3.27), GA vs exact per step, decision speed; sat.md / sat.json."""
+    from rich.console import Console
+
+    from airsurv_opt.benchmarks import sat as bsat
+
+    path = bsat.run(out_dir, runs=runs, exact_runs=exact_runs, scenarios=[s for s in scenarios.split(",") if s],
+                    methods=[m for m in methods.split(",") if m], gap_seeds=gap_seeds, gap_every=gap_every,
+                    measure_n=measure_n, executor="dask" if scheduler else executor, scheduler=scheduler,
+                    workers=workers, resume=not no_resume)
+    Console().print(path.read_text())
