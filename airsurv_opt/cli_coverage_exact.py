@@ -32,6 +32,12 @@ def _kappa(value: str) -> int | None:
     return k
 
 
+def _warm(value: str) -> str | None:
+    if value not in ("none", "ea"):
+        raise ParameterError(f"warm-start: expected none or ea, got {value!r}")
+    return None if value == "none" else value
+
+
 @app.command("solve")
 @clean_errors
 def solve(
@@ -44,6 +50,8 @@ def solve(
     flights: int | None = typer.Option(None, help="Flights per aircraft (default: sufficient bound)."),
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34); hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
+    warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan as MIP start."),
+    ea_space: bool = typer.Option(False, "--ea-space", help="Restrict the first take-off to the EA's slot range."),
     out_file: Path | None = typer.Option(None, "--out", help="Also write the Result JSON here."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
 ):
@@ -56,7 +64,8 @@ def solve(
     inst = open_small(instance)
     with json_stdout(as_json) as emit:
         res = solve_coverage_milp(inst, objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap,
-                                  kappa=_kappa(kappa), flights=flights, revisit=revisit, symmetry=symmetry)
+                                  kappa=_kappa(kappa), flights=flights, revisit=revisit, symmetry=symmetry,
+                                  warm_start=_warm(warm_start), ea_schedule_space=ea_space)
     if out_file is not None:
         out_file.parent.mkdir(parents=True, exist_ok=True)
         out_file.write_text(res.to_json(indent=1))
@@ -90,6 +99,8 @@ def crossval(
     max_gen: int = typer.Option(100, "--max-gen", help="EA generation cap."),
     front: bool = typer.Option(False, help="Also the epsilon-constraint Pareto front and hypervolume ratio."),
     front_time_limit: float = typer.Option(20.0, "--front-time-limit", help="Per sub-MILP of the front (s)."),
+    ea_space: bool = typer.Option(False, "--ea-space",
+                                  help="Also solve over the EA's schedule space (representation vs search gap)."),
     out_file: Path = typer.Option(Path("benchmarks/results/crossval_coverage.jsonl"), "--out",
                                   help="JSON-lines file (resumed when rerun)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the rows and summary as JSON."),
@@ -101,7 +112,7 @@ def crossval(
         rows = run_crossval_coverage(instances, suite=suite, seeds=seeds, time_limit=time_limit, solver=solver,
                                      kappa=_kappa(kappa), ea_seeds=ea_seeds, pop_size=pop, max_gen=max_gen,
                                      front=front, front_time_limit=front_time_limit, out=out_file,
-                                     progress=not as_json and sys.stderr.isatty())
+                                     progress=not as_json and sys.stderr.isatty(), ea_space=ea_space)
     summary = summarise(rows)
     if as_json:
         emit(json.dumps({"rows": [{k: v for k, v in r.items() if k != "exact"} for r in rows], "summary": summary},
@@ -109,14 +120,15 @@ def crossval(
         return
     t = Table(title=f"crossval coverage ({suite}, MILP {solver} {time_limit:g} s vs EA pop {pop})")
     for c in ("instance", "cells", "ac", "status", "exact ws", "bound", "gap", "t exact", "EA ws", "EA gap abs",
-              "EA gap rel", "t EA", "HV ratio"):
+              "EA gap rel", "EA-space opt", "EA gap rel (EA space)", "t EA", "HV ratio"):
         t.add_column(c)
     fmt = lambda x, f=".4g": "–" if x is None else format(x, f)
     for r in rows:
         t.add_row(r.get("instance", "?"), str(r.get("n_cells")), str(r.get("n_aircraft")), str(r.get("exact_status")),
                   fmt(r.get("exact_objective")), fmt(r.get("exact_bound")), fmt(r.get("exact_gap")),
                   fmt(r.get("exact_time_s"), ".1f"), fmt(r.get("ea_objective")), fmt(r.get("ea_gap_abs")),
-                  fmt(r.get("ea_gap_rel")), fmt(r.get("ea_time_s"), ".1f"), fmt(r.get("hv_ratio")))
+                  fmt(r.get("ea_gap_rel")), fmt(r.get("ea_space_objective")), fmt(r.get("ea_space_gap_rel")),
+                  fmt(r.get("ea_time_s"), ".1f"), fmt(r.get("hv_ratio")))
     out.print(t)
     out.print(summary)
     for r in rows:
@@ -132,6 +144,7 @@ def bench(
     flights: int = typer.Option(3, help="Flights per aircraft (model bound)."),
     kappa: int = typer.Option(1, help="Visit indices per POI and flight."),
     solver: str = typer.Option("highs", help="highs | scip."),
+    starts: str = typer.Option("cold,ea", help="Ladder MIP starts, comma list of cold | ea."),
     ea_pop: int = typer.Option(128, "--ea-pop", help="EA population for the scenario comparison."),
     out_dir: Path = typer.Option(Path("benchmarks/results"), "--out"),
     resume: bool = typer.Option(True, help="Skip runs already in coverage_exact.jsonl."),
@@ -143,11 +156,12 @@ def bench(
     try:
         sz = tuple(int(x) for x in sizes.split(","))
         bd = tuple(float(x) for x in budgets.split(","))
+        st = tuple(_warm(x) or "cold" for x in starts.replace("cold", "none").split(","))
     except ValueError:
         raise ParameterError("sizes/budgets: comma lists of numbers expected") from None
     with json_stdout(as_json) as emit:
         res = run_coverage_exact_benchmark(sizes=sz, budgets=bd, aircraft=aircraft, flights=flights, kappa=kappa,
-                                           solver=solver, ea_pop=ea_pop, out_dir=out_dir, resume=resume,
+                                           solver=solver, ea_pop=ea_pop, starts=st, out_dir=out_dir, resume=resume,
                                            progress=not as_json and sys.stderr.isatty())
     if as_json:
         emit(json.dumps(res["summary"], default=str))

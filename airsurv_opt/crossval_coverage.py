@@ -8,6 +8,11 @@ when proven, else the MILP bound, then an upper estimate of the true gap); and, 
 ``front=True``, the epsilon-constraint Pareto front of (f1, f2, f3) and the hypervolume
 ratio of the EA's final non-dominated set (feasible plans) to the exact front.
 
+With ``ea_space=True`` the MILP is solved a second time over the EA's own schedule space
+(first take-off within the chromosome's wait-slot range, §2.5.3), and the EA gap is also
+given against that optimum: the difference between the two gaps is what the chromosome
+cannot represent, the rest is search.
+
 Hypervolume reference point (chosen here): the componentwise minimum over both fronts
 minus (1, 1, 1 h). Because the exact front samples f3 on a grid, the ratio is also given
 against the union of both fronts (``hv_ratio_union`` <= 1 always).
@@ -47,7 +52,7 @@ def suite_specs(suite: str, seeds: int) -> list[str]:
 
 def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | None = 2,
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
-                          front_time_limit: float = 20.0) -> dict[str, Any]:
+                          front_time_limit: float = 20.0, ea_space: bool = False) -> dict[str, Any]:
     from airsurv_opt.heuristics.moea import plan_coverage
 
     inst = open_small(spec)
@@ -81,6 +86,14 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         "ea_gap_abs": gap_abs, "ea_gap_rel": gap_rel, "gap_reference": "optimum" if proven else "bound",
         "issues": issues, "exact": exact.to_dict(),
     }
+    if ea_space:
+        sub = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
+                                  ea_schedule_space=True)
+        row.update({"ea_space_status": sub.status.value, "ea_space_objective": sub.objective,
+                    "ea_space_bound": sub.bound, "ea_space_time_s": sub.time_s})
+        if sub.status.value == "optimal" and ea_obj is not None:
+            row["ea_space_gap_abs"] = sub.objective - ea_obj
+            row["ea_space_gap_rel"] = (sub.objective - ea_obj) / max(abs(sub.objective), 1e-9)
     if front:
         pf = pareto_front(inst, solver=solver, time_limit=front_time_limit, kappa=kappa)
         ea_pts = []
@@ -107,20 +120,23 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
 
 def _task(task: dict) -> dict:
     kw = {k: v for k, v in task.items() if k != "key"}
+    kw.setdefault("ea_space", False)
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
 def run_crossval_coverage(specs=None, *, suite: str = "small", seeds: int = 5, time_limit: float = 60.0,
                           solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1, pop_size: int = 128,
                           max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0, out=None,
-                          progress: bool = False) -> list[dict[str, Any]]:
+                          progress: bool = False, ea_space: bool = False) -> list[dict[str, Any]]:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with
     ``seeds`` instances), one at a time (timings stay comparable), streamed to the JSON-lines
     file ``out``; a rerun resumes."""
     specs = list(specs) if specs else suite_specs(suite, seeds)
-    tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}",
+    tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}"
+                     + ("|ea_space" if ea_space else ""),
               "spec": s, "time_limit": time_limit, "solver": solver, "kappa": kappa, "ea_seeds": ea_seeds,
-              "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit}
+              "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit,
+              "ea_space": ea_space}
              for s in specs]
     records = run_many(tasks, _task, out=out, executor="serial", progress=progress)
     return [r["result"] if "result" in r else {"instance": r["task"]["spec"], "issues": [r["error"]]} for r in records]
@@ -133,11 +149,14 @@ def summarise(rows: list[dict]) -> dict:
     gaps_abs = [r["ea_gap_abs"] for r in proven if r.get("ea_gap_abs") is not None]
     hv = [r["hv_ratio"] for r in rows if r.get("hv_ratio") is not None]
     hvu = [r["hv_ratio_union"] for r in rows if r.get("hv_ratio_union") is not None]
+    sub = [r["ea_space_gap_rel"] for r in rows if r.get("ea_space_gap_rel") is not None]
     return {
         "instances": len(rows), "proven_optimal": len(proven),
         "ea_exceeds_optimum": sum(bool(r.get("ea_exceeds_optimum")) for r in rows),
         "mean_ea_gap_rel_proven": float(np.mean(gaps)) if gaps else None,
         "mean_ea_gap_abs_proven": float(np.mean(gaps_abs)) if gaps_abs else None,
+        "ea_space_proven": len(sub),
+        "mean_ea_gap_rel_ea_space": float(np.mean(sub)) if sub else None,
         "mean_hv_ratio": float(np.mean(hv)) if hv else None,
         "mean_hv_ratio_union": float(np.mean(hvu)) if hvu else None,
         "issues": sum(len(r.get("issues", [])) for r in rows),

@@ -198,3 +198,50 @@ def test_f1_slot_linearisation_matches():
     r = solve_coverage_milp(fixture("one-cell"), objective="f1", kappa=None, f1_form="slots", time_limit=30)
     assert r.status.value == "optimal" and r.objective == pytest.approx(1.0) and r.stats["f1_form"] == "slots"
     assert r.stats["agree"]
+
+
+# ---------------------------------------------------------------- MIP start and EA schedule space
+
+
+def test_canonical_plan_relabels_identical_aircraft_and_scores_the_same():
+    from airsurv_opt.instances.coverage_small import ladder_instance
+    from airsurv_opt.solve.coverage_milp import canonical_plan
+
+    inst = ladder_instance(4, 2)  # two identical aircraft at one base
+    plan = MissionPlan([[2.0], [0.5, 3.0]], [[[0, 1]], [[2, 3], []]])
+    can = canonical_plan(inst, plan)
+    assert can.takeoff == [[0.5], [2.0]]  # aircraft ordered by first take-off, empty flight dropped
+    assert can.paths == [[[2, 3]], [[0, 1]]]
+    assert evaluate_plan(inst, can)["ws"] == pytest.approx(evaluate_plan(inst, plan)["ws"])
+
+
+def test_mip_start_from_the_optimum_and_from_a_plan_outside_the_bounds():
+    from airsurv_opt.solve.coverage_milp import load_mip_start
+
+    inst = fixture("two-cell")
+    cold = solve_coverage_milp(inst, kappa=None, time_limit=30)
+    best = MissionPlan.from_dict(inst, cold.solution)
+    m = build_coverage_model(inst, kappa=None, need=("f1", "f3"))
+    info = load_mip_start(m, inst, best)
+    assert info["used"], info
+    assert info["milp_objective"] == pytest.approx(cold.objective, abs=1e-6)
+    assert not any(v.fixed for v in m.component_data_objects(pyo.Var))  # everything unfixed again
+    warm = solve_coverage_milp(inst, kappa=None, time_limit=30, warm_start=best)
+    assert warm.status.value == "optimal" and warm.objective == pytest.approx(cold.objective, abs=1e-6)
+    assert warm.stats["warm_start"]["used"]
+    # kappa=1: a flight visiting POI 0 twice cannot be represented -> cold start, reason given
+    m1 = build_coverage_model(inst, kappa=1, need=("f1", "f3"))
+    twice = MissionPlan([[0.0]], [[[0, 1, 0]]])
+    info = load_mip_start(m1, inst, twice)
+    assert not info["used"] and "index bounds" in info["why"]
+
+
+def test_ea_schedule_space_bounds_the_first_takeoff_and_never_beats_the_full_problem():
+    inst = small_instance(6)
+    full = solve_coverage_milp(inst, time_limit=60)
+    sub = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True)
+    assert full.status.value == sub.status.value == "optimal"
+    lmax = float(inst.ac_max_slots[0]) * float(inst.slot_h)
+    assert all(t[0] <= lmax + 1e-6 for t in sub.evaluation["takeoff_h"] if t)
+    assert sub.objective <= full.objective + 1e-9
+    assert "EA schedule space" in sub.stats["bound_scope"]

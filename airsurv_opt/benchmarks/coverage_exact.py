@@ -92,9 +92,13 @@ def _ladder_task(task: dict) -> dict:
     from airsurv_opt.solve.coverage_milp import solve_coverage_milp
 
     inst = ladder_instance(task["n"], task["aircraft"])
+    start = task.get("start", "cold")
     r = solve_coverage_milp(inst, objective="ws", solver=task["solver"], time_limit=task["budget"],
-                            kappa=task["kappa"], flights=task["flights"])
+                            kappa=task["kappa"], flights=task["flights"],
+                            warm_start=None if start == "cold" else start)
+    ws = r.stats.get("warm_start") or {}
     return {"instance": inst.name, "n_cells": inst.n_pois, "n_aircraft": inst.n_aircraft, "budget_s": task["budget"],
+            "start": start, "start_used": ws.get("used"), "start_ws": ws.get("plan_ws"),
             "status": r.status.value, "objective": r.objective, "bound": r.bound, "gap": r.gap, "time_s": r.time_s,
             "n_vars": r.stats.get("n_vars"), "n_constraints": r.stats.get("n_constraints"),
             "nodes": r.stats.get("nodes"), "bounds": r.stats.get("bounds"), "agree": r.stats.get("agree"),
@@ -103,26 +107,31 @@ def _ladder_task(task: dict) -> dict:
 
 def run_coverage_exact_benchmark(*, sizes=(4, 6, 8, 10, 12), budgets=(60.0,), aircraft: int = 2, flights: int = 3,
                                  kappa: int = 1, solver: str = "highs", ea_pop: int = 128, ea_max_gen: int = 100,
+                                 starts=("cold", "ea"),
                                  scenarios=("coverage/scenario-1", "coverage/scenario-1-tr4"),
                                  out_dir="benchmarks/results", resume: bool = True, progress: bool = False) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = [{"key": f"scenario|{s}|ea={ea_pop}x{ea_max_gen}", "kind": "scenario", "instance": s, "seed": 0,
               "pop": ea_pop, "max_gen": ea_max_gen} for s in scenarios]
-    for budget in budgets:
-        for n in sizes:
-            tasks.append({"key": f"ladder|{n}x{aircraft}|w={flights}|k={kappa}|{solver}|{budget:g}s", "kind": "ladder",
-                          "n": n, "aircraft": aircraft, "flights": flights, "kappa": kappa, "solver": solver,
-                          "budget": budget})
+    for start in starts:
+        for budget in budgets:
+            for n in sizes:
+                key = f"ladder|{n}x{aircraft}|w={flights}|k={kappa}|{solver}|{budget:g}s" + ("" if start == "cold"
+                                                                                           else f"|start={start}")
+                tasks.append({"key": key, "kind": "ladder", "n": n, "aircraft": aircraft, "flights": flights,
+                              "kappa": kappa, "solver": solver, "budget": budget, "start": start})
     recs = run_many(tasks, _task, out=out / "coverage_exact.jsonl", executor="serial", progress=progress,
                     resume=resume)
     scen = {r["task"]["instance"]: r.get("result", {"error": r.get("error")}) for r in recs
             if r["task"]["kind"] == "scenario"}
     ladder = [r.get("result", {"error": r.get("error"), **r["task"]}) for r in recs if r["task"]["kind"] == "ladder"]
     largest = {}
-    for budget in budgets:
-        solved = [r["n_cells"] for r in ladder if r.get("budget_s") == budget and r.get("status") == "optimal"]
-        largest[f"{budget:g}"] = max(solved) if solved else None
+    for start in starts:
+        for budget in budgets:
+            solved = [r["n_cells"] for r in ladder if r.get("budget_s") == budget and r.get("status") == "optimal"
+                      and r.get("start", "cold") == start]
+            largest[f"{budget:g}" + ("" if start == "cold" else f" ({start} start)")] = max(solved) if solved else None
     ea_bench = {}
     bj = out / "coverage.json"
     if bj.exists():
@@ -135,7 +144,7 @@ def run_coverage_exact_benchmark(*, sizes=(4, 6, 8, 10, 12), budgets=(60.0,), ai
                                                                for k, v in ea_bench.items()},
                "ladder": ladder, "largest_proven_cells_per_budget_s": largest,
                "ladder_setup": {"aircraft": aircraft, "flights": flights, "kappa": kappa, "solver": solver}}
-    meta = {"machine": machine_info(), "command": _command(sizes, budgets, aircraft, flights, kappa, solver, ea_pop)}
+    meta = {"machine": machine_info(), "command": _command(sizes, budgets, aircraft, flights, kappa, solver, ea_pop, starts)}
     (out / "coverage_exact.json").write_text(json.dumps({**meta, "summary": summary}, indent=1, default=str))
     (out / "coverage_exact.md").write_text(_markdown(meta, summary))
     return {"summary": summary, "out": str(out)}
@@ -145,10 +154,10 @@ def _task(task: dict) -> dict:
     return _scenario_task(task) if task["kind"] == "scenario" else _ladder_task(task)
 
 
-def _command(sizes, budgets, aircraft, flights, kappa, solver, ea_pop) -> str:
+def _command(sizes, budgets, aircraft, flights, kappa, solver, ea_pop, starts) -> str:
     return ("python -c 'from airsurv_opt.benchmarks.coverage_exact import run_coverage_exact_benchmark as r; "
             f"r(sizes={tuple(sizes)}, budgets={tuple(budgets)}, aircraft={aircraft}, flights={flights}, "
-            f"kappa={kappa}, solver=\"{solver}\", ea_pop={ea_pop})'")
+            f"kappa={kappa}, solver=\"{solver}\", ea_pop={ea_pop}, starts={tuple(starts)})'")
 
 
 def _f(x, spec=".4g"):
@@ -181,13 +190,15 @@ def _markdown(meta: dict, s: dict) -> str:
               "## Largest size proven optimal per time budget", "",
               f"Ladder: {s['ladder_setup']}; weighted sum (2.36); status `optimal` only with the solver's proof "
               "(for the flights/kappa-restricted model, see `bound scope`).", "",
-              "| instance | cells | budget s | status | ws | bound | gap | time s | vars | cons | nodes | agree | bound scope |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "Start `ea`: the NSGA-II plan (pop 128, seed 0) is given to HiGHS as a MIP start "
+              "(`solve_coverage_milp(..., warm_start=\"ea\")`); its time is included. The proof stays HiGHS's.", "",
+              "| instance | cells | start | budget s | status | ws | bound | gap | time s | vars | cons | nodes | agree | bound scope |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in s["ladder"]:
         if "error" in r:
             lines.append(f"| ladder-{r.get('n')} | {r.get('n')} | {r.get('budget')} | error: {r['error']} |")
             continue
-        lines.append(f"| {r['instance']} | {r['n_cells']} | {r['budget_s']:g} | {r['status']} | {_f(r['objective'])} | "
+        lines.append(f"| {r['instance']} | {r['n_cells']} | {r.get('start', 'cold')} | {r['budget_s']:g} | {r['status']} | {_f(r['objective'])} | "
                      f"{_f(r['bound'])} | {_f(r['gap'])} | {r['time_s']:.1f} | {r['n_vars']} | {r['n_constraints']} | "
                      f"{r['nodes']} | {r['agree']} | {r['bound_scope']} |")
     lines += ["", "Largest number of cells proven optimal per budget (s): "

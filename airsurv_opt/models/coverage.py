@@ -158,11 +158,14 @@ def identical_aircraft(inst: CoverageInstance) -> list[tuple[int, int]]:
 
 def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, flights: int | None = None,
                          objective: str = "ws", weights=None, revisit: str = "soft", symmetry: bool = True,
-                         eps: dict | None = None, need: tuple[str, ...] = (), f1_form: str = "bigm"
-                         ) -> pyo.ConcreteModel:
+                         eps: dict | None = None, need: tuple[str, ...] = (), f1_form: str = "bigm",
+                         ea_schedule_space: bool = False) -> pyo.ConcreteModel:
     """The visit-indexed MILP (2.1)-(2.25) with objective ``objective`` (ws (2.36) | f1 |
     f2 | f3, maximised) and optional epsilon constraints ``eps = {"f1": lo, "f2": lo,
     "f3": lo}`` (f_k >= lo). ``need`` forces building f1/f3 machinery (for reporting).
+    ``ea_schedule_space=True`` restricts the first take-off to the EA's range
+    0 <= t_b1a1 <= l_max T_h, l_max = (T^dmax - T^dmin)/T_h (§2.5.3): the thesis's problem
+    allows any 0 <= t_b1a1 < Tm, the chromosome of Fig. 2.4 does not (a diagnostic model).
     Metadata for decoding and reporting in ``m.meta``."""
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
@@ -182,7 +185,7 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
 
     m = pyo.ConcreteModel(name=f"coverage_milp[{inst.name}]")
     m.meta = {"objective": objective, "weights": w, "revisit": revisit, "symmetry": symmetry, "eps": eps,
-              "bounds": bnd, "uses": sorted(uses), "f1_form": f1_form}
+              "bounds": bnd, "uses": sorted(uses), "f1_form": f1_form, "ea_schedule_space": ea_schedule_space}
     AW = [(a, wf) for a in range(inst.n_aircraft) for wf in range(bnd.flights[a])]
     VIS = [(a, wf, i, k) for (a, wf) in AW for i in range(S) for k in range(1, bnd.kappa[a][i] + 1)]
     m.AW = pyo.Set(initialize=AW, dimen=2, ordered=True)
@@ -231,6 +234,10 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     add_time_bounds(m, inst)
     if symmetry:
         add_symmetry_breaking(m, inst)
+    if ea_schedule_space:
+        for a in range(inst.n_aircraft):
+            if (a, 0) in m.AW:
+                m.T0[a, 0].setub(float(inst.ac_max_slots[a]) * float(inst.slot_h))
     # ---- objectives
     m.f2 = pyo.Expression(expr=sum(m.v[p] for p in m.VIS))  # (2.11)
     if "f1" in uses:

@@ -28,12 +28,14 @@ import numpy as np
 import pyomo.environ as pyo
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.evaluation.coverage import evaluate_plan
+from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.models.coverage import (
     DecodeError,
     build_coverage_model,
     decode_plan,
+    fix_plan,
+    identical_aircraft,
     milp_values,
 )
 from airsurv_opt.result import Result, Status, checked_status, relative_gap
@@ -71,24 +73,99 @@ def _polish(m, solver: str, time_limit: float = 30.0) -> dict:
     return done
 
 
+def canonical_plan(inst: CoverageInstance, plan: MissionPlan) -> MissionPlan:
+    """The same plan in the model's symmetry-broken labelling: empty flights dropped,
+    flights in take-off order, and interchangeable aircraft (same type and base) ordered by
+    first take-off, as ``add_symmetry_breaking`` requires. The evaluator scores it the same."""
+    takeoff, paths = [], []
+    for a in range(inst.n_aircraft):
+        fl = sorted((t, list(p)) for t, p in zip(plan.takeoff[a], plan.paths[a]) if p)
+        takeoff.append([t for t, _ in fl])
+        paths.append([p for _, p in fl])
+    groups: dict = {}
+    for a, ac in enumerate(inst.aircraft):
+        groups.setdefault((ac.type, ac.base), []).append(a)
+    order = list(range(inst.n_aircraft))
+    for members in groups.values():
+        ranked = sorted(members, key=lambda a: takeoff[a][0] if takeoff[a] else float("inf"))
+        for slot, a in zip(members, ranked):
+            order[slot] = a
+    return MissionPlan([takeoff[a] for a in order], [paths[a] for a in order])
+
+
+def load_mip_start(m, inst: CoverageInstance, plan: MissionPlan, time_limit: float = 30.0) -> dict:
+    """Complete ``plan`` to a full MILP solution and leave it in ``m``'s variables (a MIP start).
+
+    The routing (x, z, v) and take-offs are fixed to the plan (:func:`fix_plan`), the
+    remaining MILP (visit times, MTZ positions, window and chain binaries, violations)
+    is solved, and everything is unfixed again. A plan the model cannot represent (more
+    flights or visit indices than its bounds) or rejects (infeasible with the plan fixed)
+    gives ``used=False`` with the reason: the exact model then starts cold."""
+    plan = canonical_plan(inst, plan)
+    t0 = time.perf_counter()
+    info = {"used": False, "plan_ws": float(evaluate_plan(inst, plan)["ws"])}
+    try:
+        fix_plan(m, inst, plan)
+    except KeyError as exc:
+        info["why"] = f"plan outside the model's index bounds: {exc}"
+    else:
+        out = solve_pyomo(m, "highs", time_limit)
+        if out.objective is None:
+            info["why"] = f"model rejects the plan with routing fixed ({out.status})"
+        else:
+            info.update(used=True, milp_objective=float(out.objective))
+    for v in m.component_data_objects(pyo.Var):
+        v.unfix()
+    info["time_s"] = time.perf_counter() - t0
+    return info
+
+
+def ea_plan(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 128, max_gen: int = 100) -> tuple[MissionPlan, dict]:
+    """The NSGA-II plan (§2.5, decision making §2.5.6) used as a MIP start, with its time."""
+    from airsurv_opt.heuristics.moea import plan_coverage
+
+    r = plan_coverage(inst, "nsga2", seed=seed, pop_size=pop_size, max_gen=max_gen)
+    return MissionPlan.from_dict(inst, r.solution), {"source": "ea", "seed": seed, "pop_size": pop_size,
+                                                     "ea_ws": r.objective, "ea_time_s": r.time_s}
+
+
 def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver: str = "highs",
                         time_limit: float = 60.0, mip_gap: float = 0.0, kappa: int | None = 2,
                         flights: int | None = None, revisit: str = "soft", symmetry: bool = True,
-                        eps: dict | None = None, weights=None, threads: int = 1, f1_form: str = "bigm") -> Result:
-    """Build, solve, polish, decode and evaluate; one :class:`Result` (problem ``coverage``)."""
+                        eps: dict | None = None, weights=None, threads: int = 1, f1_form: str = "bigm",
+                        warm_start: MissionPlan | str | None = None, ea_schedule_space: bool = False) -> Result:
+    """Build, solve, polish, decode and evaluate; one :class:`Result` (problem ``coverage``).
+
+    ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first (its time
+    counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`).
+    The proof of optimality stays the solver's: a start only supplies an incumbent.
+    ``ea_schedule_space``: solve over the EA's first-take-off range only (see
+    :func:`~airsurv_opt.models.coverage.build_coverage_model`); the bound then holds for
+    that restricted problem, which ``stats["bound_scope"]`` says."""
     if solver not in SOLVERS:
         raise ParameterError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
     t0 = time.perf_counter()
     m = build_coverage_model(inst, kappa=kappa, flights=flights, objective=objective, weights=weights,
                              revisit=revisit, symmetry=symmetry, eps=eps, need=("f1", "f3"),
-                             f1_form=f1_form)
+                             f1_form=f1_form, ea_schedule_space=ea_schedule_space)
     t_build = time.perf_counter() - t0
-    out = solve_pyomo(m, solver, time_limit, mip_gap, threads=threads)
+    start = None
+    if warm_start is not None:
+        src = {"source": "plan"}
+        if isinstance(warm_start, str):
+            if warm_start != "ea":
+                raise ParameterError(f"warm_start: expected a MissionPlan or 'ea', got {warm_start!r}")
+            warm_start, src = ea_plan(inst)
+        start = {**src, **load_mip_start(m, inst, warm_start)}
+    remaining = max(1.0, time_limit - (time.perf_counter() - t0))
+    out = solve_pyomo(m, solver, remaining, mip_gap, threads=threads, warmstart=bool(start and start["used"]))
     meta = m.meta
     stats = {**out.stats, "bounds": meta["bounds"].to_dict(), "kappa_param": kappa, "flights_param": flights,
              "objective": objective, "weights": list(meta["weights"]), "revisit": revisit, "symmetry": symmetry,
              "eps": meta["eps"], "f1_form": meta["f1_form"], "time_build_s": t_build, "time_solve_s": out.time_s,
-             "bound_scope": "problem" if meta["bounds"].exact else "kappa/flights-restricted model"}
+             "bound_scope": ("EA schedule space (first take-off <= l_max T_h)" if ea_schedule_space
+                             else "problem" if meta["bounds"].exact else "kappa/flights-restricted model"),
+             "warm_start": start}
     method = f"milp-{objective}" + ("-eps" if eps else "")
     base = dict(problem="coverage", instance=inst.name, method=method, solver=solver,
                 solver_version=out.solver_version, sense="max")

@@ -125,11 +125,13 @@ def solve_pyomo(
     mip_gap: float = 0.0,
     threads: int = 1,
     verbose: bool = False,
+    warmstart: bool = False,
 ) -> PyomoSolveOutcome:
     """Solve a Pyomo model with HiGHS (``"highs"``) or SCIP (``"scip"``).
 
     Returns the incumbent objective and the solver's dual bound (None when unknown or
-    infinite); the incumbent's values are loaded into ``model``. Never raises for
+    infinite); the incumbent's values are loaded into ``model``. ``warmstart=True`` passes
+    the current values of the integer variables to the solver as a MIP start. Never raises for
     solver trouble: a missing solver or a failed run gives ``status="error"``.
     """
     if solver not in _INTERFACES:
@@ -156,6 +158,7 @@ def solve_pyomo(
             time_limit=float(time_limit),
             rel_gap=float(mip_gap),
             threads=int(threads),
+            warmstart_discrete_vars=bool(warmstart),
             load_solutions=False,
             raise_exception_on_nonoptimal_result=False,
         )
