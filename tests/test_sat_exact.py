@@ -113,3 +113,38 @@ def test_without_ipopt_still_certified():
     a = se.solve_exact(pb, refine=False)
     b = se.solve_exact(pb)
     assert a.bound >= b.objective - 1e-12 and b.bound >= a.objective - 1e-12
+
+
+def _scip_consistent(pb, ours, sc, rel):
+    tol = rel * abs(ours.objective)
+    so.check_decision(pb, sc)
+    assert sc.objective <= ours.bound + 1e-9 * abs(ours.bound)  # SCIP's incumbent (re-scored) ≤ our certificate
+    assert ours.objective >= sc.objective - tol  # our objective within tolerance of SCIP's incumbent
+    assert sc.bound >= ours.objective - 1e-6 * abs(ours.objective)  # SCIP's bound dominates our decision
+    scip_own = float(sc.status.rsplit(":", 1)[1])  # SCIP's own incumbent value
+    assert scip_own <= ours.bound + 1e-6 * abs(ours.bound)
+
+
+@pytest.mark.parametrize("seed,limit", [(0, 3.0), pytest.param(1, 20.0, marks=pytest.mark.slow),
+                                         pytest.param(2, 20.0, marks=pytest.mark.slow)])
+def test_scip_agrees_on_small_steps(seed, limit):
+    pytest.importorskip("pyscipopt")
+    rng = np.random.default_rng(300 + seed)
+    pb = so.sample_problem(rng, n_cubes=2, n_targets=1, p_near=0.0)
+    pb = dataclasses.replace(pb, params=dataclasses.replace(pb.params, scan_m=1))
+    ours = se.solve_exact(pb, gap_tol=1e-4)
+    sc = se.solve_scip(pb, time_limit=limit)
+    _scip_consistent(pb, ours, sc, 1e-4)
+    if sc.status.startswith("scip:optimal"):
+        assert ours.objective == pytest.approx(sc.objective, rel=1e-4)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [2, 3])
+def test_scip_agrees_on_full_steps(seed):
+    pytest.importorskip("pyscipopt")
+    rng = np.random.default_rng(seed)
+    pb = so.sample_problem(rng, n_cubes=42, n_targets=1, p_near=0.0)
+    ours = se.solve_exact(pb)
+    sc = se.solve_scip(pb, time_limit=30.0)
+    _scip_consistent(pb, ours, sc, 1e-3)

@@ -389,11 +389,12 @@ _STARTS = np.array([[-1500.0, 1200.0, 660.0], [-1500.0, -1200.0, 660.0],
 
 
 def sample_problem(rng: np.random.Generator, n_cubes: int = 42, n_targets: int = 1, *, n_uavs: int = 2,
-                   groups=None, scanning: bool = True, params: SatParams | None = None) -> SatStepProblem:
+                   groups=None, scanning: bool = True, params: SatParams | None = None,
+                   p_near: float = 0.25) -> SatStepProblem:
     """A §3.7-like step: a 7×3×2 grid of 150 m cubes (first ``n_cubes``) around a random centroid,
     UAVs near [−1500, ±1200, 660] m heading roughly east (chosen for tests and measurements).
 
-    Sometimes (probability 0.25 per UAV each) a UAV is placed just outside the 1000 m centroid
+    Sometimes (probability ``p_near`` per UAV each) a UAV is placed just outside the 1000 m centroid
     distance or just above the 500 m floor, so that the penalties (3.39)–(3.40) can bind.
     Weights are w/Ḡ (3.44) with w ~ U(0.2, 1) and Ḡ of (3.45)–(3.47) at the current positions
     (a random previous scan set of M items for Ḡ_c).
@@ -409,9 +410,9 @@ def sample_problem(rng: np.random.Generator, n_cubes: int = 42, n_targets: int =
     pos = _STARTS[:n_uavs] + rng.normal(0.0, [200.0, 200.0, 40.0], (n_uavs, 3))
     heading = rng.uniform(-0.6, 0.6, n_uavs)
     for i in range(n_uavs):
-        if rng.random() < 0.25:  # just above the altitude floor (3.15)
+        if rng.random() < p_near:  # just above the altitude floor (3.15)
             pos[i, 2] = params.h_min + rng.uniform(1.0, 12.0)
-        if rng.random() < 0.25:  # just outside the predicted-centroid distance (3.17)
+        if rng.random() < p_near:  # just outside the predicted-centroid distance (3.17)
             hz = pos[i, :2] - cen_pred[:2]
             dz = pos[i, 2] - cen_pred[2]
             rad = np.sqrt(max((params.d_target_min + rng.uniform(5.0, 150.0)) ** 2 - dz**2, 1.0))
