@@ -170,7 +170,7 @@ def _ipopt(problem: SatStepProblem):
                 "delta": parts["delta"], "rho": parts["rho"], "weights": parts["weights"]}
         f = so.casadi_expression(x[:ns], x[ns:], parts["alpha"], parts["beta"], data, problem.params,
                                  problem.groups, problem.scanning)
-        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 80,
+        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 40,
                 "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-7, "ipopt.max_cpu_time": 0.3}
         _SOLVERS[key] = ca.nlpsol("sat_step", "ipopt", {"x": x, "p": pv, "f": -f / parts["scale"]}, opts)
     return _SOLVERS[key]
@@ -197,8 +197,31 @@ def ipopt_refine(problem: SatStepProblem, u0: np.ndarray) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- the solver
 
+def _branch_dims(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray, vt: float, gt2: float) -> np.ndarray:
+    """Side to bisect per box: the one whose collapse to its midpoint lowers the bound most.
+
+    (With one UAV's unavoidable penalty dominating, the other UAVs' angles barely matter; splitting
+    by width alone would multiply boxes along them.)  Ties fall back to the largest positional
+    effect g T² w_ϑ / (2 cos² ϑ_max) or V T w_ψ.
+    """
+    K, D = lo.shape
+    ns = D // 2
+    w = hi - lo
+    amax = np.maximum(np.abs(lo[:, :ns]), np.abs(hi[:, :ns]))
+    eff = np.concatenate([gt2 * w[:, :ns] / (2 * np.cos(amax) ** 2), vt * w[:, ns:]], axis=1)
+    mid = 0.5 * (lo + hi)
+    clo = np.repeat(lo[None], D, 0)
+    chi = np.repeat(hi[None], D, 0)
+    for d in range(D):
+        clo[d, :, d] = chi[d, :, d] = mid[:, d]
+    ubd = box_upper_bounds(problem, clo.reshape(D * K, D), chi.reshape(D * K, D)).reshape(D, K).T  # (K, D)
+    spread = ubd.max(1) - ubd.min(1)
+    flat = spread <= 1e-12 * np.maximum(np.abs(ubd).max(1), 1e-300)
+    return np.where(flat, np.argmax(eff, axis=1), np.argmin(ubd, axis=1))
+
+
 def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: float = 2.0,
-                refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 4) -> SatDecision:
+                refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 1) -> SatDecision:
     """Certified decision: ``objective`` = 𝓕 of the returned decision (the evaluator), ``bound`` ≥ max 𝓕.
 
     ``status`` is "optimal" when bound − objective ≤ gap_tol·max(|objective|, 1e-12), else "time_limit".
@@ -254,7 +277,7 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
             open_ub = np.maximum(box_upper_bounds(problem, open_lo, open_hi), vals)
             nodes += open_lo.shape[0]
             if it == 0 and use_ipopt:
-                for j in np.argsort(-vals)[:2]:
+                for j in np.argsort(-vals)[:1]:
                     consider(ipopt_refine(problem, c[j])[None])
         it += 1
         keep = open_ub > best_f + tol(best_f)
@@ -269,10 +292,7 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         order = np.argsort(-open_ub)
         sel, rest = order[:_BATCH], order[_BATCH:]
         slo, shi = open_lo[sel], open_hi[sel]
-        w = shi - slo
-        amax = np.maximum(np.abs(slo[:, :ns]), np.abs(shi[:, :ns]))
-        eff = np.concatenate([gt2 * w[:, :ns] / (2 * np.cos(amax) ** 2), vt * w[:, ns:]], axis=1)
-        k = np.argmax(eff, axis=1)
+        k = _branch_dims(problem, slo, shi, vt, gt2)
         mid = 0.5 * (slo[np.arange(len(k)), k] + shi[np.arange(len(k)), k])
         lo_a, hi_a = slo.copy(), shi.copy()
         hi_a[np.arange(len(k)), k] = mid
