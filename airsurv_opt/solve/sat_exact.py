@@ -29,8 +29,9 @@ Structure (issue 7):
      UAV–UAV distance from the cylinders), never from a Lipschitz constant — with 𝒰 = 10⁶ a
      Lipschitz bound would be useless.
 
-   Boxes are scored best-first in batches, bisected along the side with the largest positional
-   effect (g T² w_ϑ / (2 cos² ϑ_max) vs V T w_ψ), and pruned when their bound is within the gap
+   Boxes are scored best-first in batches, bisected along the side whose collapse to its midpoint
+   lowers the box bound most (ties: the largest positional effect g T² w_ϑ / (2 cos² ϑ_max) vs
+   V T w_ψ), and pruned when their bound is within the gap
    tolerance of the incumbent.  The certified bound is the maximum of the incumbent, the bounds of
    the pruned boxes and those of the boxes still open (time limit).  Incumbents: the exact value
    (top-M scans) at every box centre, plus IPOPT (CasADi ``nlpsol``, bundled) from the best
@@ -286,7 +287,7 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         open_lo, open_hi, open_ub = open_lo[keep], open_hi[keep], open_ub[keep]
         if open_lo.shape[0] == 0:
             break
-        if time.perf_counter() - t0 > time_limit:
+        if time.perf_counter() - t0 > time_limit - (0.05 if use_ipopt else 0.0):  # leave time for IPOPT
             status = "time_limit"
             break
         order = np.argsort(-open_ub)
