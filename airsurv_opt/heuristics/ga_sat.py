@@ -40,15 +40,18 @@ def repair(rng: np.random.Generator, bits: np.ndarray, m: int) -> np.ndarray:
     n = bits.shape[1]
     if n == 0:
         return bits
-    key = rng.random(bits.shape)
+    bad = np.flatnonzero(bits.sum(1) != m)
+    if bad.size == 0:
+        return bits
+    sub = bits[bad]
+    key = rng.random(sub.shape)
     # rank the ones (random order) and keep the first m; rank the zeros and switch on the first (m − count)
-    cnt = bits.sum(1, keepdims=True)
-    ones_rank = np.argsort(np.argsort(np.where(bits == 1, key, 2.0), axis=1), axis=1)
-    zeros_rank = np.argsort(np.argsort(np.where(bits == 0, key, 2.0), axis=1), axis=1)
-    clear = (bits == 1) & (ones_rank >= m)
-    setz = (bits == 0) & (zeros_rank < (m - cnt))
-    bits[clear] = 0
-    bits[setz] = 1
+    cnt = sub.sum(1, keepdims=True)
+    ones_rank = np.argsort(np.argsort(np.where(sub == 1, key, 2.0), axis=1), axis=1)
+    zeros_rank = np.argsort(np.argsort(np.where(sub == 0, key, 2.0), axis=1), axis=1)
+    sub[(sub == 1) & (ones_rank >= m)] = 0
+    sub[(sub == 0) & (zeros_rank < (m - cnt))] = 1
+    bits[bad] = sub
     return bits
 
 
