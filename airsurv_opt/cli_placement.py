@@ -53,7 +53,7 @@ def solve(
     gamma_deg: float = typer.Option(1.0, "--gamma-deg", help="Elevation noise std (degrees)."),
     eta_m: Optional[float] = typer.Option(None, "--eta-m", help="Range noise std (m), active mode."),
     equal_altitude: bool = typer.Option(False, "--equal-altitude", help="All sensors at one altitude, (3.16)."),
-    use_global: bool = typer.Option(False, "--global", help="Certified global optimum (interval branch-and-bound)."),
+    use_global: bool = typer.Option(False, "--global", help="Certified global optimum (interval branch-and-bound; with --d-target or --d-target-min)."),
     time_limit: float = typer.Option(60.0, "--time-limit", help="Seconds."),
     gap: float = typer.Option(1e-4, "--gap", help="Relative gap at which --global stops."),
     starts: Optional[int] = typer.Option(None, "--starts", help="IPOPT multistart starts (default 8 for N<=2, 24 otherwise)."),
@@ -90,7 +90,8 @@ def solve(
         out.print(t)
         if res.solution:
             for i, (p, az, el) in enumerate(zip(res.solution["positions"], res.solution["azimuth_deg"], res.solution["elevation_deg"])):
-                out.print(f"sensor {i + 1}: [{p[0]:9.3f} {p[1]:9.3f} {p[2]:8.3f}] m   azimuth {az:8.3f}°  elevation {el:7.3f}°")
+                dist = res.evaluation["target_distances"][i]
+                out.print(f"sensor {i + 1}: [{p[0]:9.3f} {p[1]:9.3f} {p[2]:8.3f}] m   azimuth {az:8.3f}°  elevation {el:7.3f}°  distance {dist:8.3f} m")
             daz = res.evaluation["azimuth_diff_deg"]
             if len(daz) == 2:
                 out.print(f"|θ1-θ2| = {daz[0][1]:.3f}°   |φ1-φ2| = {res.evaluation['elevation_diff_deg'][0][1]:.3f}°")

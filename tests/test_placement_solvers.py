@@ -109,11 +109,13 @@ def test_global_proves_infeasibility():
     assert g.status.value == "infeasible"
 
 
-def test_global_needs_fixed_distance():
+def test_global_gap_must_be_positive():
     from airsurv_opt.solve.placement_global import solve_global
 
-    with pytest.raises(ParameterError):
-        solve_global(example_instance("ex4"))
+    # (the minimum-distance case, formerly refused here, is tested in test_placement_min_distance.py)
+    for ex in ("ex1", "ex4"):
+        with pytest.raises(ParameterError):
+            solve_global(example_instance(ex), gap=0.0)
 
 
 def test_convex_bound_is_a_lower_bound():

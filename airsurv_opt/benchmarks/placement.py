@@ -3,7 +3,8 @@
 Per configuration the thesis states a result for: the IPOPT multistart (objective,
 |theta_1 - theta_2| or pairwise azimuth differences, altitudes, time, the first start
 that reached the best value), the certified interval branch-and-bound (status,
-objective, bound, relative gap, time; fixed-distance examples only), the cvxpy
+objective, bound, relative gap, time; for the minimum-distance examples 4, 5, 9 and
+§3.6.6 also the same problem certified with every distance fixed at d_min), the cvxpy
 convex lower bound, and whether the thesis's stated numbers are reproduced within
 0.1° (altitudes compared as elevation angles).  Where they are not, the objective of
 the thesis's configuration (its altitudes with the best azimuths) is shown beside
@@ -91,8 +92,13 @@ def _task(task: dict) -> dict:
 
     inst = example_instance(task["example"], **task["set"])
     out = {"local": solve_local(inst).to_dict()}
-    if task.get("global") and inst.d_target is not None:
+    if task.get("global"):
         out["global"] = solve_global(inst, time_limit=task["time_limit"]).to_dict()
+    if task.get("global") and inst.d_target_min is not None:
+        # the same problem with every distance fixed at d_min: the geometry the thesis
+        # compares its path-planning end points with (Figs. 3.5, 3.7/3.8, 3.13/3.14, 3.21)
+        fixed = example_instance(task["example"], **task["set"], d_target=inst.d_target_min, d_target_min=None)
+        out["fixed_at_d_min"] = solve_global(fixed, time_limit=task["time_limit"]).to_dict()
     if task.get("convex") and inst.d_target is not None:
         out["convex"] = convex_bound(inst)
     return out
@@ -113,6 +119,11 @@ GLOBAL_SETS = {
     "ex8": [{"h_min": 0.0}, {"h_min": 50.0}, {"h_max": 0.0}, {"h_max": 50.0}],
     "ex10": [{"h_min": 0.0}, {"h_min": 30.0}, {"h_min": 60.0}, {"h_min": 90.0}],
     "ex11": [{"h_min": 0.0}, {"h_min": 30.0}, {"h_min": 60.0}, {"h_min": 90.0}],
+    # minimum sensor-to-target distance (3.17): the static problems of the path-planning examples
+    "ex4": [{}],
+    "ex5": [{}],
+    "ex9": [{}],
+    "track3": [{}],
 }
 
 
@@ -177,6 +188,17 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
                     g["bound"] is not None and loc["objective"] <= g["bound"] * (1 + 1e-4))
         if "convex" in res:
             row["convex_bound"] = res["convex"]["bound"]
+        if "global" in res and inst.d_target_min is not None:
+            g = res["global"]
+            row["min_distance"] = True
+            row["local_starts_needed"] = None if loc["stats"].get("first_start_reaching_best") is None else loc["stats"]["first_start_reaching_best"] + 1
+            if g.get("evaluation"):
+                row["global_distances"] = [round(d, 3) for d in g["evaluation"]["target_distances"]]
+                row["global_altitudes"] = [round(z, 3) for z in g["evaluation"]["altitudes"]]
+                row["global_azimuth_diff_deg"] = [round(g["evaluation"]["azimuth_diff_deg"][i][j], 2) for i in range(inst.n_sensors) for j in range(i + 1, inst.n_sensors)]
+            if "fixed_at_d_min" in res:
+                fx = res["fixed_at_d_min"]
+                row.update({"fixed_status": fx["status"], "fixed_objective": fx["objective"], "fixed_bound": fx["bound"], "fixed_time_s": fx["time_s"]})
         sts = stated_of.get((ex, tuple(sorted(setting.items()))), [])
         if sts:
             texts, ok_all, thesis_obj, whys = [], True, None, []
@@ -196,6 +218,7 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
     two = [r for r in rows if r.get("n") == 2 and "local_time_s" in r]
     g2 = [r for r in rows if r.get("n") == 2 and "global_status" in r]
     g3 = [r for r in rows if r.get("n") == 3 and "global_status" in r]
+    gm = [r for r in rows if r.get("min_distance")]
     summary = {
         "configurations": len(rows),
         "errors": sum("error" in r for r in rows),
@@ -212,6 +235,15 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
                                                    "time_s": r["global_time_s"], "boxes": r["global_boxes"],
                                                    "stopped_by": "box limit (memory guard)" if (r["global_boxes"] or 0) >= 30_000_000 else "time limit"}
                                                   for r in g3 if r["global_status"] != "optimal"]},
+        "global_min_distance": {
+            "runs": len(gm),
+            "optimal": sum(r["global_status"] == "optimal" for r in gm),
+            "rows": [{"key": r["key"], "status": r["global_status"], "objective": r["global_objective"], "bound": r["global_bound"],
+                      "gap": r["global_gap"], "time_s": r["global_time_s"], "distances": r.get("global_distances"),
+                      "local_finds_global": r.get("local_finds_global"), "local_starts_needed": r.get("local_starts_needed"),
+                      "local_starts": r.get("local_starts"), "fixed_at_d_min_objective": r.get("fixed_objective"),
+                      "fixed_at_d_min_status": r.get("fixed_status")} for r in gm],
+        },
         "local_finds_every_certified_optimum": all(r.get("local_finds_global", True) for r in rows if r.get("global_status") == "optimal"),
     }
     meta = {"machine": machine_info(), "time_limit_two_sensor": time_limit, "time_limit_three_sensor": time_limit_3, "quick": quick}
@@ -230,6 +262,48 @@ def _f(v, spec=".5g"):
     if isinstance(v, float):
         return format(v, spec)
     return str(v)
+
+
+def _min_distance_section(rows) -> list[str]:
+    gm = [r for r in rows if r.get("min_distance")]
+    if not gm:
+        return []
+    out = [
+        "",
+        "## Minimum sensor-to-target distance (3.17): static problems of Examples 4, 5, 9 and §3.6.6",
+        "",
+        "Certified by the interval branch-and-bound over (sin φ_i, azimuth_i, d_min/d_i) "
+        "(`solve/placement_global_min.py`); 'fixed d = d_min' is the same problem with every distance fixed at d_min, "
+        "the geometry the thesis says the trajectories end in (Figs. 3.5, 3.7/3.8, 3.14, 3.21). "
+        "IPOPT: the first start (1-based) of the seeded multistart that reached its best value.",
+        "",
+        "| example | thesis states | status | incumbent tr(FIM⁻¹) | bound | gap | global s | altitudes (m) | distances (m) | Δθ (°) | IPOPT same optimum | IPOPT starts needed | fixed d = d_min: certified obj | fixed status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for r in gm:
+        same = r.get("local_finds_global")
+        out.append(
+            f"| {r['example']} | {r.get('thesis', '-')} | {r['global_status']} | {_f(r.get('global_objective'), '.7g')} | "
+            f"{_f(r.get('global_bound'), '.7g')} | {_f(r.get('global_gap'), '.1e')} | {_f(r.get('global_time_s'), '.2f')} | "
+            f"{r.get('global_altitudes', '-')} | {r.get('global_distances', '-')} | {r.get('global_azimuth_diff_deg', '-')} | "
+            f"{'-' if same is None else ('yes' if same else 'no')} | {_f(r.get('local_starts_needed'))} of {_f(r.get('local_starts'))} | "
+            f"{_f(r.get('fixed_objective'), '.7g')} | {r.get('fixed_status', '-')} |"
+        )
+        dist = r.get("global_distances") or []
+        dmin = min(dist) if dist else None
+        if dist and max(dist) - dmin > 1e-3 or (r.get("fixed_objective") is not None and r.get("global_objective") is not None
+                                                 and r["global_objective"] < r["fixed_objective"] * (1 - 1e-6)):
+            notes.append(
+                f"* {r['example']}: the certified optimum is **not** at the minimum distance: sensors at {dist} m "
+                f"(altitudes {r.get('global_altitudes')} m), tr(FIM⁻¹) = {_f(r.get('global_objective'), '.6g')} "
+                f"(bound {_f(r.get('global_bound'), '.6g')}), against {_f(r.get('fixed_objective'), '.6g')} for the best "
+                "configuration with every distance at d_min — the fixed-distance geometry the thesis says its trajectories end in."
+            )
+        elif r.get("fixed_objective") is not None:
+            notes.append(f"* {r['example']}: the certified optimum has every sensor at d_min, as the thesis says "
+                         f"(same objective as the fixed-distance problem, {_f(r.get('fixed_objective'), '.6g')}).")
+    return out + [""] + notes
 
 
 def _markdown(meta, summary, rows) -> str:
@@ -259,6 +333,7 @@ def _markdown(meta, summary, rows) -> str:
                 f"(bound {_f(r.get('global_bound'), '.6g')}), against {_f(r.get('thesis_config_objective'), '.6g')} for the thesis's "
                 "configuration (its altitudes with the best azimuth separation, or its stated azimuths)."
             )
+    lines += _min_distance_section(rows)
     lines += [
         "",
         "## Configurations with a statement in the thesis text or a global run",

@@ -92,6 +92,16 @@ class PlacementInstance(BaseModel):
                 raise ValueError(f"d_ss_max: must be finite and > 0, got {self.d_ss_max}")
             if self.d_ss_max < self.d_ss_min:
                 raise ValueError(f"d_ss_max: {self.d_ss_max} < d_ss_min {self.d_ss_min}: no feasible pair")
+        if self.d_ss_max is not None:
+            for i in range(n):
+                for j in range(i + 1, n):
+                    # the altitude difference alone already exceeds (3.19) for every placement
+                    sep = max(self.h_min[j] - self.h_max[i], self.h_min[i] - self.h_max[j], 0.0)
+                    if sep > self.d_ss_max:
+                        raise ValueError(
+                            f"d_ss_max: sensors {i + 1} and {j + 1} have altitude bands {sep} m apart, more than "
+                            f"the maximum sensor-to-sensor distance {self.d_ss_max} m"
+                        )
         if self.initial_positions is not None and len(self.initial_positions) != n:
             raise ValueError(f"initial_positions: has {len(self.initial_positions)} rows for {n} sensors")
         if self.d_target is not None:

@@ -312,7 +312,15 @@ def solve_global(
     seed: int = 0,
     max_boxes: int = 30_000_000,
 ):
-    """Verified interval branch-and-bound; returns a Result with incumbent, bound and gap."""
+    """Verified interval branch-and-bound; returns a Result with incumbent, bound and gap.
+
+    Instances with a minimum sensor-to-target distance (``d_target_min``, (3.17)) go to
+    :func:`airsurv_opt.solve.placement_global_min.solve_global_min_distance`."""
+    if inst.d_target is None:
+        from airsurv_opt.solve.placement_global_min import solve_global_min_distance
+
+        return solve_global_min_distance(inst, gap=gap, time_limit=time_limit, batch=batch, warm_start=warm_start,
+                                         seed=seed, max_boxes=max_boxes)
     t0 = time.perf_counter()
     if gap <= 0:
         raise ParameterError("gap: must be > 0 for the interval branch-and-bound")

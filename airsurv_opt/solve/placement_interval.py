@@ -152,6 +152,8 @@ class G:
     def __mul__(self, o):
         if isinstance(o, (int, float)):
             return G(self.v * o, [a * o for a in self.d])
+        if isinstance(o, I):  # a constant interval (zero gradient)
+            return G(self.v * o, [a * o for a in self.d])
         return G(self.v * o.v, [a * o.v + self.v * b for a, b in zip(self.d, o.d)])
 
     __rmul__ = __mul__

@@ -1,5 +1,6 @@
 """Facade: ``solve_placement(inst, method)`` for method ``local`` (IPOPT multistart),
-``global`` (verified interval branch-and-bound) or ``convex`` (cvxpy lower bound only)."""
+``global`` (verified interval branch-and-bound; fixed distance or, through
+:mod:`airsurv_opt.solve.placement_global_min`, a minimum distance (3.17)) or ``convex`` (cvxpy lower bound only)."""
 
 from __future__ import annotations
 
@@ -24,6 +25,8 @@ def solve_placement(
         raise ParameterError(f"method: '{method}' is not one of {', '.join(METHODS)}")
     if time_limit <= 0:
         raise ParameterError(f"time-limit: must be > 0, got {time_limit}")
+    if (convex or method == "convex") and inst.d_target is None:
+        raise ParameterError("convex-bound: the cvxpy bound needs a fixed sensor-to-target distance (--d-target)")
     if method == "local":
         from airsurv_opt.solve.placement_local import solve_local
 

@@ -1,0 +1,565 @@
+"""Certified global optimum of the placement problem with a MINIMUM sensor-to-target
+distance (3.17), d_i >= d_min (Examples 4, 5, 9 and §3.6.6), by a verified interval
+branch-and-bound.  Called by :func:`airsurv_opt.solve.placement_global.solve_global`
+when the instance has ``d_target_min`` instead of a fixed ``d_target``.
+
+Variables (SI).  Each sensor is described by its direction from the target and its
+distance: s_i = sin(phi_i) (elevation, seen from the target), alpha_i (azimuth around
+the target) and the inverse distance t_i = d_min / d_i in (0, 1].  The substitution
+t = d_min/d makes the unbounded distance range [d_min, inf) the compact [0, 1]
+(t = 0 is a sensor at infinity; the box closure only adds limit points, so a lower
+bound over it is still a lower bound of the infimum).  In these variables
+
+  * (3.17)  d_i >= d_min          <=>  t_i <= 1;
+  * (3.15)  h_lo <= z_i <= h_hi   <=>  h_lo t_i <= d_min s_i <= h_hi t_i   (z_i = d_min s_i / t_i,
+            relative to the target; linear in (s_i, t_i), enforced by exact interval
+            propagation on each box);
+  * (3.18)/(3.19) with Q_ij = (t_i - t_j)^2 + 2 t_i t_j (1 - cos psi_ij), where
+            1 - cos psi_ij = ((s_i - s_j)^2 + (c_i - c_j)^2)/2 + 2 c_i c_j sin^2((alpha_i - alpha_j)/2),
+            c = cos(phi) = sqrt(1 - s^2):   ||s_i - s_j||^2 = d_min^2 Q_ij / (t_i t_j)^2,
+            so (3.18) <=> d_min^2 Q_ij - d_ss_min^2 (t_i t_j)^2 >= 0 and
+            (3.19) <=> d_min^2 Q_ij - d_ss_max^2 (t_i t_j)^2 <= 0 (polynomials, every
+            term of Q non-negative: a tight interval form); boxes that violate one for
+            sure are discarded.
+
+Monotonicity in the distance (the fact that makes this cheap).  For a fixed direction
+(theta_i, phi_i) sensor i contributes, by (3.5b)/(3.7)/(3.8) and (3.11b)/(3.13),
+
+    Phi^(i)(d_i) = (1/d_i^2) M_i + R_i,
+    M_i = u_i u_i^T / (sigma_i^2 cos^2 phi_i) + v_i v_i^T / gamma_i^2,   R_i = q_i q_i^T / eta_i^2
+    (R_i = 0 for a passive sensor),
+
+with u_i, v_i, q_i of (3.6)/(3.12) depending on the direction only.  M_i and R_i are
+sums of outer products with positive weights, hence positive semidefinite, and the
+range term R_i does not depend on d_i.  For d_i <= d_i':
+Phi(d_i) - Phi(d_i') = (1/d_i^2 - 1/d_i'^2) M_i >= 0 in the Loewner order.  For
+positive definite F >= G, G^-1 >= F^-1, so tr(F^-1) <= tr(G^-1) (and tr(G^-1) = +inf
+when G is singular).  Hence for fixed directions the objective (3.14) is
+non-decreasing in every d_i, i.e. non-increasing in every t_i.  (Tested numerically
+in tests/test_placement_min_distance.py.)
+
+Lower bound on a box B = S x A x T.  For every point (s, alpha, t) of B,
+f(s, alpha, t) >= f(s, alpha, t^hi(B)) by the monotonicity, whether or not the point is
+feasible; so the bound of the fixed-distance solver (natural interval extension of
+tr(adj F)/det F, sum_k 1/F_kk, and the mean-value form with Baumann's centre and
+forward-mode interval gradients in (s, alpha)) is evaluated on S x A with every t_i
+frozen at the upper end of its (propagated) range.  The propagation ties t_i^hi to
+s_i: with h_lo > 0 the smallest feasible distance along a direction is
+max(d_min, h_lo / sin phi), i.e. t_i <= min(1, d_min s_i^hi / h_lo), so as the
+s-boxes shrink the frozen t tends to the optimal distance along each direction.
+The constants (1/sigma^2, ...) are rounded floats; the final bound is lowered by a
+relative 1e-12 to cover that.
+
+When do the t_i have to be branched?  Only if a sensor-to-sensor constraint
+(3.18)/(3.19) can bind, i.e. the optimal d_i along a direction is not the smallest
+altitude-feasible one.  Boxes on which (3.18)/(3.19) hold for sure never need it
+(the frozen t^hi is the best feasible distance); on the others the widest t-side is
+bisected when it is wider (relative to its range) than every (s, alpha)-side, so the
+bound converges there too.  Other boxes are split on the (s, alpha) coordinate of
+largest smear |g_k| w_k.
+
+Symmetry breaking as in the fixed-distance solver: alpha_1 = 0 (rotation about the
+target's vertical axis), alpha_2 in [0, pi] (reflection), and for identical sensors
+s_1 <= ... <= s_N (sensor order; propagated into the boxes).  Not handled: (3.16)
+equal altitudes together with a minimum distance (ParameterError).  As in the
+fixed-distance solver, |sin phi| <= 1 - 1e-6 (the azimuth (3.3) is undefined
+straight above/below the target, the thesis's phi != ±90° condition); in Examples
+4, 5, 9 and §3.6.6 the pole is out of reach anyway (h_max < d_min).
+
+Incumbents: the IPOPT multistart's answer and, per processed box, the centre of
+(S, A) with each t_i at the largest altitude-feasible value in the box, if it passes
+every constraint.  ``optimal`` when every remaining box's bound is within ``gap``
+(relative) of the incumbent; the reported bound is the smallest bound of any box
+closed by that test, so bound <= optimum <= objective.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+
+import numpy as np
+
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.estimation.fim import trace_inv_fim
+from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
+from airsurv_opt.instances.placement import PlacementInstance
+from airsurv_opt.solve.placement_interval import F as Fl
+from airsurv_opt.solve.placement_interval import G, I
+
+#: |sin(elevation)| bound (pole excluded), as the fixed-distance solver's 1 - 1e-6
+POLE = 1.0 - 1e-6
+#: feasibility tolerance of the incumbent check (m); the evaluator's is 1e-6 m
+_TOL = 1e-7
+
+
+def _up(x, k=1):
+    for _ in range(k):
+        x = np.nextafter(x, np.inf)
+    return x
+
+
+def _dn(x, k=1):
+    for _ in range(k):
+        x = np.nextafter(x, -np.inf)
+    return x
+
+
+class MinDistanceModel:
+    """Reduced variables x = (s_1..s_N, alpha_2..alpha_N, t_1..t_N); see module docstring."""
+
+    def __init__(self, inst: PlacementInstance, symmetry: bool = True):
+        if inst.d_target_min is None:
+            raise ParameterError("global (minimum distance): the instance has a fixed d_target, not d_target_min")
+        n = self.n = inst.n_sensors
+        if inst.equal_altitude and n > 1:
+            raise ParameterError(
+                "global: equal altitudes (3.16) together with a minimum sensor-to-target distance are not "
+                "supported by the certified solver; use the local solver"
+            )
+        self.inst = inst
+        self.dm = float(inst.d_target_min)
+        self.target = np.asarray(inst.target, float)
+        tz = float(inst.target[2])
+        self.hlo = [h - tz for h in inst.h_min]  # relative altitude band (3.15)
+        self.hhi = [h - tz for h in inst.h_max]
+        self.nb = 2 * n - 1  # variables of the bounding function (s, alpha)
+        self.nv = 3 * n - 1
+        self.ti = [2 * n - 1 + i for i in range(n)]  # index of t_i
+        alo = ([0.0] + [-math.pi] * (n - 2)) if n >= 2 else []
+        ahi = [math.pi] * (n - 1)
+        if not symmetry and n >= 2:
+            alo = [-math.pi] * (n - 1)
+        self.lo0 = np.array([-POLE] * n + alo + [0.0] * n, float)
+        self.hi0 = np.array([POLE] * n + ahi + [1.0] * n, float)
+        self.order = symmetry and inst.identical_sensors() and n > 1
+        sigma, gamma, eta = inst.noise()
+        self.sigma, self.gamma, self.eta = sigma, gamma, eta
+        self.isig2 = [1.0 / (x * x) for x in sigma]
+        self.igam2 = [1.0 / (x * x) for x in gamma]
+        self.ieta2 = None if eta is None else [1.0 / (x * x) for x in eta]
+        self.inv_dm2 = 1.0 / (self.dm * self.dm)
+        self.dm2 = self.dm * self.dm
+        self.dmin2 = inst.d_ss_min**2
+        self.dmax2 = None if inst.d_ss_max is None else inst.d_ss_max**2
+
+    # ------------------------------------------------------------------ propagation
+    def propagate(self, lo, hi, rounds: int = 2):
+        """Narrow boxes (m, nv) in place by (3.15) in the form h_lo t <= d_min s <= h_hi t and
+        by the order s_1 <= ... <= s_N; returns the mask of non-empty boxes.  Every bound is
+        rounded outward, so no feasible point is removed."""
+        dm = self.dm
+        n = self.n
+        for _ in range(rounds):
+            for i in range(n):
+                a, b = self.hlo[i], self.hhi[i]
+                k = self.ti[i]
+                tl, th = lo[:, k], hi[:, k]
+                # s: d_min s >= a t for some t, d_min s <= b t for some t
+                s_lower = (a * (tl if a > 0 else th)) / dm
+                s_upper = (b * (th if b > 0 else tl)) / dm
+                lo[:, i] = np.maximum(lo[:, i], _dn(s_lower, 2))
+                hi[:, i] = np.minimum(hi[:, i], _up(s_upper, 2))
+                sl, sh = lo[:, i], hi[:, i]
+                if a > 0:  # t <= d_min s / a
+                    hi[:, k] = np.minimum(hi[:, k], _up(dm * sh / a, 2))
+                elif a < 0:  # t >= d_min s / a (a < 0)
+                    lo[:, k] = np.maximum(lo[:, k], _dn(dm * sh / a, 2))
+                if b > 0:  # t >= d_min s / b
+                    lo[:, k] = np.maximum(lo[:, k], _dn(dm * sl / b, 2))
+                elif b < 0:  # t <= d_min s / b (b < 0)
+                    hi[:, k] = np.minimum(hi[:, k], _up(dm * sl / b, 2))
+            if self.order:
+                for i in range(n - 1):
+                    lo[:, i + 1] = np.maximum(lo[:, i + 1], lo[:, i])
+                for i in range(n - 2, -1, -1):
+                    hi[:, i] = np.minimum(hi[:, i], hi[:, i + 1])
+        return np.all(lo <= hi, axis=1)
+
+    # ------------------------------------------------------------------ objective
+    def objective(self, S, A, W):
+        """tr(FIM^-1) (3.14) via tr(adj F)/det F in any arithmetic.
+
+        ``S``: s_i per sensor, ``A``: alpha_2..alpha_N, ``W``: w_i = t_i^2 / d_min^2 = 1/d_i^2
+        (constants of the same arithmetic, or intervals when S is a G).  Per sensor, from
+        (3.5b)/(3.11b) with c^2 = 1 - s^2 and the sensor's horizontal direction (cos a, sin a):
+          xx = Az sin^2 a + BC cos^2 a, yy = Az cos^2 a + BC sin^2 a, xy = (BC - Az) sin(2a)/2,
+          zz = w c^2/gamma^2 + s^2/eta^2, xz = X cos a, yz = X sin a,
+        Az = w/(c^2 sigma^2) (azimuth term (3.7)), BC = w s^2/gamma^2 + c^2/eta^2,
+        X = s c (1/eta^2 - w/gamma^2) (elevation (3.8) and range (3.13) terms)."""
+        acc = None
+        for i in range(self.n):
+            s, w = S[i], W[i]
+            ss = s.sqr()
+            cc = (ss * -1.0) + 1.0  # cos^2 phi
+            Az = cc.recip() * w * self.isig2[i]  # (3.7)
+            BC = ss * w * self.igam2[i]  # (3.8)
+            zz = cc * w * self.igam2[i]
+            sc = s * cc.sqrt()
+            if self.ieta2 is not None:  # (3.13), independent of d
+                BC = BC + cc * self.ieta2[i]
+                zz = zz + ss * self.ieta2[i]
+                X = sc * (w * (-self.igam2[i]) + self.ieta2[i])
+            else:
+                X = sc * w * (-self.igam2[i])
+            if i == 0:  # alpha_1 = 0
+                terms = [BC, Az, zz, None, X, None]
+            else:
+                a = A[i - 1]
+                sn, cs = a.sin(), a.cos()
+                s2, c2 = sn.sqr(), cs.sqr()
+                terms = [Az * s2 + BC * c2, Az * c2 + BC * s2, zz, (BC - Az) * ((a * 2.0).sin() * 0.5), X * cs, X * sn]
+            if acc is None:
+                acc = terms
+            else:
+                acc = [u if t is None else (t if u is None else u + t) for u, t in zip(acc, terms)]
+        a, b, c, d, e, f = acc
+        if d is None:  # single sensor: the FIM has zero off-diagonals in xy, yz
+            d = (a * 0.0)
+        if f is None:
+            f = (a * 0.0)
+        m1 = b * c - f.sqr()
+        m2 = a * c - e.sqr()
+        m3 = a * b - d.sqr()
+        det = a * m1 - d * (d * c - e * f) + e * (d * f - b * e)
+        return (m1 + m2 + m3) / det, (a, b, c), det
+
+    def weights(self, lo, hi, Sg):
+        """Upper bounds w_i >= t_i^2/d_min^2 = 1/d_i^2 valid for every feasible point of each box
+        (the objective is non-increasing in w_i, so they give lower bounds).
+
+        Two bounds hold: w_i <= (t_i^hi)^2/d_min^2, and where (3.15) caps the distance from
+        below along the direction (h_lo > 0, or h_hi < 0: z = d s with |z| >= |h|),
+        t_i <= d_min s_i/h, i.e. w_i <= s_i^2/h^2 — the sensor on the altitude plane z = h.
+        Per box the smaller one is used when it is smaller on the whole box (the second as
+        a function of s_i, so the mean-value form sees it); otherwise the constant.
+        Returns the G weights and a function giving the weights at interval centres."""
+        m = lo.shape[0]
+        Wg, tied, caps = [], [], []
+        for i in range(self.n):
+            k = self.ti[i]
+            const = I(hi[:, k]).sqr() * self.inv_dm2
+            a, b = self.hlo[i], self.hhi[i]
+            h = a if a > 0 else (b if b < 0 else None)
+            if h is None:
+                Wg.append(const)
+                tied.append(None)
+                caps.append(None)
+                continue
+            ih2 = 1.0 / (h * h)
+            # s^2/h^2 <= const on the whole box?  tied: hi_t >= d_min s/h for all s of the box,
+            # i.e. the cap (not the branching) sets t^hi
+            send = hi[:, i] if h > 0 else lo[:, i]
+            use = hi[:, k] >= self.dm * send / h
+            tiedG = Sg[i].sqr() * ih2
+            zero = np.zeros(m)
+            v = I(np.where(use, tiedG.v.lo, const.lo), np.where(use, tiedG.v.hi, const.hi))
+            d = [I(np.where(use, g.lo, zero), np.where(use, g.hi, zero)) for g in tiedG.d]
+            Wg.append(G(v, d))
+            tied.append(use)
+            caps.append((ih2, const))
+
+        def at_centres(Sc):
+            out = []
+            for i in range(self.n):
+                if tied[i] is None:
+                    out.append(Wg[i])
+                    continue
+                ih2, const = caps[i]
+                tv = Sc[i].sqr() * ih2
+                out.append(I(np.where(tied[i], tv.lo, const.lo), np.where(tied[i], tv.hi, const.hi)))
+            return out
+
+        return Wg, at_centres
+
+    # ------------------------------------------------------------------ geometry
+    def positions(self, s, al, t):
+        """Positions (m, n, 3) from arrays s (m, n), alpha (m, n) (alpha_1 included), t (m, n)."""
+        d = self.dm / t
+        c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
+        return self.target + np.stack([d * c * np.cos(al), d * c * np.sin(al), d * s], axis=-1)
+
+    def best_t(self, s, tlo, thi):
+        """Largest t in [tlo, thi] satisfying (3.15) for the elevation s (arrays (m, n)), and
+        whether such a t > 0 exists."""
+        dm = self.dm
+        t_hi = np.minimum(thi, 1.0)
+        t_lo = tlo.copy()
+        ok = np.ones(s.shape, bool)
+        for i in range(self.n):
+            a, b = self.hlo[i], self.hhi[i]
+            si = s[:, i]
+            if a > 0:
+                t_hi[:, i] = np.minimum(t_hi[:, i], dm * si / a)
+            elif a < 0:
+                t_lo[:, i] = np.maximum(t_lo[:, i], dm * si / a)
+            else:
+                ok[:, i] &= si >= 0
+            if b > 0:
+                t_lo[:, i] = np.maximum(t_lo[:, i], dm * si / b)
+            elif b < 0:
+                t_hi[:, i] = np.minimum(t_hi[:, i], dm * si / b)
+            else:
+                ok[:, i] &= si <= 0
+        ok &= (t_hi >= t_lo) & (t_hi > 0)
+        return t_hi, np.all(ok, axis=1)
+
+    def feasible_points(self, P):
+        """Constraint check of positions (m, n, 3) with tolerance _TOL (the evaluator re-checks)."""
+        rel = P - self.target
+        z = rel[..., 2]
+        d = np.linalg.norm(rel, axis=-1)
+        ok = np.all((z >= np.array(self.hlo) - _TOL) & (z <= np.array(self.hhi) + _TOL), axis=1)
+        ok &= np.all(d >= self.dm - _TOL, axis=1)
+        rho2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+        ok &= np.all(rho2 > 0, axis=1)
+        for i in range(self.n):
+            for j in range(i + 1, self.n):
+                dij = np.linalg.norm(P[:, i] - P[:, j], axis=-1)
+                ok &= dij >= self.inst.d_ss_min - _TOL
+                if self.inst.d_ss_max is not None:
+                    ok &= dij <= self.inst.d_ss_max + _TOL
+        return ok
+
+    def values(self, P):
+        return trace_inv_fim(P, self.sigma, self.gamma, self.eta, tuple(self.target))  # (3.14)
+
+    # ------------------------------------------------------------------ constraints
+    def pair_class(self, lo, hi):
+        """Per box, for (3.18)/(3.19): 0 violated for sure, 1 satisfied for sure, 2 undetermined."""
+        n = self.n
+        m = lo.shape[0]
+        surely = np.ones(m, bool)
+        never = np.zeros(m, bool)
+        if n < 2 or (self.dmin2 <= 0 and self.dmax2 is None):
+            return np.ones(m, int)
+        S = [I(lo[:, i], hi[:, i]) for i in range(n)]
+        Al = [None] + [I(lo[:, n + i - 1], hi[:, n + i - 1]) for i in range(1, n)]
+        T = [I(lo[:, k], hi[:, k]) for k in self.ti]
+        C = [((x.sqr() * -1.0) + 1.0).sqrt() for x in S]
+        for i in range(n):
+            for j in range(i + 1, n):
+                dA = Al[j] if i == 0 else Al[j] - Al[i]
+                h = (dA * 0.5).sin().sqr()  # sin^2(dalpha/2)
+                om = ((S[i] - S[j]).sqr() + (C[i] - C[j]).sqr()) * 0.5 + C[i] * C[j] * h * 2.0  # 1 - cos psi
+                tt = T[i] * T[j]
+                Q = (T[i] - T[j]).sqr() + tt * om * 2.0
+                tt2 = tt.sqr()
+                if self.dmin2 > 0:
+                    Pm = Q * self.dm2 - tt2 * self.dmin2  # (3.18): >= 0
+                    surely &= Pm.lo >= 0
+                    never |= Pm.hi < 0
+                if self.dmax2 is not None:
+                    Px = Q * self.dm2 - tt2 * self.dmax2  # (3.19): <= 0
+                    surely &= Px.hi <= 0
+                    never |= Px.lo > 0
+        return np.where(never, 0, np.where(surely, 1, 2))
+
+    def reduce(self, positions):
+        """(s, alpha, t) of a configuration, rotated/reflected/reordered into the domain."""
+        rel = np.asarray(positions, float) - self.target
+        d = np.linalg.norm(rel, axis=1)
+        s = rel[:, 2] / d
+        if self.order:
+            idx = np.argsort(s, kind="stable")
+            rel, d, s = rel[idx], d[idx], s[idx]
+        az = np.arctan2(rel[:, 1], rel[:, 0])
+        az = (az - az[0] + math.pi) % (2 * math.pi) - math.pi
+        if self.n >= 2 and az[1] < 0:
+            az = -az
+        return s, az, self.dm / d
+
+
+def _bounds(mod: MinDistanceModel, lo, hi, pcls):
+    """Lower bounds (valid for every point of each box) and branching coordinates."""
+    nb, n = mod.nb, mod.n
+    m = lo.shape[0]
+    xs = [G.var(lo[:, k], hi[:, k], k, nb) for k in range(nb)]
+    Wg, Wc = mod.weights(lo, hi, xs[:n])
+    val, diag, det = mod.objective(xs[:n], xs[n:], Wg)
+    lb = np.full(m, -np.inf)
+    ok = det.v.lo > 0
+    lb = np.where(ok & np.isfinite(val.v.lo), np.maximum(lb, val.v.lo), lb)  # natural extension
+    s = np.zeros(m)
+    for dk in diag:  # (F^-1)_kk >= 1/F_kk
+        with np.errstate(divide="ignore"):
+            s = s + np.where(dk.v.hi > 0, 1.0 / _up(dk.v.hi), np.inf)
+    lb = np.maximum(lb, _dn(s))
+    grads = val.d
+    # mean-value form with Baumann's optimal centre
+    cb = 0.5 * (lo[:, :nb] + hi[:, :nb])
+    for k in range(nb):
+        g = grads[k]
+        gl = np.where(np.isfinite(g.lo), g.lo, -1.0)
+        gh = np.where(np.isfinite(g.hi), g.hi, 1.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ck = np.where(gl >= 0, lo[:, k], np.where(gh <= 0, hi[:, k], (gh * lo[:, k] - gl * hi[:, k]) / (gh - gl)))
+        cb[:, k] = np.where(np.isfinite(ck), np.clip(ck, lo[:, k], hi[:, k]), cb[:, k])
+    cI = [I(cb[:, k]) for k in range(nb)]
+    cv, _, cdet = mod.objective(cI[:n], cI[n:], Wc(cI[:n]))
+    mv = cv.lo.copy()
+    for k in range(nb):
+        g = grads[k]
+        a, b = lo[:, k] - cb[:, k], hi[:, k] - cb[:, k]
+        with np.errstate(invalid="ignore"):
+            t = np.stack([g.lo * a, g.lo * b, g.hi * a, g.hi * b])
+        t = np.where(np.isnan(t), 0.0, t)
+        mv = mv + t.min(axis=0)
+    mv = _dn(mv, 2 * nb + 2)
+    good = ok & (cdet.lo > 0) & np.isfinite(mv)
+    lb = np.where(good, np.maximum(lb, mv), lb)
+    lb = np.where(lb > 0, _dn(lb * (1.0 - 1e-12)), lb)  # rounded constants (module docstring)
+    # branching: smear in (s, alpha); the widest t-side on boxes where (3.18)/(3.19) may bind
+    w = hi - lo
+    scaled = w / np.maximum(mod.hi0 - mod.lo0, 1e-300)
+    with np.errstate(invalid="ignore"):
+        sm = np.stack([np.maximum(np.abs(grads[k].lo), np.abs(grads[k].hi)) * w[:, k] for k in range(nb)], axis=1)
+    sm = np.where(np.isnan(sm), 0.0, sm)
+    finite = np.all(np.isfinite(sm), axis=1) & np.any(sm > 0, axis=1)
+    sa_scaled = scaled[:, :nb]
+    sdim = np.where(finite, np.argmax(np.where(np.isfinite(sm), sm, 0.0), axis=1), np.argmax(sa_scaled, axis=1))
+    sdim = np.where(w[np.arange(m), sdim] > 0, sdim, np.argmax(sa_scaled, axis=1))
+    t_scaled = scaled[:, nb:]
+    tdim = nb + np.argmax(t_scaled, axis=1)
+    use_t = (pcls == 2) & (t_scaled.max(axis=1) > sa_scaled.max(axis=1))
+    use_t |= sa_scaled.max(axis=1) <= 0
+    sdim = np.where(use_t, tdim, sdim)
+    return lb, cb, sdim
+
+
+def _candidates(mod: MinDistanceModel, lo, hi, cb):
+    """Incumbent candidates at the box centres (s, alpha) with the best feasible t."""
+    n = mod.n
+    s = cb[:, :n]
+    al = np.concatenate([np.zeros((cb.shape[0], 1)), cb[:, n:]], axis=1)
+    t, ok = mod.best_t(s, lo[:, mod.ti], hi[:, mod.ti])
+    if not np.any(ok):
+        return None, None
+    P = mod.positions(s[ok], al[ok], t[ok])
+    f = mod.feasible_points(P)
+    if not np.any(f):
+        return None, None
+    P = P[f]
+    v = mod.values(P)
+    j = int(np.argmin(v))
+    return (P[j], float(v[j])) if math.isfinite(v[j]) else (None, None)
+
+
+def solve_global_min_distance(
+    inst: PlacementInstance,
+    *,
+    gap: float = 1e-4,
+    time_limit: float = 60.0,
+    batch: int = 2048,
+    warm_start: bool = True,
+    seed: int = 0,
+    max_boxes: int = 30_000_000,
+):
+    """Verified interval branch-and-bound for d_i >= d_min; Result with incumbent, bound and gap."""
+    t0 = time.perf_counter()
+    if gap <= 0:
+        raise ParameterError("gap: must be > 0 for the interval branch-and-bound")
+    mod = MinDistanceModel(inst)
+    best_p, ub = None, math.inf
+    if warm_start:
+        from airsurv_opt.solve.placement_local import solve_local
+
+        loc = solve_local(inst, seed=seed)
+        if loc.solution is not None and loc.status.value != "error":
+            P = np.asarray(loc.solution["positions"], float)
+            if mod.feasible_points(P[None])[0]:
+                v = float(mod.values(P[None])[0])
+                if math.isfinite(v):
+                    best_p, ub = P, v
+    lo0, hi0 = mod.lo0[None, :].copy(), mod.hi0[None, :].copy()
+    stats = {"variables": mod.nv, "bounding_variables": mod.nb,
+             "symmetry": {"rotation": True, "reflection": True, "order": mod.order}}
+    heap = []  # (lb, id, lo, hi, sdim)
+    nid = 0
+    if mod.propagate(lo0, hi0)[0]:
+        pc = mod.pair_class(lo0, hi0)
+        if pc[0] != 0:
+            lb, cb, sd = _bounds(mod, lo0, hi0, pc)
+            heapq.heappush(heap, (float(lb[0]), nid, lo0[0], hi0[0], int(sd[0])))
+            nid += 1
+    closed_min = math.inf
+    unresolved = False  # a box shrank to a point without being closed by the bound
+    nodes = 0
+    status, stop_reason = "optimal", ""
+    while heap:
+        if time.perf_counter() - t0 > time_limit or nodes > max_boxes:
+            status = "time_limit"
+            stop_reason = "time limit" if nodes <= max_boxes else f"box limit ({max_boxes} boxes, memory guard)"
+            break
+        tol = gap * abs(ub) * 0.999 if math.isfinite(ub) else 0.0
+        take = []
+        while heap and len(take) < batch:
+            item = heapq.heappop(heap)
+            if item[0] >= ub - tol:
+                closed_min = min(closed_min, item[0])
+                continue
+            take.append(item)
+        if not take:
+            continue
+        los = np.array([it[2] for it in take])
+        his = np.array([it[3] for it in take])
+        dim = np.array([it[4] for it in take], int)
+        r = np.arange(los.shape[0])
+        wid = his[r, dim] - los[r, dim]
+        degenerate = wid <= 0
+        if np.any(degenerate):
+            for it, dg in zip(take, degenerate):
+                if dg:
+                    closed_min = min(closed_min, it[0])
+                    unresolved = True
+            keep = ~degenerate
+            los, his, dim = los[keep], his[keep], dim[keep]
+            if los.shape[0] == 0:
+                continue
+            r = np.arange(los.shape[0])
+        mid = 0.5 * (los[r, dim] + his[r, dim])
+        lo_a, hi_a = los.copy(), his.copy()
+        hi_a[r, dim] = mid
+        lo_b, hi_b = los.copy(), his.copy()
+        lo_b[r, dim] = mid
+        clo = np.concatenate([lo_a, lo_b])
+        chi = np.concatenate([hi_a, hi_b])
+        nodes += clo.shape[0]
+        live = mod.propagate(clo, chi)
+        clo, chi = clo[live], chi[live]
+        if clo.shape[0] == 0:
+            continue
+        pc = mod.pair_class(clo, chi)
+        live = pc != 0
+        clo, chi, pc = clo[live], chi[live], pc[live]
+        if clo.shape[0] == 0:
+            continue
+        lb, cb, sdim = _bounds(mod, clo, chi, pc)
+        P, v = _candidates(mod, clo, chi, cb)
+        if P is not None and v < ub:
+            best_p, ub = P, v
+        tol = gap * abs(ub) * 0.999 if math.isfinite(ub) else 0.0
+        for q in range(clo.shape[0]):
+            if lb[q] >= ub - tol:
+                closed_min = min(closed_min, float(lb[q]))
+                continue
+            heapq.heappush(heap, (float(lb[q]), nid, clo[q], chi[q], int(sdim[q])))
+            nid += 1
+    open_min = min((it[0] for it in heap), default=math.inf)
+    bound = min(closed_min, open_min, ub)
+    elapsed = time.perf_counter() - t0
+    stats.update({"boxes": nodes, "open_boxes": len(heap)})
+    if best_p is None:
+        if status == "optimal" and not unresolved:
+            return placement_result(inst, method="global", solver="interval-bb", positions=None, status="infeasible",
+                                    time_s=elapsed, stats=stats, message="every box violates a constraint for sure")
+        return placement_result(inst, method="global", solver="interval-bb", positions=None, status="time_limit",
+                                bound=None if not math.isfinite(bound) else bound, time_s=elapsed, stats=stats,
+                                message=f"stopped at the {stop_reason}" if stop_reason else "no feasible point found")
+    ev = evaluate_placement(inst, best_p)
+    return placement_result(
+        inst, method="global", solver="interval-bb", positions=best_p, status=status,
+        bound=float(bound), time_s=elapsed, stats=stats, claimed_objective=ub if ev.feasible else None, seed=seed,
+        message=f"stopped at the {stop_reason}" if stop_reason else "",
+    )
