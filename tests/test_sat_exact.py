@@ -148,3 +148,22 @@ def test_scip_agrees_on_full_steps(seed):
     ours = se.solve_exact(pb)
     sc = se.solve_scip(pb, time_limit=30.0)
     _scip_consistent(pb, ours, sc, 1e-3)
+
+
+def test_exact_with_clutter_irm_is_certified():
+    rng = np.random.default_rng(31)
+    pb = so.sample_problem(rng)
+    params = dataclasses.replace(pb.params, s1=dataclasses.replace(pb.params.s1, clutter_density=1.0),
+                                 s2=dataclasses.replace(pb.params.s2, clutter_density=100.0))
+    pb = dataclasses.replace(pb, params=params)
+    th, ps = so.max_angles(params)
+    full = np.array([th, th, ps, ps])
+    c = rng.uniform(-1, 1, (20, 4)) * full
+    h = rng.uniform(0.01, 0.3, (20, 4)) * full
+    lo, hi = np.maximum(c - h, -full), np.minimum(c + h, full)
+    u = lo[:, None, :] + (hi - lo)[:, None, :] * rng.random((20, 100, 4))
+    assert np.all(so.best_objective(pb, u[..., :2], u[..., 2:]).max(1) <= se.box_upper_bounds(pb, lo, hi))
+    d = se.solve_exact(pb)  # IPOPT is skipped (the CasADi twin is clutter-free only)
+    uu = rng.uniform(-1, 1, (20000, 4)) * full
+    assert so.best_objective(pb, uu[:, :2], uu[:, 2:]).max() <= d.bound
+    so.check_decision(pb, d)
