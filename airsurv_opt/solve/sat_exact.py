@@ -155,8 +155,11 @@ def _ipopt(problem: SatStepProblem):
     import casadi as ca
 
     ns, nc, nd, ng = so.n_uavs(problem), so.n_cubes(problem), so.n_targets(problem), len(problem.groups)
-    key = (ns, nc, nd, problem.groups, problem.scanning, problem.params)
+    # repr, not the dataclass: S2's sigma_range is NaN, and NaN != NaN would defeat the cache
+    key = (ns, nc, nd, problem.groups, problem.scanning, repr(problem.params))
     if key not in _SOLVERS:
+        if len(_SOLVERS) >= 32:
+            _SOLVERS.pop(next(iter(_SOLVERS)))
         x = ca.SX.sym("x", 2 * ns)
         sizes = [("pos0", 3 * ns), ("head0", ns), ("centroid", 3), ("cubes", 3 * nc), ("targets", 3 * nd),
                  ("delta", nc), ("rho", nd), ("weights", 3), ("alpha", ng * nc), ("beta", ng * nd), ("scale", 1)]
