@@ -151,12 +151,11 @@ def centroid_term(problem: SatStepProblem, uav_next) -> np.ndarray:
 def scan_value(problem: SatStepProblem, uav_next) -> np.ndarray:
     """Per-group weighted terms (..., n_groups, Nc + Nd): w_c δ_τ Σ_{i∈g} tr Φ_{iτ} (3.35), w_d ρ_t Σ_{i∈g} tr Φ_{it} (3.36)."""
     gm = group_matrix(problem)
-    tc = information_traces(uav_next, problem.cube_centers_pred, "s2", problem.params)  # (..., Ns, Nc)
-    td = information_traces(uav_next, _targets(problem), "s2", problem.params)  # (..., Ns, Nd)
-    vc = problem.weights[1] * np.asarray(problem.cube_importance, dtype=float) * np.einsum("gi,...ip->...gp", gm, tc)
-    vd = problem.weights[2] * np.asarray(problem.target_importance, dtype=float).reshape(-1) \
-        * np.einsum("gi,...ip->...gp", gm, td)
-    return np.concatenate([vc, vd], axis=-1)
+    pts = np.concatenate([np.asarray(problem.cube_centers_pred, dtype=float).reshape(-1, 3), _targets(problem)])
+    tr = information_traces(uav_next, pts, "s2", problem.params)  # (..., Ns, Nc + Nd)
+    imp = np.concatenate([problem.weights[1] * np.asarray(problem.cube_importance, dtype=float),  # w_c δ_τ
+                          problem.weights[2] * np.asarray(problem.target_importance, dtype=float).reshape(-1)])  # w_d ρ_t
+    return imp * np.einsum("gi,...ip->...gp", gm, tr)
 
 
 def penalty_terms(problem: SatStepProblem, uav_next) -> np.ndarray:
