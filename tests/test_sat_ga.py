@@ -96,3 +96,13 @@ def test_ga_groups_in_order():
     assert len(d.scan_cubes) == 2
     ex = se.solve_exact(pb, time_limit=1.0)
     assert d.objective <= ex.bound
+
+
+def test_exact_with_the_ga_as_start_is_not_worse():
+    rng = np.random.default_rng(12)
+    for _ in range(3):
+        pb = so.sample_problem(rng)
+        ga = ga_sat.solve_ga(pb, np.random.default_rng(0))
+        ex = se.solve_exact(pb, starts=[ga])
+        assert ex.objective >= ga.objective - 1e-12 * abs(ga.objective)
+        assert ga.objective <= ex.bound

@@ -225,12 +225,14 @@ def _branch_dims(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray, vt: fl
 
 
 def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: float = 2.0,
-                refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 1) -> SatDecision:
+                refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 1,
+                starts=None) -> SatDecision:
     """Certified decision: ``objective`` = 𝓕 of the returned decision (the evaluator), ``bound`` ≥ max 𝓕.
 
     ``status`` is "optimal" when bound − objective ≤ gap_tol·max(|objective|, 1e-12), else "time_limit".
     ``n_init`` = pieces per bank / fpa angle of the initial partition; ``n_refine`` = IPOPT runs at the
-    end, from the best box centres seen.
+    end, from the best box centres seen.  ``starts``: optional extra incumbents — SatDecisions (e.g. a
+    GA's) or control vectors (K, 2Ns) [bank..., fpa...] — scored with top-M scans before the search.
     """
     t0 = time.perf_counter()
     if not gap_tol >= 0:
@@ -273,6 +275,13 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         pool_u, pool_f = pool_u[keep], pool_f[keep]
         return vals
 
+    if starts is not None:
+        rows = [np.concatenate([np.asarray(x.bank, float), np.asarray(x.fpa, float)]) if isinstance(x, SatDecision)
+                else np.asarray(x, float) for x in starts]
+        if rows:
+            us = np.clip(np.array(rows, dtype=float).reshape(-1, 2 * ns), np.concatenate([eb[:1]] * ns + [ef[:1]] * ns),
+                         np.concatenate([eb[-1:]] * ns + [ef[-1:]] * ns))
+            consider(us)
     status = "optimal"
     while True:
         if open_ub is None:  # new boxes: score them
