@@ -17,8 +17,10 @@ Chromosome of group g (§3.5): N_c cube bits, N_d target bits, then 2·N_s^g ang
 * fitness = ``sat_objective.evaluate_batch`` (the one evaluator) on the whole step problem.
 
 N_pop, N_gen, P_c, P_m, the number of levels and of elites are not stated in §3.7 (chosen):
-N_pop = 64, N_gen = 50, P_c = 0.8, P_m = 1/N_ind, 2 elites, 41 levels; with these one decision
-takes well under 100 ms on this machine for the §3.7 step (see ``solve.sat_exact.measure_decisions``).
+N_pop = 64, N_gen = 50, P_c = 0.8, P_m = 1/N_ind, 2 elites, 41 levels; with these a §3.7 decision
+took 59 ms median, 84 ms p95, 122 ms max over 200 sampled steps on this 2-core machine at load
+average ≈ 5.5 (``solve.sat_exact.measure_decisions(200, 2026)``, 2026-12-14); the cost is mostly
+per generation, so N_gen is the knob for the time.
 Hand-written (small, vectorized numpy): pymoo's per-call set-up is too slow for a < 100 ms
 decision repeated every step.
 """

@@ -283,6 +283,7 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
                          np.concatenate([eb[-1:]] * ns + [ef[-1:]] * ns))
             consider(us)
     status = "optimal"
+    t_batch = 0.0
     while True:
         if open_ub is None:  # new boxes: score them
             c = 0.5 * (open_lo + open_hi)
@@ -299,7 +300,10 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         open_lo, open_hi, open_ub = open_lo[keep], open_hi[keep], open_ub[keep]
         if open_lo.shape[0] == 0:
             break
-        if time.perf_counter() - t0 > time_limit - (0.05 if use_ipopt else 0.0):  # leave time for IPOPT
+        now = time.perf_counter()
+        # stop when the next batch (as long as the last one) would not end before the limit,
+        # keeping time for the final IPOPT run
+        if now - t0 + t_batch > time_limit - (0.05 if use_ipopt else 0.0):
             status = "time_limit"
             break
         order = np.argsort(-open_ub)
@@ -320,6 +324,7 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         open_lo = np.concatenate([open_lo[rest], new_lo])
         open_hi = np.concatenate([open_hi[rest], new_hi])
         open_ub = np.concatenate([open_ub[rest], new_ub])
+        t_batch = time.perf_counter() - now
     if use_ipopt:
         for u0 in pool_u.copy():
             consider(ipopt_refine(problem, u0)[None])
