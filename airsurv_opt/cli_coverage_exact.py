@@ -101,6 +101,7 @@ def crossval(
     front_time_limit: float = typer.Option(20.0, "--front-time-limit", help="Per sub-MILP of the front (s)."),
     ea_space: bool = typer.Option(False, "--ea-space",
                                   help="Also solve over the EA's schedule space (representation vs search gap)."),
+    warm: bool = typer.Option(False, "--warm-start", help="The EA's best plan as the MILP's MIP start."),
     out_file: Path = typer.Option(Path("benchmarks/results/crossval_coverage.jsonl"), "--out",
                                   help="JSON-lines file (resumed when rerun)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the rows and summary as JSON."),
@@ -112,7 +113,8 @@ def crossval(
         rows = run_crossval_coverage(instances, suite=suite, seeds=seeds, time_limit=time_limit, solver=solver,
                                      kappa=_kappa(kappa), ea_seeds=ea_seeds, pop_size=pop, max_gen=max_gen,
                                      front=front, front_time_limit=front_time_limit, out=out_file,
-                                     progress=not as_json and sys.stderr.isatty(), ea_space=ea_space)
+                                     progress=not as_json and sys.stderr.isatty(), ea_space=ea_space,
+                                     warm_start=warm)
     summary = summarise(rows)
     if as_json:
         emit(json.dumps({"rows": [{k: v for k, v in r.items() if k != "exact"} for r in rows], "summary": summary},

@@ -8,6 +8,8 @@ when proven, else the MILP bound, then an upper estimate of the true gap); and, 
 ``front=True``, the epsilon-constraint Pareto front of (f1, f2, f3) and the hypervolume
 ratio of the EA's final non-dominated set (feasible plans) to the exact front.
 
+With ``warm_start=True`` the EA's best plan is the MILP's MIP start (the bound, and so
+any proof, stays the solver's); a feasible EA plan the model rejects is an issue.
 With ``ea_space=True`` the MILP is solved a second time over the EA's own schedule space
 (first take-off within the chromosome's wait-slot range, §2.5.3), and the EA gap is also
 given against that optimum: the difference between the two gaps is what the chromosome
@@ -52,14 +54,18 @@ def suite_specs(suite: str, seeds: int) -> list[str]:
 
 def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | None = 2,
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
-                          front_time_limit: float = 20.0, ea_space: bool = False) -> dict[str, Any]:
+                          front_time_limit: float = 20.0, ea_space: bool = False,
+                          warm_start: bool = False) -> dict[str, Any]:
+    from airsurv_opt.evaluation.coverage import MissionPlan
     from airsurv_opt.heuristics.moea import plan_coverage
 
     inst = open_small(spec)
-    exact = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa)
     eas = [plan_coverage(inst, "nsga2", seed=s, pop_size=pop_size, max_gen=max_gen) for s in range(ea_seeds)]
     feas = [r for r in eas if r.evaluation["feasible"]]
     best = max(feas, key=lambda r: r.objective) if feas else None
+    start = MissionPlan.from_dict(inst, best.solution) if (warm_start and best is not None) else None
+    exact = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
+                                warm_start=start)
     proven = exact.status.value == "optimal"
     ref = exact.objective if proven else exact.bound
     issues = []
@@ -85,10 +91,17 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         "ea_exceeds_optimum": bool(proven and ea_obj is not None and ea_obj > exact.objective + 1e-9),
         "ea_gap_abs": gap_abs, "ea_gap_rel": gap_rel, "gap_reference": "optimum" if proven else "bound",
         "issues": issues, "exact": exact.to_dict(),
+        "exact_warm_start": exact.stats.get("warm_start"),
     }
+    if start is not None and not (exact.stats.get("warm_start") or {}).get("used"):
+        # the MILP must accept every plan the evaluator calls feasible, unless the plan needs
+        # more visit indices / flights than the model's bounds allow
+        why = (exact.stats.get("warm_start") or {}).get("why", "")
+        if "index bounds" not in why:
+            issues.append(f"exact model rejects the EA's feasible plan: {why}")
     if ea_space:
         sub = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
-                                  ea_schedule_space=True)
+                                  ea_schedule_space=True, warm_start=start)
         row.update({"ea_space_status": sub.status.value, "ea_space_objective": sub.objective,
                     "ea_space_bound": sub.bound, "ea_space_time_s": sub.time_s})
         if sub.status.value == "optimal" and ea_obj is not None:
@@ -121,22 +134,24 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
 def _task(task: dict) -> dict:
     kw = {k: v for k, v in task.items() if k != "key"}
     kw.setdefault("ea_space", False)
+    kw.setdefault("warm_start", False)
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
 def run_crossval_coverage(specs=None, *, suite: str = "small", seeds: int = 5, time_limit: float = 60.0,
                           solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1, pop_size: int = 128,
                           max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0, out=None,
-                          progress: bool = False, ea_space: bool = False) -> list[dict[str, Any]]:
+                          progress: bool = False, ea_space: bool = False,
+                          warm_start: bool = False) -> list[dict[str, Any]]:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with
     ``seeds`` instances), one at a time (timings stay comparable), streamed to the JSON-lines
     file ``out``; a rerun resumes."""
     specs = list(specs) if specs else suite_specs(suite, seeds)
     tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}"
-                     + ("|ea_space" if ea_space else ""),
+                     + ("|ea_space" if ea_space else "") + ("|warm" if warm_start else ""),
               "spec": s, "time_limit": time_limit, "solver": solver, "kappa": kappa, "ea_seeds": ea_seeds,
               "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit,
-              "ea_space": ea_space}
+              "ea_space": ea_space, "warm_start": warm_start}
              for s in specs]
     records = run_many(tasks, _task, out=out, executor="serial", progress=progress)
     return [r["result"] if "result" in r else {"instance": r["task"]["spec"], "issues": [r["error"]]} for r in records]
@@ -150,6 +165,7 @@ def summarise(rows: list[dict]) -> dict:
     hv = [r["hv_ratio"] for r in rows if r.get("hv_ratio") is not None]
     hvu = [r["hv_ratio_union"] for r in rows if r.get("hv_ratio_union") is not None]
     sub = [r["ea_space_gap_rel"] for r in rows if r.get("ea_space_gap_rel") is not None]
+    sub_abs = [r["ea_space_gap_abs"] for r in rows if r.get("ea_space_gap_abs") is not None]
     return {
         "instances": len(rows), "proven_optimal": len(proven),
         "ea_exceeds_optimum": sum(bool(r.get("ea_exceeds_optimum")) for r in rows),
@@ -157,6 +173,7 @@ def summarise(rows: list[dict]) -> dict:
         "mean_ea_gap_abs_proven": float(np.mean(gaps_abs)) if gaps_abs else None,
         "ea_space_proven": len(sub),
         "mean_ea_gap_rel_ea_space": float(np.mean(sub)) if sub else None,
+        "mean_ea_gap_abs_ea_space": float(np.mean(sub_abs)) if sub_abs else None,
         "mean_hv_ratio": float(np.mean(hv)) if hv else None,
         "mean_hv_ratio_union": float(np.mean(hvu)) if hvu else None,
         "issues": sum(len(r.get("issues", [])) for r in rows),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import subprocess
 import sys
@@ -71,3 +73,15 @@ def test_crossval_front_hypervolume(tmp_path):
     r = rows[0]
     assert r["front_exact_proven"] and r["front_exact"] == [[1.0, 2.0, 0.0]]
     assert 0 < r["hv_ratio_union"] <= 1 + 1e-12
+
+
+def test_crossval_warm_start_and_ea_space(tmp_path):
+    rows = run_crossval_coverage(["small/two-cell"], time_limit=20, pop_size=16, max_gen=5, out=None,
+                                 warm_start=True, ea_space=True)
+    r = rows[0]
+    assert r["exact_warm_start"]["used"] and not r["issues"]
+    assert r["exact_status"] == "optimal" and r["ea_space_status"] == "optimal"
+    # the EA's space is a subset of the problem's: optimum over it <= optimum; the EA <= both
+    assert r["ea_space_objective"] <= r["exact_objective"] + 1e-9
+    assert r["ea_objective"] <= r["ea_space_objective"] + 1e-9
+    assert r["ea_space_gap_abs"] == pytest.approx(r["ea_space_objective"] - r["ea_objective"])
