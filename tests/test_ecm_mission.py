@@ -91,3 +91,45 @@ def test_library_names():
 
     assert {"ecm/4.6.1", "ecm/4.6.2"} <= set(available())
     assert lib_load("ecm/4.6.2").Q == 2
+
+
+def test_step_problem_carries_track_pd_and_passive_jammer_update():
+    """The RHC's IRF P_d is each UAV track's M_c/N_c over its last frames (§4.4.1): passive scans lower
+    it (the old problem used the range law whatever the radar had done).  The pattern u_{k+1} = 0 sees
+    the jammer estimates after the AOA update of that passive scan (smaller angle error)."""
+    from airsurv_opt.estimation.track_logic import TrackState
+    from airsurv_opt.missions.ecm_tracking import EcmMission
+
+    m = EcmMission(load("4.6.1"), 2)
+    for t in range(1, 13):
+        m.scan(t, True)
+    pa = m.problem(12)
+    assert pa.pd_track.shape == (2, 1) and np.all((pa.pd_track > 0.2) & (pa.pd_track <= 1.0))
+    for t in range(13, 17):
+        m.modes.append(False)
+        m.scan(t, False)
+    pb = m.problem(16)
+    assert np.all(pb.pd_track < pa.pd_track) and np.all(pb.pd_track <= 0.6 + 1e-9)  # 4 of the last 10 frames: misses
+    assert pb.jammer_angle_error_passive is not None
+    assert np.all(pb.jammer_angle_error_passive[..., 1:] < pb.jammer_angle_error[..., 1:])
+    np.testing.assert_array_equal(pb.angle_error_for(True), pb.jammer_angle_error)
+    # deletion of one UAV's track: cued re-initiation from the fused track (the other UAV holds it)
+    m.tracks[0][0]["logic"].state = TrackState.DELETED
+    m.scan(17, True)
+    assert m.tracks[0][0]["logic"].state is TrackState.TENTATIVE and m.tracks[0][0]["cues"] == 1
+
+
+def test_lost_track_stops_accumulating_error():
+    """Steps after the track is lost do not enter the RMSE sums (Tables 4.1-4.2 RMSE over tracked steps)."""
+    from airsurv_opt.missions.ecm_tracking import EcmMission
+
+    sc = load("4.6.1", steps=20)
+    r = run_mission(sc, BaselineDecisionMaker("ppa9p1"), seed=0)
+    if not r["lost"][0]:
+        assert r["n_c"][0] + r["n_nc"][0] == 20
+    m = EcmMission(sc, 0)
+    m.fused[0] = (m.fused[0][0] + np.array([0, 0, 0, 5000.0, 0, 0, 0, 0, 0]), m.fused[0][1])
+    from airsurv_opt.estimation.track_logic import BeamLossMonitor
+
+    mon = BeamLossMonitor()
+    assert [mon.update(sc.target_truth[0, 1, [0, 3, 6]], m.fused[0][0][[0, 3, 6]], m.pos) for _ in range(3)][-1]

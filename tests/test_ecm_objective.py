@@ -101,8 +101,20 @@ def test_exact_not_worse_than_ga_on_a_step():
     assert ex.objective <= ga_obj + 1e-9 * abs(ga_obj)
     # the reported objective is the evaluator's value of the returned plan
     np.testing.assert_allclose(evaluate(prob, ex.bank[None], ex.fpa[None], ex.modes[None])[0], ex.objective)
-    chk = rhc_ecm.sampled_global_check(prob, ex, rng, n_samples=4000)
-    assert chk["exact_le_sample"]
+    chk = rhc_ecm.sampled_global_check(prob, ex, rng, n_samples=4000, ga_pop=60, ga_gen=30)
+    assert chk["exact_le_sample"] and chk["rel_margin"] >= -1e-9
+
+
+def test_exact_not_worse_than_ga_on_mission_steps():
+    """Coarse global stage + IPOPT + compass polish: ≤ the GA (three seeds) on jammed and plain steps;
+    the old 4-start IPOPT lost to the GA by 8e-6 on the first of these."""
+    from airsurv_opt.solve import rhc_ecm
+
+    for prob in (_problem(), _jammed(_problem(seed=5, k=4)), _problem("4.6.2", seed=1, k=2)):
+        ex = rhc_ecm.solve(prob)
+        for sd in range(3):
+            _, ga_obj, _ = ga_ecm.solve(prob, np.random.default_rng(sd))
+            assert ex.objective <= ga_obj + 1e-9 * abs(ga_obj)
 
 
 def test_position_traces_match_core_recursion():

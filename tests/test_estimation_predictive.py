@@ -103,3 +103,29 @@ def test_bench_smoke(tmp_path):
     assert len(data["rows"]) == 2 and "machine" in data
     assert (tmp_path / "estimation.md").read_text().startswith("# Estimation benchmark")
     assert all(np.isfinite(r["median_ms"]) for r in res["rows"])
+
+
+def test_evaluate_passes_epsilon_and_per_uav_track_pd():
+    """``evaluate`` used to ignore the scenario's ε (always 4.5e-5): the P_d of the prediction then
+    differed from the simulation's.  ε and the (S, Q) M_c/N_c estimates now reach ``predict_pd``."""
+    rng = np.random.default_rng(4)
+    C, S, H = 4, 2, 3
+    F, G = motion.cv(1.0, 1.0, 6)
+    x0 = np.array([[0.0, 150, 0, 0, 2000, 0]])
+    xp = np.stack([x0 @ np.linalg.matrix_power(F, h + 1).T for h in range(H)], 1)
+    jam = np.full((1, H, 3), 1e6)
+    J0 = np.linalg.inv(np.diag([100.0**2, 20.0**2] * 3))[None]
+    p0 = np.array([[-6000.0, 4000, 500], [-6000, -4000, 500]])
+    bank = rng.uniform(-kin.MAX_BANK, kin.MAX_BANK, (C, S, H))
+    fpa = np.zeros((C, S, H))
+    modes = np.ones((C, H), dtype=bool)
+    args = (J0, F, G, xp, jam, p0, np.zeros(S), bank, fpa, modes)
+    _, _, pd_a = predictive.evaluate(*args)
+    _, _, pd_b = predictive.evaluate(*args, epsilon=3.3e-5)
+    pos, _ = kin.propagate(p0, np.zeros(S), bank, fpa)
+    D = np.linalg.norm(xp[None, None, :, :, [0, 2, 4]] - pos[:, :, None], axis=-1)
+    np.testing.assert_allclose(pd_b, np.clip(1 - 3.3e-5 * D, 0.1, 0.9))
+    assert not np.allclose(pd_a, pd_b)
+    _, _, pd_c = predictive.evaluate(*args, pd_track=np.array([[0.3], [0.7]]))  # (S, Q)
+    np.testing.assert_allclose(pd_c[:, 0], 0.3)
+    np.testing.assert_allclose(pd_c[:, 1], 0.7)

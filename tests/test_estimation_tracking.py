@@ -286,3 +286,40 @@ def test_ipda_mse_not_below_irf_pcrlb_in_clutter():
         bound.append(np.trace(np.linalg.inv(J)))
     mse, se = e2.mean(0), e2.std(0, ddof=1) / np.sqrt(runs)
     assert np.all(mse >= np.array(bound) - 3 * se)
+
+
+def test_pd_frames_counts_passive_frames_as_misses_and_skips_jammed():
+    """§4.4.1 M_c/N_c over the last N_c *frames*: passive scans (not observable) are misses; frames the
+    radar estimated as jammed are left out (the un-jammed P_d that (4.34)-(4.35) reduce)."""
+    t = TrackLogic(state=TrackState.CONFIRMED)
+    for _ in range(10):
+        t.record(True, True)
+    assert t.pd_frames(0.5) == pytest.approx(1.0) and t.pd_estimate(0.5) == pytest.approx(1.0)
+    for _ in range(4):
+        t.record(False, False)  # passive scans
+    assert t.pd_frames(0.5) == pytest.approx(0.6)  # 6 of the last 10 frames associated
+    assert t.pd_estimate(0.5) == pytest.approx(1.0)  # the M-of-N history ignores them (not observable)
+    for _ in range(3):
+        t.record(True, False, jammed=True)
+    assert t.pd_frames(0.5) == pytest.approx(0.6)  # jammed frames do not count
+    t.state = TrackState.DELETED
+    assert t.pd_frames(0.5) == 0.0
+
+
+def test_beam_loss_monitor_flags_coasting_track_the_mahalanobis_test_misses():
+    """A coasting track 2 km off with a covariance grown to 10 km: the Mahalanobis criterion (old
+    behaviour) never flags it; the beam criterion (off ρ1 from every sensor, 3 steps) does."""
+    sensors = np.array([[-6000.0, 4000.0, 500.0], [-6000.0, -4000.0, 500.0]])
+    truth, est = np.array([1000.0, 0.0, 2000.0]), np.array([1000.0, 2000.0, 2000.0])
+    P = np.eye(3) * 10_000.0**2
+    old, new = track_logic.LossMonitor(), track_logic.BeamLossMonitor()
+    assert not any(old.update(truth, est, P) for _ in range(5))
+    assert [new.update(truth, est, sensors) for _ in range(3)] == [False, False, True]
+    # a confident track 300 m off (a manoeuvre) is flagged by the old test but stays on the beam
+    near = truth + np.array([0.0, 300.0, 0.0])
+    old2, new2 = track_logic.LossMonitor(), track_logic.BeamLossMonitor()
+    assert any(old2.update(truth, near, np.eye(3) * 30.0**2) for _ in range(3))
+    assert not any(new2.update(truth, near, sensors) for _ in range(5))
+    # off the beam from one sensor only: still illuminated by the other → not lost
+    assert not track_logic.BeamLossMonitor().off_beam(truth, est, [sensors[0], [-30000.0, 1000.0, 2000.0]])
+    assert track_logic.BeamLossMonitor().update(truth, truth, sensors, deleted=True)

@@ -47,8 +47,9 @@ def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle
     """P_d (C, S, Q, H) for candidate waypoints ``uav_pos`` (C, S, H, 3), headings (C, S, H),
     predicted targets (Q, H, 3), predicted jammers (J, H, 3), modes (C, H).
 
-    ``jammer_angle_error`` (S, J, H) or broadcastable: θ(x_j, s, x̂_j) in rad (default 0 —
-    a perfect jammer estimate).  ``pd_track`` (Q,) optional M_c/N_c estimates.
+    ``jammer_angle_error`` (S, J, H) or broadcastable, or (C, S, J, H) per candidate:
+    θ(x_j, s, x̂_j) in rad (default 0 — a perfect jammer estimate).  ``pd_track`` optional M_c/N_c estimates, (Q,) per target or
+    (S, Q) per UAV and target; they replace the range law f1 (4.33) inside (4.34)–(4.35).
     """
     tp = np.asarray(target_pos, dtype=float)[None, None]  # (1, 1, Q, H, 3)
     up = np.asarray(uav_pos, dtype=float)[:, :, None]  # (C, S, 1, H, 3)
@@ -59,26 +60,36 @@ def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle
     if jammer_angle_error is None:
         th_jj = np.zeros(th_qj.shape)
     else:
-        th_jj = np.broadcast_to(np.moveaxis(np.asarray(jammer_angle_error, dtype=float), 1, -1)[None, :, None],
-                                th_qj.shape)  # (S, J, H) → (1, S, 1, H, J)
+        e = np.asarray(jammer_angle_error, dtype=float)
+        if e.ndim == 4:  # per candidate (C, S, J, H) → (C, S, 1, H, J)
+            th_jj = np.broadcast_to(np.swapaxes(e, -1, -2)[:, :, None], th_qj.shape)
+        else:  # (S, J, H) → (1, S, 1, H, J)
+            th_jj = np.broadcast_to(np.moveaxis(e, 1, -1)[None, :, None], th_qj.shape)
     aj = anti_jamming_available(modes, L, passive_now)[:, None, None, :]  # (C, 1, 1, H)
-    f1 = None if pd_track is None else np.broadcast_to(np.asarray(pd_track, dtype=float)[None, None, :, None], D.shape)
+    if pd_track is None:
+        f1 = None
+    else:
+        pt = np.asarray(pd_track, dtype=float)
+        pt = pt[None, None, :, None] if pt.ndim == 1 else pt[None, :, :, None]  # (Q,) or (S, Q)
+        f1 = np.broadcast_to(pt, D.shape)
     pd = detection.pd_model(D, th_qj, th_jj, anti_jamming=aj, epsilon=epsilon, f1=f1)  # (4.33)–(4.35)
     return pd * fov
 
 
 def evaluate(J0, F, Gamma, target_pred, jammer_pred, uav_pos0, uav_heading0, bank, fpa, modes,
              jammer_angle_error=None, decay=None, clutter_density: float = measurement.CLUTTER_DENSITY,
-             passive_now: bool = False, R=None, **kin):
+             passive_now: bool = False, R=None, epsilon: float = detection.EPSILON, pd_track=None, **kin):
     """Objective term A_kᵀ U_k (4.21) of every candidate (C,), plus traces (C, Q, H) and P_d.
 
     ``target_pred`` (Q, H, n) predicted target states (n = 6 or 9), ``jammer_pred`` (J, H, 3)
-    predicted jammer positions; controls ``bank``/``fpa`` (C, S, H); ``modes`` (C, H).
+    predicted jammer positions; controls ``bank``/``fpa`` (C, S, H); ``modes`` (C, H);
+    ``epsilon`` the ε of (4.33) (the scenario's: 4.5e-5 in §4.6.1), ``pd_track`` as in ``predict_pd``.
     """
     pos, chi = kinematics.propagate(uav_pos0, uav_heading0, bank, fpa, **kin)  # (4.2)–(4.4)
     n = target_pred.shape[-1]
     tpos = target_pred[..., pos_index(n)]
-    pd = predict_pd(pos, chi, tpos, jammer_pred, modes, jammer_angle_error, passive_now=passive_now)
+    pd = predict_pd(pos, chi, tpos, jammer_pred, modes, jammer_angle_error, passive_now=passive_now,
+                    epsilon=epsilon, pd_track=pd_track)
     traces = pcrlb.predictive_pcrlb(J0, F, Gamma, target_pred, pos, modes, "radar", R=R, pd=pd,
                                     clutter_density=clutter_density)  # (4.16)–(4.19)
     return pcrlb.rhc_objective(traces, modes, decay), traces, pd  # (4.20)–(4.21)

@@ -16,12 +16,18 @@ numbers):
 * **P_d for the IRF** (§4.4.1): M_c/N_c, the fraction of associated scans among the last
   ``N_PD`` = 10 observable scans (the prior P_d until N_PD scans exist, blended linearly).
 
-**Track-loss criterion** (used by the Chapter 4 tables "Track loss (%)"): a target's track
-is *lost* at step k if (a) the logic above has deleted it, or (b) it has diverged — the
-squared Mahalanobis distance of the true position from the track's position estimate,
-eᵀ P_pos⁻¹ e, exceeds ``LOSS_CHI2`` = χ²₃(0.9999) ≈ 21.1 on ``LOSS_STEPS`` = 3 consecutive
-steps.  A lost track is not revived; the table's track-loss percentage is the share of Monte
+**Track-loss criteria.**  ``LossMonitor``: lost if (a) the logic above has deleted the track,
+or (b) it has diverged — the squared Mahalanobis distance of the true position from the
+track's position estimate, eᵀ P_pos⁻¹ e, exceeds ``LOSS_CHI2`` = χ²₃(0.9999) ≈ 21.1 on
+``LOSS_STEPS`` = 3 consecutive steps.  (b) misses a coasting track whose covariance grows
+without bound and flags confident tracks a few hundred metres off during a manoeuvre, so the
+Chapter 4 tables use ``BeamLossMonitor`` instead (deletion, or the target off the beam pointed
+at the estimate from every sensor — angle ≥ ρ1 or range error > 1.5 km — on 3 consecutive
+steps).  A lost track is not revived; the tables' track-loss percentage is the share of Monte
 Carlo runs in which the target's track is lost before the end of the run.
+
+**P_d of the RHC's IRF** (§4.4.1): ``pd_frames`` = M_c/N_c over the last N_c = ``N_PD``
+*frames* (every scan; passive or out-of-FOV frames have no association).
 """
 
 from __future__ import annotations
@@ -60,14 +66,18 @@ class TrackLogic:
     state: TrackState = TrackState.TENTATIVE
     history: deque = field(default_factory=lambda: deque(maxlen=64))  # observable scans only: True = associated
     age: int = 0
+    frames: deque = field(default_factory=lambda: deque(maxlen=64))  # every scan: (associated, jammed)
 
     def __post_init__(self):
         if not (0 < self.m_confirm <= self.n_confirm and 0 < self.m_keep <= self.n_keep and self.n_pd > 0):
             raise ParameterError("m_confirm/n_confirm, m_keep/n_keep: need 0 < M <= N and n_pd > 0")
 
-    def record(self, observable: bool, associated: bool) -> TrackState:
-        """Update with one scan's outcome; ``associated`` is ignored when not ``observable``."""
+    def record(self, observable: bool, associated: bool, jammed: bool = False) -> TrackState:
+        """Update with one scan's outcome; ``associated`` is ignored when not ``observable``.
+        ``jammed``: the frame was (by the radar's own estimates) jammed — kept out of ``pd_frames``."""
         self.age += 1
+        self.frames.append((bool(associated) and bool(observable) and self.state is not TrackState.DELETED,
+                            bool(jammed)))
         if self.state is TrackState.DELETED or not observable:
             return self.state
         self.history.append(bool(associated))
@@ -94,6 +104,24 @@ class TrackLogic:
         return float(w * (sum(h) / len(h)) + (1 - w) * prior)
 
 
+    def pd_frames(self, prior: float, n: int | None = None) -> float:
+        """M_c/N_c of §4.4.1 over the last ``n`` (default ``n_pd``) un-jammed *frames* — every scan,
+        active or passive, in or out of the FOV: "M_c measurements are associated with a track out
+        of the last N_c measurement frames".  A frame in which the radar was passive (or the target
+        out of the FOV) has no associated measurement, so it counts as a miss.  Frames recorded as
+        ``jammed`` are left out: this is the un-jammed P_d that (4.34)–(4.35) then reduce / restore
+        (counting jammed frames would apply the jamming loss twice).  Blended with ``prior`` while
+        fewer than ``n`` such frames exist; 0 once the track is deleted."""
+        if self.state is TrackState.DELETED:
+            return 0.0
+        n = self.n_pd if n is None else int(n)
+        h = [a for a, j in self.frames if not j][-n:]
+        if not h:
+            return float(prior)
+        w = len(h) / n
+        return float(w * (sum(h) / len(h)) + (1 - w) * prior)
+
+
 @dataclass
 class LossMonitor:
     """Track-loss criterion (b): divergence on ``LOSS_STEPS`` consecutive steps, plus deletion (a)."""
@@ -112,6 +140,53 @@ class LossMonitor:
         e = np.asarray(pos_true, dtype=float) - np.asarray(pos_est, dtype=float)
         d2 = float(e @ np.linalg.solve(P_pos, e))
         self.run = self.run + 1 if d2 > self.threshold else 0
+        self.lost = self.run >= self.steps
+        return self.lost
+
+
+BEAM_LOSS_ANGLE = np.deg2rad(6.0)  # ρ1 = half the radar beamwidth 2ρ1 (§4.3.2, §4.6.1)
+
+
+@dataclass
+class BeamLossMonitor:
+    """Track-loss criterion of the Chapter 4 tables (chosen here; the thesis does not define track
+    loss): the target's track is *lost* at step k when
+
+    (a) every sensor's track of it has been deleted by the M-of-N logic, or
+    (b) a beam pointed at the track's position estimate no longer illuminates the target: from
+        *every* sensor the angle θ(x_q, s, x̂_q) between the LOS to the true target and the LOS to
+        the estimate is ≥ ``angle`` (default ρ1, half the beamwidth 2ρ1 of §4.3.2), or the range
+        error |D(s, x_q) − D(s, x̂_q)| exceeds ``range_gate`` (m), on ``steps`` consecutive steps.
+
+    Unlike the Mahalanobis test of ``LossMonitor``, (b) does not depend on the track's covariance:
+    a coasting track whose covariance grows without bound is lost as soon as its estimate is off
+    the beam, and a confident track a few hundred metres off during a manoeuvre is not.
+    A lost track is not revived.
+    """
+
+    angle: float = BEAM_LOSS_ANGLE
+    range_gate: float = 1500.0  # m (chosen here)
+    steps: int = LOSS_STEPS
+    run: int = 0
+    lost: bool = False
+
+    def off_beam(self, pos_true, pos_est, sensors) -> bool:
+        t = np.asarray(pos_true, dtype=float)
+        e = np.asarray(pos_est, dtype=float)
+        S = np.atleast_2d(np.asarray(sensors, dtype=float))
+        a, b = t[None] - S, e[None] - S
+        na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+        cosang = np.einsum("ij,ij->i", a, b) / np.maximum(na * nb, 1e-12)
+        ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+        return bool(np.all((ang >= self.angle) | (np.abs(na - nb) > self.range_gate)))
+
+    def update(self, pos_true, pos_est, sensors, deleted: bool = False) -> bool:
+        if self.lost:
+            return True
+        if deleted:
+            self.lost = True
+            return True
+        self.run = self.run + 1 if self.off_beam(pos_true, pos_est, sensors) else 0
         self.lost = self.run >= self.steps
         return self.lost
 

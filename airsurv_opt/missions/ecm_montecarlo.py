@@ -40,6 +40,10 @@ def run_task(task: dict) -> dict:
     from airsurv_opt.missions.ecm_tracking import run_mission
 
     sc = load(task["scenario"], task.get("steps"))
+    if task.get("params"):  # overrides of the scenario's chosen-here parameters (e.g. {"decay": [...]})
+        from dataclasses import replace
+
+        sc = replace(sc, params={**sc.params, **task["params"]})
     r = run_mission(sc, decision_maker(task["method"], task.get("ga_pop"), task.get("ga_gen")), int(task["seed"]),
                     record=bool(task.get("record", False)))
     r.update({"scenario": task["scenario"], "method": task["method"], "seed": task["seed"]})

@@ -11,6 +11,18 @@ Terms:
 * predicted PCRLB traces G̃_{Q,k+h} (4.19) through ``estimation.pcrlb.predictive_pcrlb``
   (4.16)–(4.18) with P_d from ``estimation.predictive.predict_pd`` ((4.33)–(4.35), FOV,
   anti-jamming within L steps after a passive step), U_{k+h} = u_{k+h} 1ᵀ G̃ (4.20), A_kᵀ U_k (4.21);
+  §4.4.1: "the detection probability used in the IRF is M_c/N_c" — ``pd_track`` (S, Q), the
+  track logic's associated share of the last N_c frames, takes the place of the range law f1
+  inside (4.34)–(4.35) (the mission always passes it; ``None`` falls back to f1 (4.33)).
+  Without it the predicted information of an active step did not depend on how long the radar
+  had been passive, and since one predicted update all but erases a large prior, deferring the
+  active scan (pattern u_{k+1} = 0) looked free while the real track coasted: 3 of 120 §4.6.1
+  JPPAPS runs stayed passive for 69–111 of 150 scans and diverged by tens of km;
+* θ(x_j, s, x̂_j) of (4.35) at k+h comes from the jammer tracks' covariance predicted to k+h;
+  for the pattern u_{k+1} = 0 that covariance includes the AOA update of the passive scan at
+  k+1 (``jammer_angle_error_passive``) — otherwise a radar that had not been passive for a
+  while saw its jammer estimates drift past ρ2, predicted no anti-jamming gain from a passive
+  scan, and never went passive again;
 * ``trace="position"`` (default, chosen here) uses the trace of the *position* block of
   J⁻¹ in G̃ (4.19) — the quantity of the position RMSE in Tables 4.1–4.2.  The full-state
   trace (``trace="full"``, ``estimation.pcrlb.predictive_pcrlb``) adds m², m²/s² and m²/s⁴;
@@ -53,6 +65,16 @@ class StepProblem:
     L: int = predictive.L_STEPS
     clutter_density: float = CLUTTER_DENSITY
     trace: str = "position"  # "position": tr of the position block of J⁻¹; "full": tr J⁻¹ (see module doc)
+    pd_track: np.ndarray | None = None  # (S, Q) M_c/N_c of §4.4.1 (replaces f1 (4.33) in the IRF); None: f1
+    # (S, J, H) θ(x_j, s, x̂_j) predicted when u_{k+1} = 0: the passive scan at k+1 measures the jammers' AOA
+    # (None: same as jammer_angle_error)
+    jammer_angle_error_passive: np.ndarray | None = None
+
+    def angle_error_for(self, first_mode_active):
+        """θ(x_j, s, x̂_j) (S, J, H) for a pattern whose u_{k+1} is ``first_mode_active``."""
+        if self.jammer_angle_error_passive is None or bool(first_mode_active):
+            return self.jammer_angle_error
+        return self.jammer_angle_error_passive
 
     @property
     def S(self) -> int:
@@ -88,8 +110,13 @@ def evaluate(prob: StepProblem, bank, fpa, modes, return_parts: bool = False):
     pos, chi = kinematics.propagate(prob.pos0, prob.heading0, bank, fpa, max_bank=None, max_fpa=None)  # (4.2)-(4.4)
     n = prob.target_pred.shape[-1]
     tpos = prob.target_pred[..., pos_index(n)]
-    pd = predictive.predict_pd(pos, chi, tpos, prob.jammer_pred, modes, prob.jammer_angle_error, L=prob.L,
-                               passive_now=prob.passive_now, epsilon=prob.epsilon)  # (4.33)-(4.35), FOV
+    err = prob.jammer_angle_error
+    if prob.jammer_angle_error_passive is not None:  # per candidate: passive at k+1 updates the jammer estimates
+        err = np.where(modes[:, 0][:, None, None, None], prob.jammer_angle_error[None],
+                       prob.jammer_angle_error_passive[None])
+    pd = predictive.predict_pd(pos, chi, tpos, prob.jammer_pred, modes, err, L=prob.L,
+                               passive_now=prob.passive_now, epsilon=prob.epsilon,
+                               pd_track=prob.pd_track)  # (4.33)-(4.35), FOV; f1 = M_c/N_c when given
     if prob.trace == "full":
         J0 = pcrlb.inv_spd(prob.P0)
         traces = pcrlb.predictive_pcrlb(J0, prob.F, prob.Gamma, prob.target_pred, pos, modes, "radar",

@@ -14,10 +14,13 @@ Per step k (T = 1 s, §4.5 "cooperative control"):
    * passive: each jammer inside the FOV gives an AOA measurement (P_d chosen here, no
      false alarms); the jammers' tracks are IMMs updated centrally with both UAVs' AOA;
 3. the UAVs' tracks of each target are fused (covariance intersection, ``estimation.fusion``);
-   the target is *lost* when all its UAV tracks are deleted or the fused track diverges
-   (``track_logic.LossMonitor``, the documented criterion);
-4. the decision maker gets a ``StepProblem`` (4.30) built from the fused estimates and
-   returns the controls for k → k+1 and the mode u_{k+1}.
+   a UAV whose track was deleted restarts a tentative one from the fused estimate while
+   another UAV still holds a confirmed track (cued re-initiation, chosen here) and fuses it
+   again once confirmed; the target is *lost* when no UAV holds a confirmed track or the fused estimate is off the
+   beam (angle ≥ ρ1 or range error > 1.5 km from every UAV) on 3 consecutive steps
+   (``track_logic.BeamLossMonitor``, the documented criterion; the thesis gives none);
+4. the decision maker gets a ``StepProblem`` (4.30) built from the fused estimates and the
+   tracks' M_c/N_c (§4.4.1, P_d of the IRF) and returns the controls for k → k+1 and the mode u_{k+1}.
 
 Tracks are initialized from the truth with the instance's initial errors (Assumption 1).
 Metrics per run: squared position errors of the fused track while the target is corrupted
@@ -33,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from airsurv_opt.estimation import association as asc
-from airsurv_opt.estimation import detection, fusion, kinematics, measurement, motion, track_logic
+from airsurv_opt.estimation import detection, fusion, kinematics, measurement, motion, pcrlb, track_logic
 from airsurv_opt.estimation import filters as flt
 from airsurv_opt.instances.ecm import EcmScenario
 from airsurv_opt.missions.ecm_objective import StepProblem
@@ -95,7 +98,7 @@ class EcmMission:
         P0j = np.diag(np.tile([sp**2, sv**2, 1.0], 3))
         self.jam = flt.IMM.init(np.array([init(sc.jammer_truth[j, 0]) for j in range(sc.J)]), P0j, self.Fj, self.Qj,
                                 flt.transition_matrix(2))
-        self.loss = [track_logic.LossMonitor() for _ in range(sc.Q)]
+        self.loss = [track_logic.BeamLossMonitor() for _ in range(sc.Q)]
         self.fused = [self.tracks[0][q]["imm"].estimate() for q in range(sc.Q)]
         self.fused = [(x[0], P[0]) for x, P in self.fused]
         # prediction model of the RHC's PCRLB (4.13): the IMM's CV model (chosen here)
@@ -115,8 +118,21 @@ class EcmMission:
         return float(detection.pd_model(D, th_qj, th_jj, anti_jamming=aj, epsilon=sc.epsilon,
                                         rho1=self.rho1, rho2=self.rho2)), th_qj  # (4.33)-(4.35)
 
+    def _jammed_estimate(self):
+        """(S, Q) bool: the radar's own view — estimated target LOS within ρ1 of an estimated jammer LOS."""
+        xj, _ = self.jam.estimate()
+        return np.array([[bool((detection.los_angle(self.fused[q][0][POS], self.pos[s], xj[:, POS]) < self.rho1).any())
+                          for q in range(self.sc.Q)] for s in range(self.sc.S)])
+
+    def _cue_ok(self, s: int, q: int) -> bool:
+        """Another UAV holds a confirmed track of q and its fused estimate is in UAV s's FOV."""
+        others = any(self.tracks[s2][q]["logic"].state is track_logic.TrackState.CONFIRMED
+                     for s2 in range(self.sc.S) if s2 != s)
+        return others and bool(measurement.in_fov(self.fused[q][0][POS], self.pos[s], self.heading[s]))
+
     def scan(self, k: int, active: bool):
         sc = self.sc
+        jammed = self._jammed_estimate()
         corrupted = np.zeros(sc.Q, dtype=bool)
         for s in range(sc.S):
             for q in range(sc.Q):
@@ -134,6 +150,14 @@ class EcmMission:
                 Z = np.vstack(Z)
                 for q in range(sc.Q):
                     tr = self.tracks[s][q]
+                    if tr["logic"].state is track_logic.TrackState.DELETED and self._cue_ok(s, q):
+                        # cued re-initiation (chosen here): another UAV still holds a confirmed track of q, so
+                        # this UAV restarts a *tentative* track from the fused estimate; it must be confirmed by
+                        # its own measurements (M_CONFIRM of N_CONFIRM) before it is fused again
+                        x, P = self.fused[q]
+                        tr.update(imm=flt.IMM.init(x[None], P, self.F, self.Qm, self.Pi),
+                                  logic=track_logic.TrackLogic(state=track_logic.TrackState.TENTATIVE), ex=0.5,
+                                  cues=tr.get("cues", 0) + 1)
                     if tr["logic"].state is track_logic.TrackState.DELETED:
                         continue
                     imm = tr["imm"]
@@ -146,7 +170,7 @@ class EcmMission:
                                             measurement.CLUTTER_DENSITY, tr["ex"])
                     asc.imm_finish_scan(imm)
                     tr["ex"] = max(res.existence, 1e-3)
-                    tr["logic"].record(obs, bool(res.validated.any()) if obs else False)
+                    tr["logic"].record(obs, bool(res.validated.any()) if obs else False, jammed=jammed[s, q])
             self.jam.predict()
             self.jam.skip_update()
         else:
@@ -156,7 +180,7 @@ class EcmMission:
                     if tr["logic"].state is not track_logic.TrackState.DELETED:
                         tr["imm"].predict()
                         tr["imm"].skip_update()
-                        tr["logic"].record(False, False)
+                        tr["logic"].record(False, False, jammed=jammed[s, q])
             self.jam.predict()
             first = True
             for s in range(sc.S):
@@ -175,14 +199,14 @@ class EcmMission:
         lost = np.zeros(sc.Q, dtype=bool)
         for q in range(sc.Q):
             alive = [self.tracks[s][q] for s in range(sc.S)
-                     if self.tracks[s][q]["logic"].state is not track_logic.TrackState.DELETED]
+                     if self.tracks[s][q]["logic"].state is track_logic.TrackState.CONFIRMED]
             if alive:
                 ests = [t["imm"].estimate() for t in alive]
                 xs = np.array([e[0][0] for e in ests])
                 Ps = np.array([e[1][0] for e in ests])
                 self.fused[q] = fusion.fuse(xs, Ps, "ci") if len(alive) > 1 else (xs[0], Ps[0])
             x, P = self.fused[q]
-            lost[q] = self.loss[q].update(sc.target_truth[q, k, POS], x[POS], P[np.ix_(POS, POS)], deleted=not alive)
+            lost[q] = self.loss[q].update(sc.target_truth[q, k, POS], x[POS], self.pos, deleted=not alive)
         return corrupted, lost
 
     # ------------------------------------------------------------------ RHC problem
@@ -196,19 +220,42 @@ class EcmMission:
         Fjh = [np.linalg.matrix_power(Fj, h) for h in range(1, H + 1)]
         jp = np.array([[(Fjh[h] @ xj[j])[POS] for h in range(H)] for j in range(sc.J)])
         err = np.empty((sc.S, sc.J, H))
+        err_p = np.empty((sc.S, sc.J, H))  # the same if the scan at k+1 is passive (pattern u_{k+1} = 0)
         Pc = Pj.copy()
         for h in range(H):
             Pc = Fj @ Pc @ Fj.T + Gj
+            if h == 0:
+                # AOA update of the passive scan at k+1 by every UAV that has the jammer in its FOV (current
+                # UAV positions and headings: chosen approximation; the jammers are 10–30 km away)
+                I = np.zeros((sc.J, 3, 3))
+                for s in range(sc.S):
+                    vis = measurement.in_fov(jp[:, 0], self.pos[s], self.heading[s]).astype(float)
+                    I += pcrlb.position_information("aoa", jp[:, 0], self.pos[s], self.Ra,
+                                                    weight=p["pd_jammer_passive"] * vis)
+                B = Pc[:, :, POS]
+                Pp = Pc - B @ np.linalg.solve(np.eye(3) + I @ B[:, POS, :], I) @ np.swapaxes(B, -1, -2)
+                Pp = 0.5 * (Pp + np.swapaxes(Pp, -1, -2))
+            else:
+                Pp = Fj @ Pp @ Fj.T + Gj
             for s in range(sc.S):
                 err[s, :, h] = _angle_error(Pc[:, POS][:, :, POS], jp[:, h] - self.pos[s])
+                err_p[s, :, h] = _angle_error(Pp[:, POS][:, :, POS], jp[:, h] - self.pos[s])
         P0 = np.array([self.fused[q][1] for q in range(sc.Q)])
+        # §4.4.1: P_d in the IRF = M_c/N_c of each UAV's track over its last N_c un-jammed frames (passive
+        # frames count as misses, frames the radar estimated as jammed are left out so that (4.34)-(4.35)
+        # do not apply the jamming loss twice); the prior while fewer frames exist is the range law (4.33)
+        # at the current estimated range (chosen here)
+        pdt = np.array([[self.tracks[s][q]["logic"].pd_frames(
+            float(detection.pd_range(np.linalg.norm(self.fused[q][0][POS] - self.pos[s]), sc.epsilon)))
+            for q in range(sc.Q)] for s in range(sc.S)])
         return StepProblem(pos0=self.pos.copy(), heading0=self.heading.copy(), P0=P0, F=self.Fp, Gamma=self.Gp,
                            target_pred=tp, jammer_pred=jp, jammer_angle_error=err, passive_now=not self.modes[-1],
                            epsilon=sc.epsilon, decay=np.array(p["decay"][:H]), w=np.array(p["w"]),
                            alpha=np.array(p["alpha"]),
                            limits={key: p[key] for key in ("h_min", "h_max", "d_target", "d_jammer", "d_uav_min",
                                                            "d_uav_max")},
-                           max_bank=np.deg2rad(p["max_bank_deg"]), max_fpa=np.deg2rad(p["max_fpa_deg"]), L=p["L"])
+                           max_bank=np.deg2rad(p["max_bank_deg"]), max_fpa=np.deg2rad(p["max_fpa_deg"]), L=p["L"],
+                           pd_track=pdt, jammer_angle_error_passive=err_p)
 
 
 def run_mission(sc: EcmScenario, decide, seed: int, record: bool = False) -> dict:

@@ -48,7 +48,7 @@ def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measu
     z = ca.SX.sym("z", 2 * S * H)
     sizes = {"pos0": S * 3, "heading0": S, "P0": Q * n * n, "F": n * n, "Gamma": n * n, "tpos": Q * H * 3,
              "jpos": J * H * 3, "thjj": S * J * H, "modes": H, "aj": H, "eps": 1, "decay": H, "w": 5, "alpha": 6,
-             "lim": 6, "bounds": 2}
+             "lim": 6, "bounds": 2, "pdt": S * Q, "use_pdt": 1}
     p = ca.SX.sym("p", sum(sizes.values()))
     P_, off = {}, 0
     for key, sz in sizes.items():
@@ -96,6 +96,7 @@ def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measu
                 mid = ca.fmin(ca.fmax(1 - eps * D, detection.PD_FAR), detection.PD_NEAR)
                 f1 = ca.if_else(D > detection.D_FAR, detection.PD_FAR, ca.if_else(D < detection.D_NEAR,
                                                                                 detection.PD_NEAR, mid))
+                f1 = ca.if_else(P_["use_pdt"][0] > 0.5, P_["pdt"][s * Q + q], f1)  # §4.4.1: f1 := M_c/N_c
                 total, corrupted = 0, 0
                 th_min, tj_max = rho1, -1e9
                 for j in range(J):
@@ -155,12 +156,15 @@ def pack(prob, modes, aj) -> np.ndarray:
     """Parameter vector of ``build``'s function for a ``missions.ecm_objective.StepProblem``,
     a mode sequence ``modes`` (H,) and anti-jamming availability ``aj`` (H,)."""
     n = prob.target_pred.shape[-1]
+    Q = prob.target_pred.shape[0]
     lim = prob.limits
     parts = [prob.pos0.ravel(), prob.heading0, prob.P0.ravel(), prob.F.ravel(), prob.Gamma.ravel(),
-             prob.target_pred[..., pos_index(n)].ravel(), prob.jammer_pred.ravel(), prob.jammer_angle_error.ravel(),
+             prob.target_pred[..., pos_index(n)].ravel(), prob.jammer_pred.ravel(), prob.angle_error_for(modes[0]).ravel(),
              np.asarray(modes, float), np.asarray(aj, float), [prob.epsilon], prob.decay, prob.w, prob.alpha,
              [lim["h_min"], lim["h_max"], lim["d_target"], lim["d_jammer"], lim["d_uav_min"], lim["d_uav_max"]],
-             [prob.max_bank, prob.max_fpa]]
+             [prob.max_bank, prob.max_fpa],
+             np.zeros(prob.S * Q) if prob.pd_track is None else np.asarray(prob.pd_track, float).reshape(prob.S, Q),
+             [0.0 if prob.pd_track is None else 1.0]]
     return np.concatenate([np.asarray(x, float).ravel() for x in parts])
 
 

@@ -1,11 +1,15 @@
-"""Exact-per-pattern RHC for (4.30): enumerate the mode patterns, IPOPT multistart on each path NLP.
+"""Exact-per-pattern RHC for (4.30): enumerate the mode patterns; per pattern a coarse global stage,
+IPOPT multistart and a compass-search polish of the path NLP.
 
 (4.30) fixes u_{k+2..k+H−1} = 1 and u_{k+H} = 1 − u_{k+1}, so only two mode patterns exist;
 for each the problem is a continuous NLP in the 2SH path controls with the box (4.5)–(4.6).
-Each NLP is solved by IPOPT (CasADi, exact derivatives of ``models.rhc_ecm``) from
-``n_starts`` starts: the best constant-control candidates of a grid (scored by the numpy
-evaluator) and uniformly random points (seeded).  The decision is the best point found over
-both patterns; its objective is re-scored with the numpy evaluator (the single evaluator).
+Per pattern (``solve``): (1) a deterministic coarse global stage over the 2SH angles — the
+constant-control grid, all per-step bank sequences on {−Θ, 0, Θ}, 512 scrambled-Sobol points —
+scored in one batch by the numpy evaluator; (2) IPOPT (CasADi, exact derivatives of
+``models.rhc_ecm``) from the best mutually distinct coarse points; (3) a compass-search polish
+of the best plan (the objective has kinks — FOV and P_d branches — and flat directions where
+IPOPT stalls).  The decision is the best point over both patterns, scored by the one numpy
+evaluator.
 
 This is a *multistart local* method: the objective is nonconvex and piecewise smooth (FOV
 and P_d branches), so IPOPT proves only local optimality.  ``sampled_global_check`` compares
@@ -18,6 +22,7 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -35,8 +40,8 @@ def _solver(prob: StepProblem):
     if key not in _SOLVERS:
         z = ca.SX.sym("z", f.size1_in(0))
         p = ca.SX.sym("p", f.size1_in(1) + 1)  # last entry: objective scale (the best start's |objective|)
-        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 60,
-                "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_cpu_time": 0.1}
+        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 100,
+                "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_cpu_time": 0.05}
         _SOLVERS[key] = ca.nlpsol("jppaps", "ipopt", {"x": z, "p": p, "f": f(z, p[:-1]) / p[-1]}, opts)
     return _SOLVERS[key]
 
@@ -63,43 +68,128 @@ def grid_starts(prob: StepProblem, modes, k: int, n_bank: int = 5, n_fpa: int = 
     return bank[best], fpa[best], obj[best]
 
 
-def solve(prob: StepProblem, rng: np.random.Generator, n_starts: int = 4, n_random: int = 1,
-          extra_starts=None) -> ExactResult:
-    """Best decision over both mode patterns.  ``extra_starts``: optional list of (bank, fpa) (S, H)."""
+@lru_cache(maxsize=8)
+def _sobol_unit(d: int, n: int) -> np.ndarray:
+    """n deterministic space-filling points of [0, 1]^d (scrambled Sobol, fixed seed)."""
+    from scipy.stats import qmc
+
+    return qmc.Sobol(d, scramble=True, seed=12345).random(n)
+
+
+def coarse_candidates(prob: StepProblem, n_sobol: int = 512):
+    """The coarse global stage over the 2SH angles, before IPOPT: (C, 2SH) z-vectors —
+    the constant-control grid (bank 5 levels × flight path 3 levels per UAV, (15)^S points),
+    every per-step bank sequence on {−Θ, 0, Θ} with level flight (3^{SH}), and ``n_sobol``
+    scrambled-Sobol points of the whole box (4.5)–(4.6)."""
+    S, H = prob.S, prob.H
+    per = np.array([(b, f) for b in np.linspace(-prob.max_bank, prob.max_bank, 5)
+                    for f in np.linspace(-prob.max_fpa, prob.max_fpa, 3)])
+    combos = np.array(list(itertools.product(range(len(per)), repeat=S)))
+    g_b = np.repeat(per[combos, 0][:, :, None], H, 2)
+    g_f = np.repeat(per[combos, 1][:, :, None], H, 2)
+    Z = [np.concatenate([g_b.reshape(len(combos), -1), g_f.reshape(len(combos), -1)], 1)]
+    if 3 ** (S * H) <= 6561:
+        lv = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=S * H))) * prob.max_bank
+        Z.append(np.concatenate([lv, np.zeros_like(lv)], 1))
+    if n_sobol:
+        u = _sobol_unit(2 * S * H, n_sobol)
+        hi = np.concatenate([np.full(S * H, prob.max_bank), np.full(S * H, prob.max_fpa)])
+        Z.append((2 * u - 1) * hi)
+    return np.vstack(Z)
+
+
+def _score(prob: StepProblem, Z, modes):
+    S, H = prob.S, prob.H
+    Z = np.atleast_2d(Z)
+    return evaluate(prob, Z[:, : S * H].reshape(-1, S, H), Z[:, S * H:].reshape(-1, S, H),
+                    np.broadcast_to(modes, (Z.shape[0], H)))
+
+
+def pattern_search(prob: StepProblem, modes, z, f, lb, ub, step: float = 0.05, min_step: float = 1e-5,
+                   max_iter: int = 60):
+    """Derivative-free polish (compass search) of one plan with the numpy evaluator: every iteration
+    scores the 2·2SH axis moves of relative size ``step`` in one batch, moves to the best improving
+    one or halves the step.  IPOPT's exact-derivative steps stall at the kinks of (4.33)–(4.35)
+    and on the flat directions (controls of steps whose mode is passive); this closes that."""
+    n = z.size
+    span = ub - lb
+    E = np.vstack([np.eye(n), -np.eye(n)])
+    for _ in range(max_iter):
+        if step < min_step:
+            break
+        C = np.clip(z[None] + step * span[None] * E, lb, ub)
+        fc = _score(prob, C, modes)
+        i = int(np.argmin(fc))
+        if fc[i] < f - 1e-12 * max(1.0, abs(f)):
+            z, f = C[i], float(fc[i])
+            step *= 1.5
+        else:
+            step *= 0.5
+    return z, f
+
+
+def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: int = 2, n_random: int = 0,
+          extra_starts=None, n_sobol: int = 512, polish: bool = True) -> ExactResult:
+    """Best decision over both mode patterns of (4.30).
+
+    Per pattern: (1) coarse global stage — ``coarse_candidates`` scored by the numpy evaluator;
+    (2) IPOPT (exact derivatives of ``models.rhc_ecm``) from the ``n_starts`` best coarse points
+    that are mutually apart (plus ``n_random`` uniform points and ``extra_starts``);
+    (3) compass-search polish of the best plan (``pattern_search``).  Every candidate is re-scored
+    by the one numpy evaluator and the best is returned."""
     t0 = time.perf_counter()
     S, H = prob.S, prob.H
     solver = _solver(prob)
     lb = np.concatenate([np.full(S * H, -prob.max_bank), np.full(S * H, -prob.max_fpa)])  # (4.5)-(4.6)
+    ub = -lb
+    coarse = coarse_candidates(prob, n_sobol)
     best, per_pattern, n_solves = None, [], 0
     for modes in mode_patterns(H):
         aj = anti_jamming_available(modes[None], prob.L, prob.passive_now)[0]
         p = rhc_ecm.pack(prob, modes, aj)
-        gb, gf, gobj = grid_starts(prob, modes, max(n_starts - n_random, 1))
-        p = np.append(p, max(abs(float(gobj[0])), 1.0))
-        starts = [rhc_ecm.controls_to_z(gb[i], gf[i]) for i in range(gb.shape[0])]
-        starts += [rng.uniform(lb, -lb) for _ in range(n_random)]
+        fc = _score(prob, coarse, modes)
+        order = np.argsort(fc)
+        starts = []
+        for i in order:  # best coarse points, at least 10 % of the box apart
+            if all(np.max(np.abs(coarse[i] - coarse[j]) / (ub - lb)) > 0.1 for j in starts):
+                starts.append(int(i))
+            if len(starts) >= n_starts:
+                break
+        p = np.append(p, max(abs(float(fc[order[0]])), 1.0))
+        Z0 = [coarse[i] for i in starts]
+        if rng is not None:
+            Z0 += [rng.uniform(lb, ub) for _ in range(n_random)]
         if extra_starts:
-            starts += [rhc_ecm.controls_to_z(b, f) for b, f in extra_starts]
-        cand = []
-        for z0 in starts:
-            sol = solver(x0=z0, p=p, lbx=lb, ubx=-lb)
+            Z0 += [rhc_ecm.controls_to_z(b, f) for b, f in extra_starts]
+        cand = [coarse[order[0]]]
+        for z0 in Z0:
+            sol = solver(x0=z0, p=p, lbx=lb, ubx=ub)
             n_solves += 1
-            cand.append(np.clip(np.array(sol["x"]).ravel(), lb, -lb))
-            cand.append(z0)  # the start itself is a feasible point
+            cand.append(np.clip(np.array(sol["x"]).ravel(), lb, ub))
+            cand.append(z0)
         Z = np.array(cand)
-        bank = Z[:, : S * H].reshape(-1, S, H)
-        fpa = Z[:, S * H:].reshape(-1, S, H)
-        obj = evaluate(prob, bank, fpa, np.broadcast_to(modes, (Z.shape[0], H)))  # the single evaluator
+        obj = _score(prob, Z, modes)  # the single evaluator
         i = int(np.argmin(obj))
-        per_pattern.append(float(obj[i]))
-        if best is None or obj[i] < best.objective:
-            best = ExactResult(bank[i], fpa[i], modes.copy(), float(obj[i]), [], 0, 0.0)
+        z, f = Z[i], float(obj[i])
+        if polish:
+            z, f = pattern_search(prob, modes, z, f, lb, ub)
+        per_pattern.append(f)
+        if best is None or f < best.objective:
+            bank, fpa = rhc_ecm.z_to_controls(z, S, H)
+            best = ExactResult(bank, fpa, modes.copy(), f, [], 0, 0.0)
     best.per_pattern, best.n_solves, best.time_s = per_pattern, n_solves, time.perf_counter() - t0
     return best
 
 
-def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.Generator, n_samples: int = 20000):
-    """Best objective of ``n_samples`` uniform random candidates (half per pattern) vs the exact one."""
+def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.Generator, n_samples: int = 20000,
+                         ga_pop: int = 200, ga_gen: int = 100):
+    """Sampled global verification of one step (a statistical check, not a certificate): the best of
+    ``n_samples`` uniform random candidates (half per pattern) and of a long GA run (``ga_pop`` ×
+    ``ga_gen``) vs the exact objective.  ``rel_margin`` = (best sampled − exact)/|exact| (≥ 0: no
+    sampled point beats the exact plan)."""
+    from airsurv_opt.heuristics.ga_ecm import GAParams
+    from airsurv_opt.heuristics.ga_ecm import solve as ga_solve
+
     S, H = prob.S, prob.H
     bank = rng.uniform(-prob.max_bank, prob.max_bank, (n_samples, S, H))
     fpa = rng.uniform(-prob.max_fpa, prob.max_fpa, (n_samples, S, H))
@@ -107,14 +197,19 @@ def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.G
     best = float("inf")
     for c in range(0, n_samples, 2000):
         best = min(best, float(evaluate(prob, bank[c:c + 2000], fpa[c:c + 2000], modes[c:c + 2000]).min()))
-    return {"sample_best": best, "exact": exact.objective, "exact_le_sample": exact.objective <= best + 1e-9,
-            "rel_margin": (best - exact.objective) / max(abs(exact.objective), 1e-9)}
+    ga_best = float("inf")
+    if ga_gen:
+        ga_best = ga_solve(prob, rng, GAParams(n_pop=ga_pop, n_gen=ga_gen, levels=1001))[1]
+    sb = min(best, ga_best)
+    return {"sample_best": best, "long_ga_best": ga_best, "exact": exact.objective,
+            "exact_le_sample": exact.objective <= sb + 1e-9 * max(1.0, abs(sb)),
+            "rel_margin": (sb - exact.objective) / max(abs(exact.objective), 1e-9)}
 
 
 class ExactDecisionMaker:
     """JPPAPS-exact: first step of the best multistart-IPOPT plan over the mode patterns."""
 
-    def __init__(self, n_starts: int = 4, n_random: int = 1):
+    def __init__(self, n_starts: int = 2, n_random: int = 0):
         self.n_starts, self.n_random = n_starts, n_random
 
     def __call__(self, prob: StepProblem, k: int, rng: np.random.Generator):
