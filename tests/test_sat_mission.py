@@ -182,3 +182,12 @@ def test_random_target_ends_ten_steps_after_detection():
         assert len(r["target_pcrlb"][0]) == 11
     else:
         assert r["end"] == "end"
+
+
+def test_sqrt_start_rule_would_skip_the_tracking_phase(fixed):
+    # the reason the literal eigenvalue rule is the default: with the chosen initial track errors
+    # (30 m per axis, two independent tracks fused) √λ_max = 21 m ≤ 25 m already at k = 0
+    m = st.SatMission(fixed.with_(start_rule="sqrt_eigenvalue"), seed=0)
+    assert st.start_quantity(m.cen.fP[np.ix_([0, 2, 4], [0, 2, 4])], "sqrt_eigenvalue") < 25.0
+    m2 = st.SatMission(fixed, seed=0)
+    assert st.start_quantity(m2.cen.fP[np.ix_([0, 2, 4], [0, 2, 4])], "eigenvalue") > 25.0

@@ -27,6 +27,7 @@ import numpy as np
 from airsurv_opt.benchmarks.machine import machine_info
 
 TARGET_GA_MS, TARGET_EXACT_MS, TARGET_RUN_MIN = 100.0, 2000.0, 20.0
+TIGHT_GAP = 1e-8  # gap_tol of the re-solve of a step where the GA beat the exact incumbent
 
 
 def _stats(x) -> dict:
@@ -73,6 +74,12 @@ class _GapRecorder:
             ex = solve_exact(pb, **self.exact_options)
             row = _compare(pb, ga, ex)
             row.update({"k": self.k, "ga_ms": ga_ms, "exact_ms": 1e3 * (time.perf_counter() - t1)})
+            if not row["exact_ge_ga"]:
+                # the GA beat the exact incumbent within its gap_tol: solve again with a tight tolerance
+                tight = solve_exact(pb, **{**self.exact_options, "gap_tol": TIGHT_GAP, "time_limit": 30.0})
+                rt = _compare(pb, ga, tight)
+                row.update({"tight_exact": rt["exact"], "tight_bound": rt["bound"], "tight_status": rt["status"],
+                            "tight_exact_ge_ga": rt["exact_ge_ga"]})
             self.rows.append(row)
         self.k += 1
         return ga
@@ -80,6 +87,9 @@ class _GapRecorder:
 
 def _summarize_rows(rows: list[dict]) -> dict:
     return {"steps_sampled": len(rows), "exact_ge_ga_violations": int(sum(not r["exact_ge_ga"] for r in rows)),
+            "ga_above_bound": int(sum(r["ga"] > r["bound"] + 1e-12 * max(1.0, abs(r["bound"])) for r in rows)),
+            "violations_after_tight": int(sum(not r.get("tight_exact_ge_ga", r["exact_ge_ga"]) for r in rows)),
+            "violations_max_rel": float(max((-r["gap"] for r in rows if not r["exact_ge_ga"]), default=0.0)),
             "exact_optimal": int(sum(r["status"] == "optimal" for r in rows)),
             "gap": _stats([r["gap"] for r in rows]), "bound_gap": _stats([r["bound_gap"] for r in rows]),
             "ga_ms": _stats([r["ga_ms"] for r in rows]), "exact_ms": _stats([r["exact_ms"] for r in rows])}
@@ -136,17 +146,23 @@ def monte_carlo(instance: str, method: str, runs: int, out_dir: Path, executor: 
     from airsurv_opt.missions import sat_montecarlo as mc
     from airsurv_opt.runner import run_many
 
+    from airsurv_opt.runner import load_records
+
     out = Path(out_dir) / f"sat-{instance.split('/')[-1]}-{method}.jsonl"
+    tl = mc.tasks(instance, method, runs)
+    stored = load_records(out) if (resume and out.exists()) else {}
+    computed = sum(1 for t in tl if "result" not in stored.get(t["key"], {}))
     load0 = os.getloadavg()
     t0 = time.perf_counter()
-    recs = run_many(mc.tasks(instance, method, runs), mc.run_task, out=out, executor=executor,
+    recs = run_many(tl, mc.run_task, out=out, executor=executor,
                     scheduler=scheduler, workers=workers, progress=progress, resume=resume)
     wall = time.perf_counter() - t0
     res = [r["result"] for r in recs if "result" in r]
     errors = [r["error"] for r in recs if "error" in r]
     agg = mc.aggregate(res) if res else {"runs": 0}
     agg.update({"method": method, "instance": instance, "errors": len(errors), "first_error": errors[0] if errors else "",
-                "wall_s": wall, "loadavg_before": load0, "loadavg_after": os.getloadavg(), "jsonl": str(out)})
+                "wall_s": wall, "loadavg_before": load0, "loadavg_after": os.getloadavg(), "jsonl": str(out),
+                "computed_runs": computed})
     return agg, res
 
 
@@ -218,6 +234,9 @@ def write(out_dir: Path, mc_rows, paired_rows, gap, measured, plots, name: str =
                     f"{_ci(r['steps_mean'], r['steps_ci95'])} | {r['start_step_mean']:.1f} | "
                     f"{r['decision_ms_mean']:.1f} / {r['decision_ms_p95_max']:.1f} | "
                     f"{r['wall_s']:.0f} ({lb[0]:.2f}→{la[0]:.2f}) |")
+            if any(r.get("wall_from") for r in mc_rows if r["instance"] == inst):
+                md.append("\nWall times of methods read back from their JSON lines are those of the run that "
+                          "computed them (from the previous sat.json).")
             md.append("")
             prs = [p for p in paired_rows if p["instance"] == inst]
             if prs:
@@ -234,29 +253,59 @@ def write(out_dir: Path, mc_rows, paired_rows, gap, measured, plots, name: str =
         md.append("")
     if gap:
         md += ["## GA vs exact on real mission steps (same evaluator)", "",
-               "| instance | seeds | sampled steps | exact ≥ GA violations | exact optimal | GA gap median / p95 / max | "
+               "| instance | steps | sampled | exact < GA (max rel.) | GA > bound | exact < GA after re-solve at "
+               f"gap_tol {TIGHT_GAP:g} | exact optimal | GA gap median / p95 / max | "
                "bound tightness median / p95 / max | GA ms median / p95 / max | exact ms median / p95 / max |",
-               "|---|---|---|---|---|---|---|---|---|"]
+               "|---|---|---|---|---|---|---|---|---|---|---|"]
         for g in gap:
-            if not g["steps_sampled"]:
-                continue
-            ga, bg, gm, em = g["gap"], g["bound_gap"], g["ga_ms"], g["exact_ms"]
-            md.append(f"| {g['instance']} | {len(g['seeds'])} | {g['steps_sampled']} | {g['exact_ge_ga_violations']} | "
-                      f"{g['exact_optimal']} | {ga['median']:.2e} / {ga['p95']:.2e} / {ga['max']:.2e} | "
-                      f"{bg['median']:.2e} / {bg['p95']:.2e} / {bg['max']:.2e} | "
-                      f"{gm['median']:.0f} / {gm['p95']:.0f} / {gm['max']:.0f} | "
-                      f"{em['median']:.0f} / {em['p95']:.0f} / {em['max']:.0f} |")
+            for label, h in (("all", g), ("scanning", g.get("scanning_steps") or {})):
+                if not h.get("steps_sampled"):
+                    continue
+                ga, bg, gm, em = h["gap"], h["bound_gap"], h["ga_ms"], h["exact_ms"]
+                md.append(f"| {g['instance']} ({len(g['seeds'])} missions) | {label} | {h['steps_sampled']} | "
+                          f"{h['exact_ge_ga_violations']} ({h['violations_max_rel']:.1e}) | {h['ga_above_bound']} | "
+                          f"{h['violations_after_tight']} | {h['exact_optimal']} | "
+                          f"{ga['median']:.2e} / {ga['p95']:.2e} / {ga['max']:.2e} | "
+                          f"{bg['median']:.2e} / {bg['p95']:.2e} / {bg['max']:.2e} | "
+                          f"{gm['median']:.0f} / {gm['p95']:.0f} / {gm['max']:.0f} | "
+                          f"{em['median']:.0f} / {em['p95']:.0f} / {em['max']:.0f} |")
         md += ["", "Gap = (𝓕_exact − 𝓕_GA)/|𝓕_exact|; bound tightness = (certified bound − 𝓕_exact)/|𝓕_exact|. "
                f"Targets: GA < {TARGET_GA_MS:g} ms, exact < {TARGET_EXACT_MS:g} ms per decision; 100 runs of one "
                f"method < {TARGET_RUN_MIN:g} min.", ""]
     if measured:
-        md += ["## Sampled problems", "", f"Source: {measured['source']}", "", "```",
-               json.dumps(measured["result"], indent=1, default=float)[:4000], "```", ""]
+        res = measured["result"]
+        md += ["## Sampled problems (GA vs exact, same evaluator)", "", f"Source: {measured['source']}", ""]
+        keys = [k for k, v in res.items() if isinstance(v, dict) and "median" in v]
+        if keys:
+            md += ["| quantity | median | p95 | max |", "|---|---|---|---|"]
+            md += [f"| {k} | {res[k]['median']:.3g} | {res[k]['p95']:.3g} | {res[k]['max']:.3g} |" for k in keys]
+            md.append("")
+        scal = {k: v for k, v in res.items() if isinstance(v, (int, float, str)) and k not in ("seed",)}
+        md += [", ".join(f"{k} = {v}" for k, v in scal.items()) + " (times in s)", ""]
     if plots:
         md += ["## Plots", ""] + [f"* `{Path(p).relative_to(out_dir) if Path(p).is_relative_to(out_dir) else p}`"
                                   for p in plots] + [""]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
     return out_dir / f"{name}.md"
+
+
+def _carry_wall_times(prev_json: Path, mc_rows: list[dict]) -> None:
+    """A fully resumed method keeps the wall time / load of the run that computed it (previous sat.json)."""
+    if not prev_json.exists():
+        return
+    try:
+        prev = json.loads(prev_json.read_text()).get("monte_carlo", [])
+    except (OSError, ValueError):
+        return
+    for r in mc_rows:
+        if r.get("computed_runs", 1) != 0:
+            continue
+        old = next((o for o in prev if o.get("instance") == r["instance"] and o.get("method") == r["method"]
+                    and o.get("runs") == r.get("runs") and o.get("computed_runs", 1) != 0), None)
+        if old:
+            r.update({k: old[k] for k in ("wall_s", "loadavg_before", "loadavg_after") if k in old})
+            r["computed_runs"] = old.get("computed_runs", old.get("runs"))
+            r["wall_from"] = old.get("wall_from") or prev_json.name + " (run that computed these runs)"
 
 
 def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fixed-target", "sat/random-target"),
@@ -296,6 +345,7 @@ def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fi
                                                                             f"{method}-3d.png"))
     for m_ in mc_rows:
         m_["instance"] = load(m_["instance"]).name
+    _carry_wall_times(out_dir / "sat.json", mc_rows)
     gap = [gap_study(s, list(range(gap_seeds)), every=gap_every) for s in scenarios] if gap_seeds else []
     measured = measure_sampled(measure_n) if measure_n else None
     return write(out_dir, mc_rows, paired_rows, gap, measured, plots)

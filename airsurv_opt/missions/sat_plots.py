@@ -44,7 +44,7 @@ def plot_curves(aggs: dict[str, dict], scenario: str, out_dir: Path, tag: str = 
         ax.set_xlabel(xlabel)
         ax.set_ylabel("position PCRLB, tr (m²)")
         ax.set_yscale("log")
-        ax.set_title(f"{scenario}: {title} (like Fig. {fig_no}); bands: 95 % CI of the mean")
+        ax.set_title(f"{scenario}: {title} (like Fig. {fig_no}); bands: 95 % CI of the mean", fontsize=9)
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
         p = out_dir / f"sat-{stem}-{key.split('_')[0]}-pcrlb.png"

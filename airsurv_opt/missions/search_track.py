@@ -31,9 +31,10 @@ One cycle per step k (T = dt, the cooperative control of §3.5 / Fig. 3.4):
    of the semi-axes" and gives the threshold in metres; strictly the semi-axes are the square
    roots of the eigenvalues.  The instance's ``start_rule`` says which is compared:
    ``"eigenvalue"`` (default: the rule as literally written, λ_max ≤ 25 m², i.e. the largest
-   1-σ semi-axis ≤ 5 m; with the chosen sensors this takes a few tens of tracking steps, like the
-   thesis's 44) or ``"sqrt_eigenvalue"`` (√λ_max ≤ 25 m, which the chosen sensors reach within
-   a couple of steps).
+   1-σ semi-axis ≤ 5 m; with the chosen sensors this takes ~60 tracking steps, the same order as
+   the thesis's 44) or ``"sqrt_eigenvalue"`` (√λ_max ≤ 25 m, which already holds at k = 0 with the
+   chosen initial track errors — two independent 30 m tracks fused give √450 = 21 m — so the
+   tracking-only phase the thesis describes would not exist).
 7. **End rule.**  The mission ends when every cube has been scanned N_end times (fixed
    target), or — random-target variant — ``track_steps_after_detection`` steps after the
    target's detection (by the end rule if it is never detected); ``max_steps`` is a guard.
