@@ -90,9 +90,15 @@ def run(
 @clean_errors
 def bench(
     out_dir: Path = typer.Option(Path("benchmarks/results"), "--out", help="Folder for ecm.md / ecm.json / *.jsonl."),
-    runs: int = typer.Option(20, "--runs", min=0, help="Monte Carlo runs per method and scenario (thesis: 200)."),
+    runs: int = typer.Option(20, "--runs", min=0, help="Monte Carlo runs per method on 4.6.1 (thesis: 200)."),
+    runs_462: int = typer.Option(None, "--runs-462", min=0, help="Runs per method on 4.6.2 (default: --runs)."),
+    exact_runs: int = typer.Option(None, "--exact-runs", min=0, help="Runs of jppaps-exact (default: min(--runs, 20))."),
+    steps_462: int = typer.Option(105, "--steps-462", min=1,
+                                  help="4.6.2 mission length (chosen: the recorded trajectories take both targets "
+                                       "behind the UAVs' one-face arrays at ~108 s)."),
     scenarios: str = typer.Option("4.6.1,4.6.2", "--scenarios"),
-    methods: str = typer.Option("ppa1p1,ppa4p1,ppa9p1,jppaps-ga", "--methods"),
+    methods: str = typer.Option("ppa1p1,ppa4p1,ppa9p1,jppaps-ga,jppaps-exact", "--methods"),
+    exact_scenarios: str = typer.Option("4.6.1", "--exact-scenarios", help="Scenarios on which jppaps-exact is run."),
     gap_seeds: int = typer.Option(2, "--gap-seeds", min=0, help="GA missions of the per-step gap study."),
     gap_every: int = typer.Option(5, "--gap-every", min=1),
     executor: str = typer.Option("local", "--executor"),
@@ -105,12 +111,19 @@ def bench(
     from airsurv_opt.benchmarks import ecm
 
     scs = [s for s in scenarios.split(",") if s]
-    gap = [ecm.gap_study(s, list(range(gap_seeds)), every=gap_every) for s in scs] if gap_seeds else []
+    gap = [ecm.gap_study(s, list(range(gap_seeds)), every=gap_every, steps=steps_462 if s == "4.6.2" else None)
+           for s in scs] if gap_seeds else []
     mc_rows = []
-    if runs:
-        for s in scs:
-            for m in [m for m in methods.split(",") if m]:
-                mc_rows.append(ecm.monte_carlo(s, m, runs, out_dir, executor="dask" if scheduler else executor,
-                                               scheduler=scheduler, workers=workers))
+    for s in scs:
+        for m in [m for m in methods.split(",") if m]:
+            if m == "jppaps-exact" and s not in exact_scenarios.split(","):
+                continue
+            n = runs if s != "4.6.2" or runs_462 is None else runs_462
+            if m == "jppaps-exact":
+                n = min(n, 20) if exact_runs is None else exact_runs
+            if n:
+                mc_rows.append(ecm.monte_carlo(s, m, n, out_dir, executor="dask" if scheduler else executor,
+                                               scheduler=scheduler, workers=workers,
+                                               steps=steps_462 if s == "4.6.2" else None))
     ecm.write(out_dir, gap, mc_rows)
     Console().print((Path(out_dir) / "ecm.md").read_text())

@@ -17,6 +17,7 @@ Results: ``ecm.md`` / ``ecm.json`` with the machine stamp.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -74,6 +75,10 @@ def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int
         rec = _GapRecorder(every, global_every, s)
         run_mission(sc, rec, s)
         rows += [dict(r, seed=s) for r in rec.rows]
+    if not rows:
+        from airsurv_opt.errors import ParameterError
+
+        raise ParameterError(f"gap study of {scenario}: no step sampled (mission shorter than every={every})")
     gaps = np.array([r["gap"] for r in rows])
     gl = [r["global"] for r in rows if "global" in r]
     ga_ms = np.array([r["ga_ms"] for r in rows])
@@ -84,11 +89,12 @@ def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int
             "gap_max": float(gaps.max()),
             "global_checked": len(gl), "global_violations": int(sum(not g["exact_le_sample"] for g in gl)),
             "global_margin_min": float(min((g["rel_margin"] for g in gl), default=float("nan"))),
+            "global_margin_median": float(np.median([g["rel_margin"] for g in gl])) if gl else float("nan"),
             "ga_ms": {"median": float(np.median(ga_ms)), "p95": float(np.percentile(ga_ms, 95)),
                       "max": float(ga_ms.max())},
             "exact_ms": {"median": float(np.median(ex_ms)), "p95": float(np.percentile(ex_ms, 95)),
                          "max": float(ex_ms.max())},
-            "rows": rows}
+            "loadavg": os.getloadavg()[0], "rows": rows}
 
 
 def monte_carlo(scenario: str, method: str, runs: int, out_dir: Path, executor: str = "local",
@@ -97,16 +103,65 @@ def monte_carlo(scenario: str, method: str, runs: int, out_dir: Path, executor: 
     from airsurv_opt.missions import ecm_montecarlo as mc
     from airsurv_opt.runner import run_many
 
+    import os
+
     out = Path(out_dir) / f"ecm-{scenario}-{method}.jsonl"
+    meta_path = out.with_suffix(".meta.json")
+    before = len(out.read_text().splitlines()) if out.exists() else 0
     t0 = time.perf_counter()
+    load0 = os.getloadavg()
     recs = run_many(mc.tasks(scenario, method, runs, steps=steps), mc.run_task, out=out, executor=executor,
                     scheduler=scheduler, workers=workers, progress=progress)
+    wall = time.perf_counter() - t0
     res = [r["result"] for r in recs if "result" in r]
     errors = [r["error"] for r in recs if "error" in r]
     agg = mc.aggregate(res) if res else {}
-    agg.update({"method": method, "scenario": scenario, "errors": len(errors), "wall_s": time.perf_counter() - t0,
-                "jsonl": str(out)})
+    new_runs = max(len(recs) - before, 0)
+    if new_runs:  # the wall time of the runs actually computed here (a resumed file keeps its first measurement)
+        meta = {"new_runs": new_runs, "wall_s": wall, "workers": workers, "loadavg_start": load0,
+                "loadavg_end": os.getloadavg(), "date": machine_info()["date"], "steps": steps}
+        meta_path.write_text(json.dumps(meta, indent=1))
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    agg.update({"method": method, "scenario": scenario, "errors": len(errors), "wall_s": wall, "jsonl": str(out),
+                "measured": meta, "steps": steps})
     return agg
+
+
+METRICS_MD = """Metrics (as Tables 4.1–4.2 state them; definitions where the thesis is silent are ours):
+* **position RMSE** when the target is corrupted (some UAV sees a jammer within ρ1 = 6° of its true LOS to
+  the target) / not corrupted: sqrt(Σ e² / Σ n) pooled over all steps of all runs in that class, **only
+  while the target is tracked** (up to the step its track is lost; a lost track's error is not averaged in);
+  95 % CI by a percentile bootstrap over runs;
+* **track loss (%)**: share of runs in which the target's track is lost (Wilson 95 % CI); lost = no UAV
+  holds a confirmed track (M-of-N deletion), or the fused estimate is off the beam — angle ≥ ρ1 or range
+  error > 1.5 km from every UAV — on 3 consecutive steps (``estimation.track_logic.BeamLossMonitor``;
+  the thesis gives no definition);
+* **passive %**: share of passive scans."""
+
+
+def qualitative_md(mc_rows: list[dict]) -> str:
+    """Table 4.1's qualitative claim: JPPAPS has the lowest track loss and the lowest not-corrupted RMSE."""
+    out = []
+    for sc in sorted({r["scenario"] for r in mc_rows}):
+        rows = {r["method"]: r for r in mc_rows if r["scenario"] == sc and r.get("runs")}
+        base = [rows[m] for m in ("ppa1p1", "ppa4p1", "ppa9p1") if m in rows]
+        for jm in ("jppaps-ga", "jppaps-exact"):
+            if jm not in rows or not base:
+                continue
+            for q, t in enumerate(rows[jm]["targets"]):
+                bt = [b["targets"][q] for b in base]
+                rm = t["rmse_not_corrupted_m"]
+                rmse_low = all(rm is not None and b["rmse_not_corrupted_m"] is not None and rm < b["rmse_not_corrupted_m"]
+                               for b in bt)
+                rmse_sig = all(t["rmse_not_corrupted_ci95"][1] < b["rmse_not_corrupted_ci95"][0] for b in bt
+                               if b["rmse_not_corrupted_ci95"][0] is not None)
+                loss_low = all(t["track_loss_pct"] < b["track_loss_pct"] for b in bt)
+                loss_tie = all(t["track_loss_pct"] <= b["track_loss_pct"] for b in bt)
+                out.append(f"* {sc} target {q + 1}, {jm} ({rows[jm]['runs']} runs) vs the three baselines: "
+                           f"not-corrupted RMSE lowest: **{'yes' if rmse_low else 'no'}**"
+                           f"{' (95 % CIs disjoint)' if rmse_low and rmse_sig else (' (CIs overlap)' if rmse_low else '')}; "
+                           f"track loss lowest: **{'yes' if loss_low else ('tied' if loss_tie else 'no')}**")
+    return "\n".join(["### Qualitative result of Table 4.1 / 4.2", ""] + out + [""]) if out else ""
 
 
 def _fmt(v, ci=None):
@@ -152,19 +207,36 @@ def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm"
     if gap:
         md += ["## GA vs exact RHC per step (same evaluator)", "",
                "| scenario | sampled steps | exact ≤ GA violations | GA gap median | GA gap p95 | GA gap max | "
-               "global sample checks (violations) | GA ms median / p95 / max | exact ms median / p95 / max |",
-               "|---|---|---|---|---|---|---|---|---|"]
+               "global sample checks (violations) | global check gap min / median | GA ms median / p95 / max | "
+               "exact ms median / p95 / max |",
+               "|---|---|---|---|---|---|---|---|---|---|"]
         for g in gap:
             md.append(f"| {g['scenario']} | {g['steps_sampled']} | {g['exact_le_ga_violations']} | {g['gap_median']:.2e} | "
                       f"{g['gap_p95']:.2e} | {g['gap_max']:.2e} | {g['global_checked']} ({g['global_violations']}) | "
+                      f"{g['global_margin_min']:.2e} / {g.get('global_margin_median', float('nan')):.2e} | "
                       f"{g['ga_ms']['median']:.0f} / {g['ga_ms']['p95']:.0f} / {g['ga_ms']['max']:.0f} | "
                       f"{g['exact_ms']['median']:.0f} / {g['exact_ms']['p95']:.0f} / {g['exact_ms']['max']:.0f} |")
-        md += ["", f"Targets: GA < {TARGET_GA_MS:g} ms, exact < {TARGET_EXACT_MS:g} ms per decision.", ""]
+        md += ["", f"Targets: GA < {TARGET_GA_MS:g} ms, exact < {TARGET_EXACT_MS:g} ms per decision. GA gap = "
+               "(GA − exact)/|exact| on the sampled steps of GA-flown missions. Exact = per mode pattern a coarse global "
+               "stage (constant-control grid, 3^{SH} bank sequences, 512 Sobol points) + IPOPT from the 2 best distinct "
+               "coarse points + compass-search polish. Global check (a statistical check, not a certificate): best of "
+               "20 000 uniform random candidates and of a long GA (200 × 100, 1001 levels) on the same step; gap = "
+               "(best sampled − exact)/|exact| (≥ 0: nothing sampled beats the exact plan). No global MINLP "
+               "certificate (SCIP/Bonmin) is given: the objective (matrix inverses, atan2, FOV and P_d branches) "
+               "was not put into an algebraic MINLP form.", ""]
+        ld = [g.get("loadavg") for g in gap if g.get("loadavg")]
+        if ld:
+            md += [f"Load average during the gap study: {', '.join(f'{x:.1f}' for x in ld)} (2 cores shared).", ""]
     if mc_rows:
-        md += ["## Monte Carlo (Tables 4.1–4.2)", ""]
-        md += [f"* {r['scenario']} {r['method']}: {r.get('runs', 0)} runs in {r['wall_s']:.0f} s wall "
-               f"({r['errors']} errors), mean decision {r.get('decision_ms_mean', float('nan')):.1f} ms"
-               for r in mc_rows]
-        md += ["", tables_md(mc_rows)]
+        md += ["## Monte Carlo (Tables 4.1–4.2)", "", METRICS_MD, ""]
+        for r in mc_rows:
+            me = r.get("measured") or {}
+            wall = (f"{me['new_runs']} runs computed in {me['wall_s']:.0f} s wall with {me.get('workers')} workers, "
+                    f"load average {me['loadavg_start'][0]:.1f} → {me['loadavg_end'][0]:.1f} ({me['date']})"
+                    if me else f"{r['wall_s']:.0f} s wall")
+            md.append(f"* {r['scenario']} {r['method']}: {r.get('runs', 0)} runs"
+                      f"{'' if not r.get('steps') else ', ' + str(r['steps']) + ' steps'}; {wall}; {r['errors']} errors;"
+                      f" mean decision {r.get('decision_ms_mean', float('nan')):.1f} ms")
+        md += ["", tables_md(mc_rows), qualitative_md(mc_rows)]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
     return out_dir
