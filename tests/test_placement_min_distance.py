@@ -216,3 +216,17 @@ def test_cli_solve_min_distance_global():
     assert res["status"] == "optimal" and res["gap"] <= 1e-4 and res["bound"] <= res["objective"]
     assert res["evaluation"]["azimuth_diff_deg"][0][1] == pytest.approx(105.6, abs=0.1)
     assert res["objective"] == pytest.approx(5.2375, rel=1e-4)
+
+
+def test_bench_section_says_where_the_optimum_leaves_d_min():
+    from airsurv_opt.benchmarks.placement import _min_distance_section
+
+    row = {"example": "ex5", "min_distance": True, "thesis": "a | b", "global_status": "optimal", "global_objective": 13.749,
+           "global_bound": 13.7477, "global_gap": 1e-4, "global_time_s": 10.0, "global_altitudes": [75.0, 75.0],
+           "global_distances": [105.93, 105.93], "global_azimuth_diff_deg": [99.95], "local_finds_global": True,
+           "local_starts_needed": 1, "local_starts": 8, "fixed_objective": 13.9588, "fixed_status": "optimal"}
+    same = {**row, "example": "ex9", "global_distances": [100.0, 100.0], "global_objective": 5.2375, "fixed_objective": 5.2375}
+    text = "\n".join(_min_distance_section([row, same]))
+    assert "a \\| b" in text
+    assert "ex5: the certified optimum is **not** at the minimum distance" in text and "13.9588" in text
+    assert "ex9: the certified optimum has every sensor at d_min" in text

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import statistics
 from pathlib import Path
 
@@ -159,7 +160,16 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
                     if key not in seen:
                         seen.add(key)
                         tasks.append({"key": f"{ex}[{_label(s)}]", "example": ex, "set": s, "global": True, "convex": False, "time_limit": time_limit})
-    recs = run_many(tasks, _task, out=out_dir / "placement.jsonl", executor="serial", progress=True)
+    journal = out_dir / "placement.jsonl"
+    done_before = set()
+    if journal.is_file():
+        for line in journal.read_text().splitlines():
+            try:
+                done_before.add(json.loads(line)["key"])
+            except (ValueError, KeyError, TypeError):
+                pass
+    load_start = [round(x, 2) for x in os.getloadavg()]
+    recs = run_many(tasks, _task, out=journal, executor="serial", progress=True)
     rows = []
     for task, rec in zip(tasks, recs):
         ex, setting = task["example"], task["set"]
@@ -246,7 +256,11 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
         },
         "local_finds_every_certified_optimum": all(r.get("local_finds_global", True) for r in rows if r.get("global_status") == "optimal"),
     }
-    meta = {"machine": machine_info(), "time_limit_two_sensor": time_limit, "time_limit_three_sensor": time_limit_3, "quick": quick}
+    resumed = sorted(t["key"] for t in tasks if t["key"] in done_before)
+    load_end = [round(x, 2) for x in os.getloadavg()]
+    meta = {"machine": machine_info(), "time_limit_two_sensor": time_limit, "time_limit_three_sensor": time_limit_3, "quick": quick,
+            "resumed_rows": len(resumed), "run_rows": [t["key"] for t in tasks if t["key"] not in done_before],
+            "load_average_start": load_start, "load_average_end": load_end}
     (out_dir / "placement.json").write_text(json.dumps({**meta, "summary": summary, "rows": rows}, indent=1, default=float))
     md = _markdown(meta, summary, rows)
     (out_dir / "placement.md").write_text(md)
@@ -284,7 +298,7 @@ def _min_distance_section(rows) -> list[str]:
     for r in gm:
         same = r.get("local_finds_global")
         out.append(
-            f"| {r['example']} | {r.get('thesis', '-')} | {r['global_status']} | {_f(r.get('global_objective'), '.7g')} | "
+            f"| {r['example']} | {r.get('thesis', '-').replace('|', chr(92) + '|')} | {r['global_status']} | {_f(r.get('global_objective'), '.7g')} | "
             f"{_f(r.get('global_bound'), '.7g')} | {_f(r.get('global_gap'), '.1e')} | {_f(r.get('global_time_s'), '.2f')} | "
             f"{r.get('global_altitudes', '-')} | {r.get('global_distances', '-')} | {r.get('global_azimuth_diff_deg', '-')} | "
             f"{'-' if same is None else ('yes' if same else 'no')} | {_f(r.get('local_starts_needed'))} of {_f(r.get('local_starts'))} | "
@@ -294,11 +308,15 @@ def _min_distance_section(rows) -> list[str]:
         dmin = min(dist) if dist else None
         if dist and max(dist) - dmin > 1e-3 or (r.get("fixed_objective") is not None and r.get("global_objective") is not None
                                                  and r["global_objective"] < r["fixed_objective"] * (1 - 1e-6)):
+            what = ("the certified optimum" if r["global_status"] == "optimal" else
+                    f"the best configuration found (not certified: gap {_f(r.get('global_gap'), '.1e')}, but feasible and better than "
+                    "the certified fixed-distance optimum, so the optimum is not at d_min either)")
             notes.append(
-                f"* {r['example']}: the certified optimum is **not** at the minimum distance: sensors at {dist} m "
+                f"* {r['example']}: {what} is **not** at the minimum distance: sensors at {dist} m "
                 f"(altitudes {r.get('global_altitudes')} m), tr(FIM⁻¹) = {_f(r.get('global_objective'), '.6g')} "
                 f"(bound {_f(r.get('global_bound'), '.6g')}), against {_f(r.get('fixed_objective'), '.6g')} for the best "
-                "configuration with every distance at d_min — the fixed-distance geometry the thesis says its trajectories end in."
+                f"configuration with every distance at d_min ({r.get('fixed_status')}) — the fixed-distance geometry the thesis "
+                "says its trajectories end in. The thesis states only the altitudes, which agree."
             )
         elif r.get("fixed_objective") is not None:
             notes.append(f"* {r['example']}: the certified optimum has every sensor at d_min, as the thesis says "
@@ -315,6 +333,10 @@ def _markdown(meta, summary, rows) -> str:
         f"Global: verified interval branch-and-bound, target relative gap 1e-4, limit {meta['time_limit_two_sensor']:g} s "
         f"(two sensors) / {meta['time_limit_three_sensor']:g} s (three sensors). Local: IPOPT multistart (8 starts for N = 2, 24 for N = 3, seed 0).",
         "Convex: cvxpy A-optimal relaxation over Lipschitz-enlarged cells (a valid but loose lower bound).",
+        f"This invocation ran {len(meta.get('run_rows', []))} configuration(s) ({', '.join(meta.get('run_rows', [])) or 'none'}); "
+        f"the other {meta.get('resumed_rows', 0)} were resumed from placement.jsonl, i.e. measured by an earlier run "
+        "(their times are from that run). "
+        f"Load average (1, 5, 15 min) at the start of this invocation {meta.get('load_average_start')}, at the end {meta.get('load_average_end')}.",
         "",
         "## Summary",
         "",

@@ -1,5 +1,7 @@
 """Certified global optimum of the fixed-distance placement problem by a verified
-interval branch-and-bound on the reduced angular variables.
+interval branch-and-bound on the reduced angular variables.  (A minimum distance
+(3.17) instead of a fixed one: :mod:`airsurv_opt.solve.placement_global_min`, to which
+:func:`solve_global` dispatches.)
 
 Why this and not SCIP: the issue's measurement of a Cartesian lifting in pyscipopt
 (FIM entries as auxiliary variables, tr(F^-1) = tr(adj F)/det F) left the dual bound
