@@ -111,8 +111,6 @@ def bench(
     from airsurv_opt.benchmarks import ecm
 
     scs = [s for s in scenarios.split(",") if s]
-    gap = [ecm.gap_study(s, list(range(gap_seeds)), every=gap_every, steps=steps_462 if s == "4.6.2" else None)
-           for s in scs] if gap_seeds else []
     mc_rows = []
     for s in scs:
         for m in [m for m in methods.split(",") if m]:
@@ -125,5 +123,8 @@ def bench(
                 mc_rows.append(ecm.monte_carlo(s, m, n, out_dir, executor="dask" if scheduler else executor,
                                                scheduler=scheduler, workers=workers,
                                                steps=steps_462 if s == "4.6.2" else None))
+    ecm.write(out_dir, [], mc_rows)  # Monte Carlo first (resumable), then the per-step gap study
+    gap = [ecm.gap_study(s, list(range(gap_seeds)), every=gap_every, steps=steps_462 if s == "4.6.2" else None)
+           for s in scs] if gap_seeds else []
     ecm.write(out_dir, gap, mc_rows)
     Console().print((Path(out_dir) / "ecm.md").read_text())

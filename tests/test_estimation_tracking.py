@@ -301,7 +301,10 @@ def test_pd_frames_counts_passive_frames_as_misses_and_skips_jammed():
     assert t.pd_estimate(0.5) == pytest.approx(1.0)  # the M-of-N history ignores them (not observable)
     for _ in range(3):
         t.record(True, False, jammed=True)
-    assert t.pd_frames(0.5) == pytest.approx(0.6)  # jammed frames do not count
+    assert t.pd_frames(0.5) == pytest.approx(0.6)  # jammed (observable) frames do not count
+    for _ in range(2):
+        t.record(False, False, jammed=True)  # passive while jammed: still a miss (no passive runaway in jamming)
+    assert t.pd_frames(0.5) == pytest.approx(0.4)
     t.state = TrackState.DELETED
     assert t.pd_frames(0.5) == 0.0
 

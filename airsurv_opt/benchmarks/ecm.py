@@ -231,8 +231,9 @@ def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm"
         md += ["## Monte Carlo (Tables 4.1–4.2)", "", METRICS_MD, ""]
         for r in mc_rows:
             me = r.get("measured") or {}
+            ls = f"{me['loadavg_start'][0]:.1f} → " if me.get("loadavg_start") else ""
             wall = (f"{me['new_runs']} runs computed in {me['wall_s']:.0f} s wall with {me.get('workers')} workers, "
-                    f"load average {me['loadavg_start'][0]:.1f} → {me['loadavg_end'][0]:.1f} ({me['date']})"
+                    f"load average {ls}{me['loadavg_end'][0]:.1f} ({me['date']})"
                     if me else f"{r['wall_s']:.0f} s wall")
             md.append(f"* {r['scenario']} {r['method']}: {r.get('runs', 0)} runs"
                       f"{'' if not r.get('steps') else ', ' + str(r['steps']) + ' steps'}; {wall}; {r['errors']} errors;"

@@ -27,7 +27,8 @@ steps).  A lost track is not revived; the tables' track-loss percentage is the s
 Carlo runs in which the target's track is lost before the end of the run.
 
 **P_d of the RHC's IRF** (§4.4.1): ``pd_frames`` = M_c/N_c over the last N_c = ``N_PD``
-*frames* (every scan; passive or out-of-FOV frames have no association).
+*frames* (every scan; passive or out-of-FOV frames are misses; observable frames the radar
+estimated as jammed are left out).
 """
 
 from __future__ import annotations
@@ -76,8 +77,10 @@ class TrackLogic:
         """Update with one scan's outcome; ``associated`` is ignored when not ``observable``.
         ``jammed``: the frame was (by the radar's own estimates) jammed — kept out of ``pd_frames``."""
         self.age += 1
+        # a frame is left out of pd_frames only when the radar *looked* (observable) and was jammed; a passive
+        # or out-of-FOV frame is a miss whatever the jamming (the radar did not illuminate the target)
         self.frames.append((bool(associated) and bool(observable) and self.state is not TrackState.DELETED,
-                            bool(jammed)))
+                            bool(jammed) and bool(observable)))
         if self.state is TrackState.DELETED or not observable:
             return self.state
         self.history.append(bool(associated))
@@ -108,9 +111,9 @@ class TrackLogic:
         """M_c/N_c of §4.4.1 over the last ``n`` (default ``n_pd``) un-jammed *frames* — every scan,
         active or passive, in or out of the FOV: "M_c measurements are associated with a track out
         of the last N_c measurement frames".  A frame in which the radar was passive (or the target
-        out of the FOV) has no associated measurement, so it counts as a miss.  Frames recorded as
-        ``jammed`` are left out: this is the un-jammed P_d that (4.34)–(4.35) then reduce / restore
-        (counting jammed frames would apply the jamming loss twice).  Blended with ``prior`` while
+        out of the FOV) has no associated measurement, so it counts as a miss, jammed or not.
+        Observable frames recorded as ``jammed`` are left out: this is the un-jammed P_d that
+        (4.34)–(4.35) then reduce / restore (counting them would apply the jamming loss twice).  Blended with ``prior`` while
         fewer than ``n`` such frames exist; 0 once the track is deleted."""
         if self.state is TrackState.DELETED:
             return 0.0
