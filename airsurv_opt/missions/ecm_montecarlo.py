@@ -4,7 +4,10 @@ Metrics (as the tables define them, over all runs):
 * position RMSE when the target is corrupted / not corrupted: sqrt(Σ e² / Σ n) over the
   steps (of all runs) in that class, up to the step the track is lost;
   95 % CI by a percentile bootstrap over runs (1000 resamples, seeded);
-* track loss (%): share of runs whose target track is lost (Wilson 95 % interval);
+* track loss (%): share of runs whose target track is lost (Wilson 95 % interval); lost = no UAV
+  holds a confirmed track, or the fused estimate is off the beam (angle ≥ ρ1 or range error
+  > 1.5 km from every UAV) on 3 consecutive steps (``estimation.track_logic.BeamLossMonitor``;
+  the thesis gives no definition) — the RMSE sums stop at that step;
 * passive mode (%): share of passive scans.
 """
 
