@@ -91,7 +91,7 @@ def solve(
         if res.solution:
             for i, (p, az, el) in enumerate(zip(res.solution["positions"], res.solution["azimuth_deg"], res.solution["elevation_deg"])):
                 dist = res.evaluation["target_distances"][i]
-                out.print(f"sensor {i + 1}: [{p[0]:9.3f} {p[1]:9.3f} {p[2]:8.3f}] m   azimuth {az:8.3f}°  elevation {el:7.3f}°  distance {dist:8.3f} m")
+                out.print(f"sensor {i + 1}: [{p[0]:9.3f} {p[1]:9.3f} {p[2]:8.3f}] m  az {az:8.3f}°  el {el:7.3f}°  d {dist:8.3f} m", soft_wrap=True)
             daz = res.evaluation["azimuth_diff_deg"]
             if len(daz) == 2:
                 out.print(f"|θ1-θ2| = {daz[0][1]:.3f}°   |φ1-φ2| = {res.evaluation['elevation_diff_deg'][0][1]:.3f}°")
