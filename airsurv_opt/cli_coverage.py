@@ -144,7 +144,7 @@ def bench(
     seeds: int = typer.Option(10, help="Seeds per method and table."),
     pop: int = typer.Option(1024, help="Population size."),
     max_gen: int = typer.Option(200, "--max-gen"),
-    tables: str = typer.Option("2.2,2.3,2.4,speed", help="Comma list of 2.2, 2.3, 2.4, speed."),
+    tables: str = typer.Option("2.2,2.3,2.4,speed", help="Comma list of 2.2, 2.3, 2.4, 2.6.7 (real-world case), speed."),
     out_dir: Path = typer.Option(Path("benchmarks/results"), "--out"),
     executor: str = typer.Option("serial", help="serial | local | dask (runs must not share the CPU for timings)."),
     scheduler: str | None = typer.Option(None, help="dask scheduler address tcp://..."),

@@ -31,6 +31,9 @@ THESIS = {
     "2.4": {"instance": "coverage/scenario-1-tr4", "title": "Table 2.4: required revisit time 4 h",
             "rows": {"nsga2": ("proposed EA", 42.5, 445.3, 26.3), "method3": ("Method-3", 40, 441.8, 37.4),
                      "method4": ("Method-4", 41.4, 472.7, 107.8)}},
+    # §2.6.7 (text, pop 1024): f1 29.7, f2 899.2, feasible (f3 = 0), 1242 s in MATLAB
+    "2.6.7": {"instance": "coverage/realworld", "title": "§2.6.7: real-world case (Tr = 8 h, 48 h)",
+              "rows": {"nsga2": ("proposed EA", 29.7, 899.2, None)}},
 }
 
 
@@ -235,7 +238,7 @@ def _markdown(meta: dict, summary: dict) -> str:
              f"Command: `airsurv-opt bench coverage --seeds {meta['seeds']} --pop {meta['pop_size']} "
              f"--max-gen {meta['max_gen']}{_cmd_extra(meta)}` (runs one at a time; resumable from "
              f"{meta.get('stem', 'coverage')}.jsonl).", ""]
-    for t in ("2.2", "2.3", "2.4"):
+    for t in ("2.2", "2.3", "2.4", "2.6.7"):
         if t not in summary:
             continue
         lines += [f"## {THESIS[t]['title']} — `{THESIS[t]['instance']}`", "",
