@@ -133,3 +133,19 @@ def test_lost_track_stops_accumulating_error():
 
     mon = BeamLossMonitor()
     assert [mon.update(sc.target_truth[0, 1, [0, 3, 6]], m.fused[0][0][[0, 3, 6]], m.pos) for _ in range(3)][-1]
+
+
+def test_bench_qualitative_check():
+    from airsurv_opt.benchmarks.ecm import qualitative_md
+
+    def row(m, rmse, ci, loss):
+        return {"scenario": "4.6.1", "method": m, "runs": 200,
+                "targets": [{"rmse_not_corrupted_m": rmse, "rmse_not_corrupted_ci95": ci, "track_loss_pct": loss}]}
+
+    rows = [row("ppa1p1", 50.0, (48, 52), 5.0), row("ppa4p1", 40.0, (38, 42), 2.0), row("ppa9p1", 37.0, (36, 38), 2.0),
+            row("jppaps-ga", 34.0, (33, 35), 1.0)]
+    md = qualitative_md(rows)
+    assert "RMSE lowest: **yes** (95 % CIs disjoint)" in md and "track loss lowest: **yes**" in md
+    rows[-1] = row("jppaps-ga", 37.5, (36.5, 38.5), 2.0)
+    md = qualitative_md(rows)
+    assert "RMSE lowest: **no**" in md and "track loss lowest: **tied**" in md
