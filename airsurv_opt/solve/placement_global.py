@@ -53,7 +53,7 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.placement_interval import F as Fl
-from airsurv_opt.solve.placement_interval import G, I
+from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
 
 
 class _Reduced:
@@ -259,25 +259,9 @@ def _bounds(red: _Reduced, lo, hi, cls):
     # coordinate: c_k = (g_hi lo_k - g_lo hi_k)/(g_hi - g_lo) if 0 in g_k, else the end
     # of the box towards which f decreases (then that coordinate costs nothing)
     c = 0.5 * (lo + hi)
-    cb = c.copy()
-    for k in range(nv):
-        g = grads[k]
-        gl = np.where(np.isfinite(g.lo), g.lo, -1.0)
-        gh = np.where(np.isfinite(g.hi), g.hi, 1.0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ck = np.where(gl >= 0, lo[:, k], np.where(gh <= 0, hi[:, k], (gh * lo[:, k] - gl * hi[:, k]) / (gh - gl)))
-        ck = np.where(np.isfinite(ck), np.clip(ck, lo[:, k], hi[:, k]), c[:, k])
-        cb[:, k] = ck
+    cb = baumann_centre(grads[:nv], lo, hi, c)
     cv, _, cdet = red.objective([I(cb[:, k]) for k in range(nv)], lambda: I(np.zeros(m)))
-    mv = cv.lo.copy()
-    for k in range(nv):
-        g = grads[k]
-        a, b = lo[:, k] - cb[:, k], hi[:, k] - cb[:, k]
-        with np.errstate(invalid="ignore"):
-            t = np.stack([g.lo * a, g.lo * b, g.hi * a, g.hi * b])
-        t = np.where(np.isnan(t), 0.0, t)
-        mv = mv + t.min(axis=0)
-    mv = _dn(mv, 2 * nv + 2)
+    mv = mean_value_lower(cv.lo, grads[:nv], lo, hi, cb)
     good = ok & (cdet.lo > 0) & np.isfinite(mv)
     lb = np.where(good, np.maximum(lb, mv), lb)
     # branching direction: largest smear |g_k| * w_k (Kearfott), widest scaled side if unknown
@@ -290,18 +274,6 @@ def _bounds(red: _Reduced, lo, hi, cls):
     sdim = np.where(finite, np.argmax(np.where(np.isfinite(sm), sm, 0.0), axis=1), np.argmax(scaled, axis=1))
     sdim = np.where(w[np.arange(m), sdim] > 0, sdim, np.argmax(scaled, axis=1))
     return lb, c, collapsed, sdim
-
-
-def _up(x, k=1):
-    for _ in range(k):
-        x = np.nextafter(x, np.inf)
-    return x
-
-
-def _dn(x, k=1):
-    for _ in range(k):
-        x = np.nextafter(x, -np.inf)
-    return x
 
 
 def solve_global(

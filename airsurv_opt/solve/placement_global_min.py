@@ -86,24 +86,12 @@ from airsurv_opt.estimation.fim import trace_inv_fim
 from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.placement_interval import F as Fl
-from airsurv_opt.solve.placement_interval import G, I
+from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
 
 #: |sin(elevation)| bound (pole excluded), as the fixed-distance solver's 1 - 1e-6
 POLE = 1.0 - 1e-6
 #: feasibility tolerance of the incumbent check (m); the evaluator's is 1e-6 m
 _TOL = 1e-7
-
-
-def _up(x, k=1):
-    for _ in range(k):
-        x = np.nextafter(x, np.inf)
-    return x
-
-
-def _dn(x, k=1):
-    for _ in range(k):
-        x = np.nextafter(x, -np.inf)
-    return x
 
 
 class MinDistanceModel:
@@ -388,25 +376,10 @@ def _bounds(mod: MinDistanceModel, lo, hi, pcls):
     lb = np.maximum(lb, _dn(s))
     grads = val.d
     # mean-value form with Baumann's optimal centre
-    cb = 0.5 * (lo[:, :nb] + hi[:, :nb])
-    for k in range(nb):
-        g = grads[k]
-        gl = np.where(np.isfinite(g.lo), g.lo, -1.0)
-        gh = np.where(np.isfinite(g.hi), g.hi, 1.0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ck = np.where(gl >= 0, lo[:, k], np.where(gh <= 0, hi[:, k], (gh * lo[:, k] - gl * hi[:, k]) / (gh - gl)))
-        cb[:, k] = np.where(np.isfinite(ck), np.clip(ck, lo[:, k], hi[:, k]), cb[:, k])
+    cb = baumann_centre(grads[:nb], lo, hi, 0.5 * (lo[:, :nb] + hi[:, :nb]))
     cI = [I(cb[:, k]) for k in range(nb)]
     cv, _, cdet = mod.objective(cI[:n], cI[n:], Wc(cI[:n]))
-    mv = cv.lo.copy()
-    for k in range(nb):
-        g = grads[k]
-        a, b = lo[:, k] - cb[:, k], hi[:, k] - cb[:, k]
-        with np.errstate(invalid="ignore"):
-            t = np.stack([g.lo * a, g.lo * b, g.hi * a, g.hi * b])
-        t = np.where(np.isnan(t), 0.0, t)
-        mv = mv + t.min(axis=0)
-    mv = _dn(mv, 2 * nb + 2)
+    mv = mean_value_lower(cv.lo, grads[:nb], lo, hi, cb)
     good = ok & (cdet.lo > 0) & np.isfinite(mv)
     lb = np.where(good, np.maximum(lb, mv), lb)
     lb = np.where(lb > 0, _dn(lb * (1.0 - 1e-12)), lb)  # rounded constants (module docstring)

@@ -241,3 +241,30 @@ class F:
 
     def recip(self):
         return 1.0 / self
+
+
+def baumann_centre(grads, lo, hi, fallback):
+    """Per-coordinate centre of the mean-value form that maximises its lower bound
+    (Baumann's optimal centre) from interval gradients ``grads`` (one :class:`I` per
+    coordinate) on boxes [lo, hi]; ``fallback`` where the gradient is unbounded."""
+    cb = np.array(fallback, dtype=float, copy=True)
+    for k, g in enumerate(grads):
+        gl = np.where(np.isfinite(g.lo), g.lo, -1.0)
+        gh = np.where(np.isfinite(g.hi), g.hi, 1.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ck = np.where(gl >= 0, lo[:, k], np.where(gh <= 0, hi[:, k], (gh * lo[:, k] - gl * hi[:, k]) / (gh - gl)))
+        cb[:, k] = np.where(np.isfinite(ck), np.clip(ck, lo[:, k], hi[:, k]), cb[:, k])
+    return cb
+
+
+def mean_value_lower(value_lo, grads, lo, hi, centre):
+    """Lower end of the mean-value form f(c) + sum_k g_k [lo_k - c_k, hi_k - c_k], given
+    the lower end ``value_lo`` of f at the centre; rounded outward once per term."""
+    mv = np.array(value_lo, dtype=float, copy=True)
+    for k, g in enumerate(grads):
+        a, b = lo[:, k] - centre[:, k], hi[:, k] - centre[:, k]
+        with np.errstate(invalid="ignore"):
+            t = np.stack([g.lo * a, g.lo * b, g.hi * a, g.hi * b])
+        t = np.where(np.isnan(t), 0.0, t)
+        mv = mv + t.min(axis=0)
+    return _dn(mv, 2 * len(grads) + 2)
