@@ -45,6 +45,8 @@ def run(
     method: str = typer.Option("jpps-ga", "--method", help="jpps-ga | jpps-exact | lawnmower | spiral"),
     runs: int = typer.Option(1, "--runs", help="Monte Carlo runs (seeds seed..seed+runs-1)."),
     seed: int = typer.Option(0, "--seed"),
+    time_limit: float = typer.Option(None, "--time-limit",
+                                     help="Per-step time limit of the jpps-exact decision (s; default 2)."),
     executor: str = typer.Option("local", "--executor", help="local | serial | dask"),
     scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (implies --executor dask)."),
     workers: int = typer.Option(None, "--workers"),
@@ -65,12 +67,16 @@ def run(
         raise ParameterError(f"--method must be one of {', '.join(mc.METHODS)}, got {method!r}")
     if runs < 1:
         raise ParameterError(f"--runs must be >= 1, got {runs}")
+    if time_limit is not None and not time_limit > 0:
+        raise ParameterError(f"--time-limit must be > 0 seconds, got {time_limit}")
+    exact_options = {"time_limit": time_limit} if (time_limit is not None and method == "jpps-exact") else None
     inst = load(instance)
     if scheduler:
         executor = "dask"
     with json_stdout(as_json) as emit:
         t0 = time.perf_counter()
-        recs = run_many(mc.tasks(instance, method, runs, seed), mc.run_task, out=out, executor=executor,
+        recs = run_many(mc.tasks(instance, method, runs, seed, exact_options=exact_options), mc.run_task, out=out,
+                        executor=executor,
                         scheduler=scheduler, workers=workers, progress=not as_json)
         res = [r["result"] for r in recs if "result" in r]
         errors = [r["error"] for r in recs if "error" in r]
