@@ -6,8 +6,8 @@ for each the problem is a continuous NLP in the 2SH path controls with the box (
 Per pattern (``solve``): (1) a deterministic coarse global stage over the 2SH angles — the
 constant-control grid, all per-step bank sequences on {−Θ, 0, Θ}, 512 scrambled-Sobol points —
 scored in one batch by the numpy evaluator; (2) IPOPT (CasADi, exact derivatives of
-``models.rhc_ecm``) from the best mutually distinct coarse points; (3) a compass-search polish
-of the best plan (the objective has kinks — FOV and P_d branches — and flat directions where
+``models.rhc_ecm``) from the 4 best mutually distinct coarse points; (3) a compass-search polish
+of the 2 best distinct plans (the objective has kinks — FOV and P_d branches — and flat directions where
 IPOPT stalls).  The decision is the best point over both patterns, scored by the one numpy
 evaluator.
 
@@ -128,14 +128,14 @@ def pattern_search(prob: StepProblem, modes, z, f, lb, ub, step: float = 0.05, m
     return z, f
 
 
-def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: int = 2, n_random: int = 0,
-          extra_starts=None, n_sobol: int = 512, polish: bool = True) -> ExactResult:
+def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: int = 4, n_random: int = 0,
+          extra_starts=None, n_sobol: int = 512, polish: bool = True, n_polish: int = 2) -> ExactResult:
     """Best decision over both mode patterns of (4.30).
 
     Per pattern: (1) coarse global stage — ``coarse_candidates`` scored by the numpy evaluator;
     (2) IPOPT (exact derivatives of ``models.rhc_ecm``) from the ``n_starts`` best coarse points
     that are mutually apart (plus ``n_random`` uniform points and ``extra_starts``);
-    (3) compass-search polish of the best plan (``pattern_search``).  Every candidate is re-scored
+    (3) compass-search polish (``pattern_search``) of the ``n_polish`` best distinct plans.  Every candidate is re-scored
     by the one numpy evaluator and the best is returned."""
     t0 = time.perf_counter()
     S, H = prob.S, prob.H
@@ -171,8 +171,17 @@ def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: i
         obj = _score(prob, Z, modes)  # the single evaluator
         i = int(np.argmin(obj))
         z, f = Z[i], float(obj[i])
-        if polish:
-            z, f = pattern_search(prob, modes, z, f, lb, ub)
+        if polish:  # polish the best n_polish mutually distinct plans, keep the best
+            picked = []
+            for j in np.argsort(obj):
+                if all(np.max(np.abs(Z[j] - Z[m]) / (ub - lb)) > 0.02 for m in picked):
+                    picked.append(int(j))
+                if len(picked) >= n_polish:
+                    break
+            for j in picked:
+                zj, fj = pattern_search(prob, modes, Z[j], float(obj[j]), lb, ub)
+                if fj < f:
+                    z, f = zj, fj
         per_pattern.append(f)
         if best is None or f < best.objective:
             bank, fpa = rhc_ecm.z_to_controls(z, S, H)
@@ -209,7 +218,7 @@ def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.G
 class ExactDecisionMaker:
     """JPPAPS-exact: first step of the best multistart-IPOPT plan over the mode patterns."""
 
-    def __init__(self, n_starts: int = 2, n_random: int = 0):
+    def __init__(self, n_starts: int = 4, n_random: int = 0):
         self.n_starts, self.n_random = n_starts, n_random
 
     def __call__(self, prob: StepProblem, k: int, rng: np.random.Generator):
