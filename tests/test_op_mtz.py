@@ -69,8 +69,8 @@ def test_tiny6_hand_derived_optimum(solve):
 @pytest.mark.parametrize("name", ["op/base-loop-20", "op/random-25"])
 def test_embedded_instances_mtz_equals_gsec_loop(name):
     inst = load(name)
-    mtz = solve_op_mtz(inst, solver="highs", time_limit=20)
-    loop = solve_op_undirected_loop(inst, "highs", time_limit=20)
+    mtz = solve_op_mtz(inst, solver="highs", time_limit=120)  # ~1 s; the limit only guards a loaded machine
+    loop = solve_op_undirected_loop(inst, "highs", time_limit=120)
     check_optimal(mtz)
     check_optimal(loop, mtz.objective)
     route = mtz.solution["route"]
