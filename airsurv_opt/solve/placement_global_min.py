@@ -86,7 +86,7 @@ from airsurv_opt.estimation.fim import trace_inv_fim
 from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.placement_interval import F as Fl
-from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
+from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, bisect, mean_value_lower
 
 #: |sin(elevation)| bound (pole excluded), as the fixed-distance solver's 1 - 1e-6
 POLE = 1.0 - 1e-6
@@ -490,14 +490,7 @@ def solve_global_min_distance(
             los, his, dim = los[keep], his[keep], dim[keep]
             if los.shape[0] == 0:
                 continue
-            r = np.arange(los.shape[0])
-        mid = 0.5 * (los[r, dim] + his[r, dim])
-        lo_a, hi_a = los.copy(), his.copy()
-        hi_a[r, dim] = mid
-        lo_b, hi_b = los.copy(), his.copy()
-        lo_b[r, dim] = mid
-        clo = np.concatenate([lo_a, lo_b])
-        chi = np.concatenate([hi_a, hi_b])
+        clo, chi = bisect(los, his, dim)
         nodes += clo.shape[0]
         live = mod.propagate(clo, chi)
         clo, chi = clo[live], chi[live]

@@ -268,3 +268,14 @@ def mean_value_lower(value_lo, grads, lo, hi, centre):
         t = np.where(np.isnan(t), 0.0, t)
         mv = mv + t.min(axis=0)
     return _dn(mv, 2 * len(grads) + 2)
+
+
+def bisect(lo, hi, dim):
+    """Halve every box [lo, hi] (rows) along its coordinate ``dim``: the lower halves,
+    then the upper halves, as (lo, hi) arrays of twice the rows."""
+    r = np.arange(lo.shape[0])
+    mid = 0.5 * (lo[r, dim] + hi[r, dim])
+    hi_a, lo_b = hi.copy(), lo.copy()
+    hi_a[r, dim] = mid
+    lo_b[r, dim] = mid
+    return np.concatenate([lo, lo_b]), np.concatenate([hi_a, hi])
