@@ -145,12 +145,17 @@ def arc_time(inst, e) -> float:
     return _C(inst, e[0], b if e[2] == BASE else e[2], b if e[4] == BASE else e[4])
 
 
-def identical_aircraft(inst: CoverageInstance) -> list[tuple[int, int]]:
-    """Pairs (a, a') of consecutive interchangeable aircraft (same type and base)."""
+def interchangeable_groups(inst: CoverageInstance) -> list[list[int]]:
+    """Aircraft indices grouped by (type, base): within a group, plans can be swapped."""
     groups = defaultdict(list)
     for a, ac in enumerate(inst.aircraft):
         groups[(ac.type, ac.base)].append(a)
-    return [(g[k], g[k + 1]) for g in groups.values() for k in range(len(g) - 1)]
+    return list(groups.values())
+
+
+def identical_aircraft(inst: CoverageInstance) -> list[tuple[int, int]]:
+    """Pairs (a, a') of consecutive interchangeable aircraft (same type and base)."""
+    return [(g[k], g[k + 1]) for g in interchangeable_groups(inst) for k in range(len(g) - 1)]
 
 
 # ------------------------------------------------------------------------------ build

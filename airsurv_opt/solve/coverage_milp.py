@@ -35,7 +35,7 @@ from airsurv_opt.models.coverage import (
     build_coverage_model,
     decode_plan,
     fix_plan,
-    identical_aircraft,
+    interchangeable_groups,
     milp_values,
 )
 from airsurv_opt.result import Result, Status, checked_status, relative_gap
@@ -82,11 +82,8 @@ def canonical_plan(inst: CoverageInstance, plan: MissionPlan) -> MissionPlan:
         fl = sorted((t, list(p)) for t, p in zip(plan.takeoff[a], plan.paths[a]) if p)
         takeoff.append([t for t, _ in fl])
         paths.append([p for _, p in fl])
-    groups: dict = {}
-    for a, ac in enumerate(inst.aircraft):
-        groups.setdefault((ac.type, ac.base), []).append(a)
     order = list(range(inst.n_aircraft))
-    for members in groups.values():
+    for members in interchangeable_groups(inst):
         ranked = sorted(members, key=lambda a: takeoff[a][0] if takeoff[a] else float("inf"))
         for slot, a in zip(members, ranked):
             order[slot] = a
