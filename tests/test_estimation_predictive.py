@@ -22,6 +22,35 @@ def test_anti_jamming_window():
     np.testing.assert_array_equal(aj[0], [True, True, True, False, False])
 
 
+
+def test_anti_jamming_window_remembers_the_last_L_steps():
+    """§4.4.1: a passive scan raises the IRF P_d for the next L steps — also when it happened before step k.
+    With L = 3, passive at k−1 covers k+1 and k+2; passive at k−2 covers k+1 only (the mission's true P_d
+    uses the same window, ``EcmMission._true_pd``)."""
+    act = np.array([[True, True, False]])  # pattern u_{k+1} = 1 of (4.30)
+    # flags of steps k−2, k−1, k (oldest first)
+    np.testing.assert_array_equal(predictive.anti_jamming_available(act, 3, (False, True, False))[0],
+                                  [True, True, False])
+    np.testing.assert_array_equal(predictive.anti_jamming_available(act, 3, (True, False, False))[0],
+                                  [True, False, False])
+    np.testing.assert_array_equal(predictive.anti_jamming_available(act, 3, (False, False, False))[0],
+                                  [False, False, False])
+    # a single bool is step k only (as before)
+    np.testing.assert_array_equal(predictive.anti_jamming_available(act, 3, True)[0], [True, True, True])
+    np.testing.assert_array_equal(predictive.anti_jamming_available(act, 3, (True,))[0], [True, True, True])
+
+
+def test_mission_problem_carries_the_last_L_modes():
+    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.missions.ecm_tracking import EcmMission
+
+    m = EcmMission(load("4.6.1", steps=5), seed=0)
+    m.modes = [True, True, False, True]  # u_0 … u_3: passive at k−1 = 2
+    prob = m.problem(3)
+    assert tuple(prob.passive_now) == (False, True, False)
+    aj = predictive.anti_jamming_available(np.array([[True, True, False]]), prob.L, prob.passive_now)
+    np.testing.assert_array_equal(aj[0], [True, True, False])
+
 def _corrupted_geometry(offset_deg):
     """UAV at the origin heading east, target 10 km east, jammer at 30 km seen offset_deg off the target LOS."""
     uav = np.zeros((1, 1, 2, 3))

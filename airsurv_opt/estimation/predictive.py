@@ -10,8 +10,9 @@ target q and future step h:
   probability of detection in IRF in the next L steps will increase" and "when
   θ < ρ2 the detection probability in the IRF will not increase".  We model this (our
   reading, the thesis gives no formula) as: spatial anti-jamming (4.35) is available at step
-  h when one of the candidate's steps h−L … h−1 — or the current step k, flag
-  ``passive_now`` — was passive; its input θ(x_j, s, x̂_j) is the angular error of the
+  h when one of the steps k+h−L … k+h−1 was passive — the candidate's own steps or the
+  past ones, ``passive_now`` (the flags of the last L steps up to k, or one bool for k);
+  its input θ(x_j, s, x̂_j) is the angular error of the
   jammer estimate, ``jammer_angle_error`` (from the jammer tracks' covariances);
   otherwise (4.34) applies; θ < ρ2 gives 0.02 either way;
 * optionally the range law f1 is replaced by the track-logic estimate M_c/N_c
@@ -30,20 +31,32 @@ from airsurv_opt.estimation.motion import pos_index
 L_STEPS = 3  # L of §4.4.1, §4.6
 
 
-def anti_jamming_available(modes, L: int = L_STEPS, passive_now: bool = False):
-    """(C, H) bool: a passive step among the previous L steps of the candidate (or now)."""
+def anti_jamming_available(modes, L: int = L_STEPS, passive_now=False):
+    """(C, H) bool: a passive step among the previous L steps of future step k+h (§4.4.1: "once the
+    radar systems start operating in passive mode, the probability of detection in IRF in the next
+    L steps will increase").
+
+    ``passive_now``: a bool — step k was passive — or a sequence of the passive flags of the last
+    steps, oldest first, the last one being step k (…, k−2, k−1, k).  The window of k+h is
+    k+h−L … k+h−1, so with L = 3 a passive scan at k−1 (k−2) still gives anti-jamming at k+1
+    (and k+2 for k−1); a bool alone forgets them (the objective then under-valued the active-first
+    pattern right after a passive scan and alternated passive / active like PPA1P1)."""
     modes = np.asarray(modes, dtype=bool)
     C, H = modes.shape
-    passive = np.concatenate([np.full((C, 1), passive_now), ~modes], 1)  # index 0 = step k
+    past = np.atleast_1d(np.asarray(passive_now, dtype=bool))
+    if past.size == 0:
+        past = np.zeros(1, dtype=bool)
+    P = past.size  # index P-1 = step k
+    passive = np.concatenate([np.broadcast_to(past, (C, P)), ~modes], 1)
     out = np.zeros((C, H), dtype=bool)
-    for h in range(H):  # h-th future step = index h+1
-        lo = max(0, h + 1 - L)
-        out[:, h] = passive[:, lo:h + 1].any(1)
+    for h in range(H):  # future step k+h+1 = index P+h
+        lo = max(0, P + h - L)
+        out[:, h] = passive[:, lo:P + h].any(1)
     return out
 
 
 def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle_error=None,
-               L: int = L_STEPS, passive_now: bool = False, epsilon: float = detection.EPSILON, pd_track=None):
+               L: int = L_STEPS, passive_now=False, epsilon: float = detection.EPSILON, pd_track=None):
     """P_d (C, S, Q, H) for candidate waypoints ``uav_pos`` (C, S, H, 3), headings (C, S, H),
     predicted targets (Q, H, 3), predicted jammers (J, H, 3), modes (C, H).
 

@@ -54,7 +54,7 @@ class StepProblem:
     target_pred: np.ndarray  # (Q, H, n) predicted target states k+1..k+H
     jammer_pred: np.ndarray  # (J, H, 3) predicted jammer positions
     jammer_angle_error: np.ndarray  # (S, J, H) θ(x_j, s, x̂_j) predicted (rad)
-    passive_now: bool
+    passive_now: bool | tuple  # step k passive, or the passive flags of steps k−L+1 … k (oldest first)
     epsilon: float
     decay: np.ndarray  # (H,) a_{k+h}
     w: np.ndarray  # (5,) w1..w5

@@ -249,7 +249,8 @@ class EcmMission:
             float(detection.pd_range(np.linalg.norm(self.fused[q][0][POS] - self.pos[s]), sc.epsilon)))
             for q in range(sc.Q)] for s in range(sc.S)])
         return StepProblem(pos0=self.pos.copy(), heading0=self.heading.copy(), P0=P0, F=self.Fp, Gamma=self.Gp,
-                           target_pred=tp, jammer_pred=jp, jammer_angle_error=err, passive_now=not self.modes[-1],
+                           target_pred=tp, jammer_pred=jp, jammer_angle_error=err,
+                           passive_now=tuple(not m for m in self.modes[-p["L"]:]),  # steps k−L+1..k (§4.4.1)
                            epsilon=sc.epsilon, decay=np.array(p["decay"][:H]), w=np.array(p["w"]),
                            alpha=np.array(p["alpha"]),
                            limits={key: p[key] for key in ("h_min", "h_max", "d_target", "d_jammer", "d_uav_min",
