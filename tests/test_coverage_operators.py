@@ -41,6 +41,22 @@ def test_algorithm1_paths_are_closed_feasible_tours_covering_reach(s1):
     assert lim[-1] == 4.0 and all(b - a == pytest.approx(0.5) for a, b in zip(lim, lim[1:]))
 
 
+def test_short_flights_get_evenly_spaced_time_limits():
+    """T^f = 2 h: the 0.5 h grid would give one limit; five limits from the shortest
+    reaching flight give short paths, which leave room for one more flight."""
+    from airsurv_opt.instances.coverage_small import open_small
+
+    inst = open_small("small/seed-4")
+    lim = time_limits(inst, 0, SPParams())
+    c_near = inst.dist[inst.ac_base_node[0], : inst.n_pois].min() / inst.ac_speed[0]
+    assert len(lim) == 5 and lim[-1] == 2.0 and lim[0] == pytest.approx(2 * c_near, rel=1e-5)
+    assert len(time_limits(inst, 0, SPParams(min_limits=1))) == 1  # the plain grid
+    lib = path_library(inst, seed=0, params=SPParams(improve=False))[0]
+    ctx = Context(inst, [lib])
+    durs = sorted(ctx.dur(0, p) for p in lib)
+    assert durs[0] <= lim[1] + 1e-9 < durs[-1]  # paths of the short limits are in the library
+
+
 def test_algorithm1_is_seeded(s1):
     inst, lib = s1
     assert path_library(inst, seed=0, params=SPParams(improve=False)) == lib

@@ -9,8 +9,11 @@ until every POI of S_ab has been visited by some path of this time limit.
 
 Values the thesis leaves open, chosen here (:class:`SPParams`): c = 1, rho = 2, time
 limits from T^f_a down in steps of 0.5 h while >= 2 min_i C_bia + 0.5 h (the smallest
-limit that still covers a few cells beyond the nearest one), the OP heuristic with its
-default parameters. With no-fly zones the OP uses the shortest-path distances around
+limit that still covers a few cells beyond the nearest one); when that grid has fewer
+than 5 limits (short flights, as in the small cross-validation suite), 5 limits evenly
+spaced from 2 min_i C_bia (the shortest flight that reaches a POI) to T^f_a instead, so
+that short paths, which leave room for one more flight, are in the library too. The OP
+heuristic runs with its default parameters. With no-fly zones the OP uses the shortest-path distances around
 the zones (Appendix A), so no path crosses a zone.
 """
 
@@ -33,10 +36,12 @@ class SPParams:
     min_extra_h: float = 0.5  # smallest limit = 2 min_i C_bia + min_extra_h
     improve: bool = True  # run the OP heuristic's ILS improvement
     max_iter: int = 200  # safety cap of OPs per time limit
+    min_limits: int = 5  # fewer limits on the step grid: this many, evenly spaced
 
 
 def time_limits(inst: CoverageInstance, a: int, P: SPParams) -> list[float]:
-    """T_a^lmt: from T^f_a downwards with step ``P.step_h``."""
+    """T_a^lmt: from T^f_a downwards with step ``P.step_h``, or ``P.min_limits`` evenly
+    spaced limits from the shortest reaching flight when the grid is coarser than that."""
     tf = float(inst.ac_max_flight[a])
     c_near = float(inst.dist[inst.ac_base_node[a], : inst.n_pois].min() / inst.ac_speed[a])
     lo = min(tf, 2 * c_near + P.min_extra_h)
@@ -44,6 +49,9 @@ def time_limits(inst: CoverageInstance, a: int, P: SPParams) -> list[float]:
     while t >= lo - 1e-9:
         out.append(round(t, 9))
         t -= P.step_h
+    if len(out) < P.min_limits and 2 * c_near < tf:
+        # the shortest limit has a 1e-6 margin so the nearest POI's round trip fits the OP budget
+        out = [round(float(t), 9) for t in np.linspace(2 * c_near * (1 + 1e-6), tf, P.min_limits)]
     return sorted(out)
 
 
