@@ -37,6 +37,9 @@ def plan(
     pop: int = typer.Option(1024, help="Population size."),
     max_gen: int = typer.Option(200, "--max-gen", help="Generation cap (termination: (2.36) stalls < 1e-5 over 10 generations)."),
     p_c: float = typer.Option(0.7, "--pc", help="Crossover probability p_c (else mutation)."),
+    select: str = typer.Option("feasible-ws", help="§2.5.6 decision: feasible-ws (plans meeting (2.20) first, "
+                               "then largest (2.36)) | min-violation (least revisit violation when no plan "
+                               "meets (2.20)) | ws (largest (2.36), ignoring (2.20))."),
     out_dir: Path | None = typer.Option(None, "--out", help="Write plan.json, result.json, pareto.json and plots here."),
     plots: bool = typer.Option(True, help="With --out: write map, Gantt, Pareto and convergence plots."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
@@ -58,7 +61,8 @@ def plan(
             def on_gen(g, ws):
                 prog.update(task, completed=g, ws=f"{ws:.5f}")
 
-            res = plan_coverage(inst, method, seed=seed, pop_size=pop, max_gen=max_gen, p_c=p_c, on_generation=on_gen)
+            res = plan_coverage(inst, method, seed=seed, pop_size=pop, max_gen=max_gen, p_c=p_c,
+                                on_generation=on_gen, select=select)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             (out_dir / "result.json").write_text(res.to_json(indent=1))

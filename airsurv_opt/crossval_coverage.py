@@ -60,7 +60,9 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
     from airsurv_opt.heuristics.moea import plan_coverage
 
     inst = open_small(spec)
-    eas = [plan_coverage(inst, "nsga2", seed=s, pop_size=pop_size, max_gen=max_gen) for s in range(ea_seeds)]
+    # select="ws": the EA's best (2.36), the quantity the MILP maximises
+    eas = [plan_coverage(inst, "nsga2", seed=s, pop_size=pop_size, max_gen=max_gen, select="ws")
+           for s in range(ea_seeds)]
     feas = [r for r in eas if r.evaluation["feasible"]]
     best = max(feas, key=lambda r: r.objective) if feas else None
     start = MissionPlan.from_dict(inst, best.solution) if (warm_start and best is not None) else None

@@ -58,11 +58,14 @@ def test_every_method_returns_a_plan_that_passes_the_evaluator(s1, lib1, method)
 
 
 def test_ea_improves_on_its_initial_population(s1, lib1):
-    r = plan_coverage(s1, "nsga2", seed=1, pop_size=40, max_gen=25, library=lib1)
+    r = plan_coverage(s1, "nsga2", seed=1, pop_size=40, max_gen=25, library=lib1, select="ws")
     h = r.stats["best_ws_history"]
     assert h == sorted(h)  # elitist: the best weighted sum never drops
     assert h[-1] > h[0]
     assert r.evaluation["ws"] == pytest.approx(h[-1])
+    d = plan_coverage(s1, "nsga2", seed=1, pop_size=40, max_gen=25, library=lib1)  # (2.20) first
+    assert d.stats["best_ws_history"] == h and d.evaluation["ws"] <= h[-1] + 1e-12
+    assert d.evaluation["f3"] >= r.evaluation["f3"] - 1e-9
     front = np.array(r.stats["pareto_front"])
     assert front.shape[1] == 4 and len(front) >= 1
 
@@ -161,3 +164,34 @@ def test_realworld_case_three_aircraft_two_types():
     assert len(r.solution["aircraft"]) == 3
     ft = r.evaluation["flight_time_h"]
     assert max(ft) <= 10 + 1e-9
+
+
+def test_decision_making_rules_of_2_5_6(s1):
+    """(2.20) first when any plan meets it; least violation on request; ties by f4."""
+    from airsurv_opt.evaluation.coverage import weighted_sum
+    from airsurv_opt.heuristics.moea.methods import choose_plan
+
+    w = (0.25, 0.15, 0.6)
+    #            f1   f2    f3    f4
+    rows = np.array([[40, 400, -1.0, 900.0],   # 0: best (2.36), violates (2.20)
+                     [30, 300, 0.0, 800.0],    # 1: meets (2.20)
+                     [30, 300, 0.0, 700.0],    # 2: same, shorter
+                     [10, 100, -0.5, 100.0]])  # 3
+    ws = weighted_sum(s1, rows[:, 0], rows[:, 1], rows[:, 2], w)
+    assert ws[0] > ws[1] == ws[2] > ws[3]
+    assert choose_plan(s1, rows, w, "feasible-ws") == 2
+    assert choose_plan(s1, rows, w, "min-violation") == 2
+    assert choose_plan(s1, rows, w, "ws") == 0
+    assert choose_plan(s1, rows, w, "feasible-ws", revisit=False) == 0  # Method-4: (2.20) removed
+    none_ok = rows[[0, 3]]
+    assert choose_plan(s1, none_ok, w, "feasible-ws") == 0
+    assert choose_plan(s1, none_ok, w, "min-violation") == 1
+
+
+def test_plan_reports_the_other_decision_rule(s1, lib1):
+    r = plan_coverage(s1, "nsga2", seed=0, pop_size=12, max_gen=3, library=lib1, select="min-violation")
+    alt = r.stats["alternative"]
+    assert r.stats["select"] == "min-violation" and alt["select"] == "feasible-ws"
+    assert r.evaluation["f3"] >= alt["f3"] - 1e-9  # the least-violation plan violates no more
+    with pytest.raises(ParameterError, match="select"):
+        plan_coverage(s1, "nsga2", pop_size=12, max_gen=1, library=lib1, select="best")

@@ -44,13 +44,12 @@ def _task(task: dict) -> dict:
     inst = load(task["instance"])
     r = plan_coverage(inst, task["method"], seed=task["seed"], pop_size=task["pop"], max_gen=task["max_gen"])
     ev = r.evaluation
-    # §2.5.6: with no feasible solution w.r.t. (2.20) the user may pick the least violating plan
-    front = r.stats.get("pareto_front") or [[ev["f1"], ev["f2"], ev["f3"], ev["f4"]]]
-    mv = max(front, key=lambda row: (row[2], row[0], row[1]))
+    # §2.5.6: with no plan meeting (2.20) the user may pick the least violating one (evaluated plan)
+    mv = r.stats.get("alternative") or ev
     return {"f1": ev["f1"], "f2": ev["f2"], "f3": ev["f3"], "f4": ev["f4"], "ws": ev["ws"],
             "feasible": ev["feasible"], "time_s": r.time_s, "n_gen": r.stats.get("n_gen"),
             "time_library_s": r.stats.get("time_library_s"), "time_evolve_s": r.stats.get("time_evolve_s"),
-            "minviol": {"f1": mv[0], "f2": mv[1], "f3": mv[2]}}
+            "minviol": {"f1": mv["f1"], "f2": mv["f2"], "f3": mv["f3"]}}
 
 
 def _ms(xs):
@@ -169,6 +168,9 @@ NOTES = """\
 * (2.36): f_hat = (f1/|S|, f2/f2_norm, f3/(|S| Tr)), f2_norm an upper bound on visits
   (CoverageInstance.f2_norm); omega = (0.25, 0.15, 0.6). Methods that drop an objective
   select with the remaining weights renormalised.
+* Decision making (§2.5.6): plans meeting (2.20) (f3 = 0) first, then the largest (2.36)
+  (Method-4 has no revisit constraint, so no filter); the least-violation table is the
+  other §2.5.6 rule when no plan meets (2.20).
 * Algorithm 1: c = 1, rho = 2, time limits from T^f down in 0.5 h steps; OP solved by the
   package's CGW + ILS heuristic. Generation cap 200 (never reached in the runs here unless
   the generations column says 200).
@@ -251,8 +253,8 @@ def _markdown(meta: dict, summary: dict) -> str:
                          f"{_fmt(*r['time_s'])} | {_fmt(*r['n_gen'])} |")
         lines.append("")
         if t == "2.4" and all("minviol" in r for r in summary[t].values()):
-            lines += ["Same runs, plan of least violation in the final non-dominated set (§2.5.6: the choice when "
-                      "no plan satisfies (2.20)):", "", "| method | f1 | f2 | -f3 (h) |", "|---|---|---|---|"]
+            lines += ["Same runs, plan of least violation in the final population (§2.5.6's choice, for a user "
+                      "who emphasises the revisit constraint, when no plan satisfies (2.20)):", "", "| method | f1 | f2 | -f3 (h) |", "|---|---|---|---|"]
             for r in summary[t].values():
                 mv = r["minviol"]
                 lines.append(f"| {r['label']} | {_fmt(*mv['f1'])} | {_fmt(*mv['f2'])} | {_fmt(*mv['neg_f3'], '.2f')} |")

@@ -77,7 +77,8 @@ def _scenario_task(task: dict) -> dict:
     t0 = time.perf_counter()
     rb = relaxation_bounds(inst)
     rb["time_bound_s"] = time.perf_counter() - t0
-    ea = plan_coverage(inst, "nsga2", seed=task["seed"], pop_size=task["pop"], max_gen=task["max_gen"])
+    ea = plan_coverage(inst, "nsga2", seed=task["seed"], pop_size=task["pop"], max_gen=task["max_gen"],
+                       select="ws")
     ev = ea.evaluation
     rb["ea"] = {"f1": ev["f1"], "f2": ev["f2"], "f3": ev["f3"], "ws": ev["ws"], "time_s": ea.time_s,
                 "pop": task["pop"], "seed": task["seed"], "feasible": ev["feasible"]}

@@ -118,10 +118,10 @@ def load_mip_start(m, inst: CoverageInstance, plan: MissionPlan, time_limit: flo
 
 
 def ea_plan(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 128, max_gen: int = 100) -> tuple[MissionPlan, dict]:
-    """The NSGA-II plan (§2.5, decision making §2.5.6) used as a MIP start, with its time."""
+    """The NSGA-II plan of largest weighted sum (§2.5) used as a MIP start, with its time."""
     from airsurv_opt.heuristics.moea import plan_coverage
 
-    r = plan_coverage(inst, "nsga2", seed=seed, pop_size=pop_size, max_gen=max_gen)
+    r = plan_coverage(inst, "nsga2", seed=seed, pop_size=pop_size, max_gen=max_gen, select="ws")
     return MissionPlan.from_dict(inst, r.solution), {"source": "ea", "seed": seed, "pop_size": pop_size,
                                                      "ea_ws": r.objective, "ea_time_s": r.time_s}
 

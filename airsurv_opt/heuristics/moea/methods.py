@@ -14,10 +14,16 @@ obj13      NSGA-II on max(f1, f3) (Table 2.2)
 obj23      NSGA-II on max(f2, f3) (Table 2.2)
 =========  =====================================================================
 
-Decision making (§2.5.6): the final plan is the feasible individual with the largest
-weighted sum (2.36), ties broken by the smallest distance f4 (2.37). For methods that
-drop an objective, the weights of the remaining f1..f3 are renormalised (chosen here);
-the reported f1..f4 always come from the one evaluator.
+Decision making (§2.5.6, ``select``): the final population's plans that satisfy the
+revisit constraint (2.20) (f3 = 0) are the candidates when there are any; among the
+candidates the largest weighted sum (2.36) wins, ties broken by the smallest distance f4
+(2.37) ("feasible-ws", the default). When no plan satisfies (2.20), "min-violation" picks
+the plan of least violation (the thesis's w3 >> w1 + w2, for a user who emphasises the
+revisit constraint), "feasible-ws" the largest weighted sum. "ws" ignores (2.20) and takes
+the largest weighted sum: the MILP's objective, used by the cross-validation. Method-4
+drops the revisit constraint, so (2.20) never filters its plans. For methods that drop an
+objective, the weights of the remaining f1..f3 are renormalised (chosen here); the
+reported f1..f4 always come from the one evaluator.
 """
 
 from __future__ import annotations
@@ -99,18 +105,35 @@ def strip_plan(inst: CoverageInstance) -> Plan:
     return Plan(paths, slots, durs)
 
 
-def _choose(inst, plans, obj, weights) -> int:
-    feas = np.array([True] * len(plans))
+SELECTIONS = ("feasible-ws", "min-violation", "ws")
+F3_TOL = 1e-9  # f3 >= -F3_TOL counts as satisfying (2.20)
+
+
+def choose_plan(inst: CoverageInstance, obj: np.ndarray, weights, select: str = "feasible-ws",
+                revisit: bool = True) -> int:
+    """§2.5.6 decision making over rows (f1, f2, f3, f4, ...): the index of the chosen plan
+    (see the module docstring for ``select``; ``revisit=False``: (2.20) was removed)."""
     ws = weighted_sum(inst, obj[:, 0], obj[:, 1], obj[:, 2], weights)
-    ws = np.where(feas, ws, -np.inf)
+    cand = np.ones(len(obj), dtype=bool)
+    if revisit and select != "ws":
+        ok = obj[:, 2] >= -F3_TOL
+        if ok.any():
+            cand = ok
+        elif select == "min-violation":
+            cand = obj[:, 2] >= obj[:, 2].max() - 1e-9
+    ws = np.where(cand, ws, -np.inf)
     best = np.flatnonzero(ws >= ws.max() - 1e-12)
     return int(best[np.argmin(obj[best, 3])])
 
 
 def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 0, pop_size: int = 1024,
                   max_gen: int = 200, n_last: int = 10, tol: float = 1e-5, p_c: float = 0.7,
-                  sp_params: SPParams | None = None, on_generation=None, library=None) -> Result:
+                  sp_params: SPParams | None = None, on_generation=None, library=None,
+                  select: str = "feasible-ws") -> Result:
     """Plan a mission with ``method``; the returned plan is re-scored by the evaluator.
+
+    ``select`` is the decision rule of §2.5.6 (module docstring); the plan the other rule
+    "min-violation" / "feasible-ws" would pick is evaluated too, in ``stats["alternative"]``.
 
     ``library`` (per aircraft, lists of POI paths) replaces Algorithm 1's output, e.g. to
     share one path library between runs; by default Algorithm 1 runs with ``seed``."""
@@ -120,6 +143,8 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
         raise ParameterError("pop: population size must be >= 4")
     if max_gen < 1:
         raise ParameterError("max_gen: must be >= 1")
+    if select not in SELECTIONS:
+        raise ParameterError(f"select: '{select}' is not one of {', '.join(SELECTIONS)}")
     t0 = time.perf_counter()
     weights = selection_weights(inst, method)
     stats: dict = {"weights": weights}
@@ -173,7 +198,11 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
     G_ = pop.get("G")
     feas = (G_ <= 0).all(axis=1)
     idx = np.flatnonzero(feas) if feas.any() else np.arange(len(plans))
-    k = idx[_choose(inst, [plans[i] for i in idx], obj[idx], weights)]
+    revisit = "f3" in objectives or method == "weighted"
+    k = idx[choose_plan(inst, obj[idx], weights, select, revisit)]
+    other = "feasible-ws" if select == "min-violation" else "min-violation"
+    k_alt = idx[choose_plan(inst, obj[idx], weights, other, revisit)]
+    alt = evaluate_plan(inst, decode(inst, plans[k_alt]))
     opt = res.opt
     front = opt.get("OBJ")[:, :4] if opt is not None and len(opt) else np.zeros((0, 4))
     stats.update({
@@ -182,6 +211,8 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
         "time_init_pop_s": (gen_times[0] - t0 - t_lib) if gen_times else None,
         "time_evolve_s": (gen_times[-1] - gen_times[0]) if gen_times else None,
         "best_ws_history": history,
+        "select": select,
+        "alternative": {"select": other, **{f: float(alt[f]) for f in ("f1", "f2", "f3", "f4", "ws")}},
         "pareto_front": [[float(v) for v in row] for row in np.unique(front, axis=0)],
         "params": {"p_c": p_c, "p_cs": ctx.p_cs, "p_rm": ctx.p_rm, "p_in": ctx.p_in, "p_rs": ctx.p_rs,
                    "m": ctx.m, "Th_h": inst.slot_h, "max_gen": max_gen, "n_last": n_last, "tol": tol},
