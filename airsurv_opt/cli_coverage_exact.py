@@ -51,7 +51,7 @@ def solve(
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34); hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan as MIP start."),
-    ea_space: bool = typer.Option(False, "--ea-space", help="Restrict the first take-off to the EA's slot range."),
+    ea_space: bool = typer.Option(False, "--ea-space", help="Restrict the schedule to the EA's: integer wait slots of T_h, at most l_max (§2.5.3)."),
     out_file: Path | None = typer.Option(None, "--out", help="Also write the Result JSON here."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
 ):

@@ -11,7 +11,7 @@ ratio of the EA's final non-dominated set (feasible plans) to the exact front.
 With ``warm_start=True`` the EA's best plan is the MILP's MIP start (the bound, and so
 any proof, stays the solver's); a feasible EA plan the model rejects is an issue.
 With ``ea_space=True`` the MILP is solved a second time over the EA's own schedule space
-(first take-off within the chromosome's wait-slot range, §2.5.3), and the EA gap is also
+(take-offs on the chromosome's integer wait slots, §2.5.3), and the EA gap is also
 given against that optimum: the difference between the two gaps is what the chromosome
 cannot represent, the rest is search.
 

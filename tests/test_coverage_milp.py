@@ -241,7 +241,13 @@ def test_ea_schedule_space_bounds_the_first_takeoff_and_never_beats_the_full_pro
     full = solve_coverage_milp(inst, time_limit=60)
     sub = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True)
     assert full.status.value == sub.status.value == "optimal"
-    lmax = float(inst.ac_max_slots[0]) * float(inst.slot_h)
-    assert all(t[0] <= lmax + 1e-6 for t in sub.evaluation["takeoff_h"] if t)
+    lmax, Th, dmin = int(inst.ac_max_slots[0]), float(inst.slot_h), float(inst.ac_dmin[0])
+    durs = iter(sub.evaluation["flight_time_h"])
+    for takeoffs in sub.evaluation["takeoff_h"]:  # every take-off on the chromosome's grid (Fig. 2.4, (2.25))
+        t_free = 0.0
+        for t in takeoffs:
+            slots = (t - t_free) / Th
+            assert -1e-6 <= slots <= lmax + 1e-6 and abs(slots - round(slots)) < 1e-5
+            t_free = t + next(durs) + dmin
     assert sub.objective <= full.objective + 1e-9
     assert "EA schedule space" in sub.stats["bound_scope"]

@@ -168,9 +168,8 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     """The visit-indexed MILP (2.1)-(2.25) with objective ``objective`` (ws (2.36) | f1 |
     f2 | f3, maximised) and optional epsilon constraints ``eps = {"f1": lo, "f2": lo,
     "f3": lo}`` (f_k >= lo). ``need`` forces building f1/f3 machinery (for reporting).
-    ``ea_schedule_space=True`` restricts the first take-off to the EA's range
-    0 <= t_b1a1 <= l_max T_h, l_max = (T^dmax - T^dmin)/T_h (§2.5.3): the thesis's problem
-    allows any 0 <= t_b1a1 < Tm, the chromosome of Fig. 2.4 does not (a diagnostic model).
+    ``ea_schedule_space=True`` restricts the schedule to the chromosome's (Fig. 2.4,
+    §2.5.3): see :func:`add_ea_schedule_space` (a diagnostic model).
     Metadata for decoding and reporting in ``m.meta``."""
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
@@ -240,9 +239,7 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     if symmetry:
         add_symmetry_breaking(m, inst)
     if ea_schedule_space:
-        for a in range(inst.n_aircraft):
-            if (a, 0) in m.AW:
-                m.T0[a, 0].setub(float(inst.ac_max_slots[a]) * float(inst.slot_h))
+        add_ea_schedule_space(m, inst)
     # ---- objectives
     m.f2 = pyo.Expression(expr=sum(m.v[p] for p in m.VIS))  # (2.11)
     if "f1" in uses:
@@ -265,6 +262,25 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     for key, lo in eps.items():
         m.eps_con.add(fx[key] >= float(lo))
     return m
+
+
+def add_ea_schedule_space(m, inst):
+    """The chromosome's schedule (Fig. 2.4, §2.5.3): the first take-off is l_a1 T_h and each
+    later one l_aw T_h after the minimum downtime (2.25), with integer wait slots
+    0 <= l_aw <= l_max = (T^dmax - T^dmin)/T_h. The thesis's problem allows any
+    0 <= t_b1a1 < Tm and a continuous wait h_aw; the EA's space is this one."""
+    Th, Tm = float(inst.slot_h), float(inst.horizon_h)
+    m.l_slot = pyo.Var(m.AW, domain=pyo.NonNegativeIntegers,
+                       bounds=lambda m, a, w: (0, int(inst.ac_max_slots[a])))
+
+    def gap(m, a, w):  # the wait in excess of what (2.25) fixes: zero in the EA's space
+        if w == 0:
+            return m.T0[a, 0] - Th * m.l_slot[a, 0]
+        return m.T0[a, w] - m.T0[a, w - 1] - m.dur[a, w - 1] - float(inst.ac_dmin[a]) - Th * m.l_slot[a, w]
+
+    M = 2 * Tm + float(max(inst.ac_max_flight)) + float(max(inst.ac_dmin))
+    m.c_ea_slots_lo = pyo.Constraint(m.AW, rule=lambda m, a, w: gap(m, a, w) >= -M * (1 - m.z[a, w]))
+    m.c_ea_slots_hi = pyo.Constraint(m.AW, rule=lambda m, a, w: gap(m, a, w) <= M * (1 - m.z[a, w]))
 
 
 def add_base_constraints(m, inst):

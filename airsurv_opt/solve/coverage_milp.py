@@ -136,8 +136,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first (its time
     counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`).
     The proof of optimality stays the solver's: a start only supplies an incumbent.
-    ``ea_schedule_space``: solve over the EA's first-take-off range only (see
-    :func:`~airsurv_opt.models.coverage.build_coverage_model`); the bound then holds for
+    ``ea_schedule_space``: solve over the chromosome's schedules only, integer wait slots
+    (see :func:`~airsurv_opt.models.coverage.add_ea_schedule_space`); the bound then holds for
     that restricted problem, which ``stats["bound_scope"]`` says."""
     if solver not in SOLVERS:
         raise ParameterError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -160,7 +160,7 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     stats = {**out.stats, "bounds": meta["bounds"].to_dict(), "kappa_param": kappa, "flights_param": flights,
              "objective": objective, "weights": list(meta["weights"]), "revisit": revisit, "symmetry": symmetry,
              "eps": meta["eps"], "f1_form": meta["f1_form"], "time_build_s": t_build, "time_solve_s": out.time_s,
-             "bound_scope": ("EA schedule space (first take-off <= l_max T_h)" if ea_schedule_space
+             "bound_scope": ("EA schedule space (integer wait slots 0..l_max of T_h, §2.5.3)" if ea_schedule_space
                              else "problem" if meta["bounds"].exact else "kappa/flights-restricted model"),
              "warm_start": start}
     method = f"milp-{objective}" + ("-eps" if eps else "")
