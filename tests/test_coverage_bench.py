@@ -32,3 +32,26 @@ def test_orderings_report_both_outcomes():
     assert any("method2" in o and "f1" in o and "DOES NOT HOLD" in o for o in out)
     assert any("method3" in o and o.endswith("holds") for o in out)
     assert any("method4" in o and "DOES NOT HOLD" in o for o in out)
+
+
+def test_paired_violation_by_seed():
+    from airsurv_opt.benchmarks.coverage import _paired_violation
+
+    def rec(m, s, f3, mv):
+        return {"key": f"coverage/scenario-1-tr4/{m}/pop8/seed{s}",
+                "result": {"f3": f3, "minviol": {"f3": mv}}}
+
+    ea = [(-1.0, 0.0), (-2.0, -0.1), (-3.0, 0.0), (-1.5, 0.0)]  # (f3 default, f3 least violation)
+    m3 = [(-1.0, -2.0), (-1.0, -3.0), (-2.0, -2.5), (-4.0, -1.0)]
+    by_key = {r["key"]: r for r in [rec("nsga2", s, *v) for s, v in enumerate(ea)]
+              + [rec("method3", s, *v) for s, v in enumerate(m3)]}
+    p = _paired_violation("2.4", by_key, 8, 4, lambda m: True)
+    d = p["method3/default"]  # EA - M3 in -f3: 0, 1, 1, -2.5
+    assert d["n"] == 4 and d["ea_less"] == 1 and d["ea_more"] == 2
+    assert d["ci95"][0] < 0 < d["ci95"][1]
+    v = p["method3/minviol"]  # -2, -2.9, -2.5, -1
+    assert v["mean_diff"] == sum([-2, -2.9, -2.5, -1]) / 4 and v["ci95"][1] < 0
+    assert "method4/default" not in p  # no Method-4 runs
+    lines = _orderings({"2.4_paired": p})
+    assert any("least-violation" in o and o.endswith("EA lower") for o in lines)
+    assert any("default" in o and o.endswith("no significant difference") for o in lines)

@@ -52,6 +52,30 @@ def _task(task: dict) -> dict:
             "minviol": {"f1": mv["f1"], "f2": mv["f2"], "f3": mv["f3"]}}
 
 
+def _paired_violation(t: str, by_key: dict, pop_size: int, seeds: int, keep) -> dict:
+    """Per seed (same seed: same Algorithm 1 library), EA minus each comparison method in
+    -f3, for both §2.5.6 decisions: mean difference with a 95 % t interval, and the
+    seeds where the EA violates less / more."""
+    from scipy import stats as sps
+
+    def res(m, s):
+        r = by_key.get(f"{THESIS[t]['instance']}/{m}/pop{pop_size}/seed{s}")
+        return r["result"] if r and "result" in r else None
+
+    out = {}
+    for m in filter(keep, ("method3", "method4")):
+        for pick, get in (("default", lambda x: -x["f3"]), ("minviol", lambda x: -x["minviol"]["f3"])):
+            d = [get(a) - get(b) for s in range(seeds)
+                 if (a := res("nsga2", s)) and (b := res(m, s)) and (pick == "default" or "minviol" in a)]
+            if len(d) < 2:
+                continue
+            mean, sd = statistics.fmean(d), statistics.stdev(d)
+            half = float(sps.t.ppf(0.975, len(d) - 1)) * sd / len(d) ** 0.5
+            out[f"{m}/{pick}"] = {"n": len(d), "mean_diff": mean, "ci95": [mean - half, mean + half],
+                                  "ea_less": sum(x < -1e-9 for x in d), "ea_more": sum(x > 1e-9 for x in d)}
+    return out
+
+
 def _ms(xs):
     xs = [x for x in xs if x is not None]
     if not xs:
@@ -147,6 +171,8 @@ def run_coverage_benchmark(*, seeds: int = 10, pop_size: int = 1024, max_gen: in
                 rows[m]["minviol"] = {"f1": _ms([x["f1"] for x in mv]), "f2": _ms([x["f2"] for x in mv]),
                                       "neg_f3": _ms([-x["f3"] for x in mv])}
         summary[t] = rows
+        if t == "2.4":
+            summary["2.4_paired"] = _paired_violation(t, by_key, pop_size, seeds, keep)
     if "speed" in tables:
         summary["speed"] = speed_run(pop_size=1024, max_gen=max_gen)
     meta = {"machine": machine_info(), "seeds": seeds, "pop_size": pop_size, "max_gen": max_gen,
@@ -227,6 +253,14 @@ def _orderings(summary: dict) -> list[str]:
                 a, b = mv["nsga2"]["minviol"]["neg_f3"][0], mv[m]["minviol"]["neg_f3"][0]
                 out.append(f"Table 2.4 (least-violation plans): EA {a:.1f} {'<' if a < b else '>='} {m} {b:.1f}: "
                            f"{'holds' if a < b else 'DOES NOT HOLD'}")
+    for key, v in summary.get("2.4_paired", {}).items():
+        m, pick = key.split("/")
+        lo, hi = v["ci95"]
+        what = "default decision" if pick == "default" else "least-violation decision"
+        verdict = "EA lower" if hi < 0 else "EA higher" if lo > 0 else "no significant difference"
+        out.append(f"Table 2.4 paired by seed ({what}), EA - {m} in -f3: {v['mean_diff']:.2f} h "
+                   f"[{lo:.2f}, {hi:.2f}] (95 % CI, {v['n']} seeds; EA lower on {v['ea_less']}, higher on "
+                   f"{v['ea_more']}): {verdict}")
     return out
 
 
