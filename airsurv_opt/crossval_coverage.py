@@ -13,7 +13,9 @@ any proof, stays the solver's); a feasible EA plan the model rejects is an issue
 With ``ea_space=True`` the MILP is solved a second time over the EA's own schedule space
 (take-offs on the chromosome's integer wait slots, §2.5.3), and the EA gap is also
 given against that optimum: the difference between the two gaps is what the chromosome
-cannot represent, the rest is search.
+cannot represent, the rest is search. With ``front=True`` as well, the EA-space front is
+computed too and ``hv_ratio_ea_space`` is the EA's hypervolume over that of the union of
+the EA-space front and the EA's points.
 
 Hypervolume reference point (chosen here): the componentwise minimum over both fronts
 minus (1, 1, 1 h). Because the exact front samples f3 on a grid, the ratio is also given
@@ -121,15 +123,25 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         ex = pf["points"]
         row.update({"front_exact": ex, "front_exact_proven": pf["exact"], "front_time_s": pf["time_s"],
                     "front_ea": ea_nd})
+        sub_ex = []
+        if ea_space:  # the front of the EA's own schedule space: HV lost to search alone
+            pf_sub = pareto_front(inst, solver=solver, time_limit=front_time_limit, kappa=kappa,
+                                  ea_schedule_space=True)
+            sub_ex = pf_sub["points"]
+            row.update({"front_ea_space": sub_ex, "front_ea_space_proven": pf_sub["exact"],
+                        "front_ea_space_time_s": pf_sub["time_s"]})
         if ex and ea_nd:
-            allp = np.array(ex + ea_nd)
-            ref_pt = allp.min(axis=0) - np.array([1.0, 1.0, 1.0])
+            allp = np.array(ex + ea_nd + sub_ex)
+            ref_pt = allp.min(axis=0) - np.array([1.0, 1.0, 1.0])  # one reference point for all ratios
             hv_ex = hypervolume(ex, ref_pt)
             hv_ea = hypervolume(ea_nd, ref_pt)
             hv_un = hypervolume(nondominated(ex + ea_nd), ref_pt)
             row.update({"hv_ref": ref_pt.tolist(), "hv_exact": hv_ex, "hv_ea": hv_ea,
                         "hv_ratio": hv_ea / hv_ex if hv_ex > 0 else None,
                         "hv_ratio_union": hv_ea / hv_un if hv_un > 0 else None})
+            if sub_ex:
+                hv_sub = hypervolume(nondominated(sub_ex + ea_nd), ref_pt)
+                row["hv_ratio_ea_space"] = hv_ea / hv_sub if hv_sub > 0 else None
     return row
 
 
@@ -166,6 +178,7 @@ def summarise(rows: list[dict]) -> dict:
     gaps_abs = [r["ea_gap_abs"] for r in proven if r.get("ea_gap_abs") is not None]
     hv = [r["hv_ratio"] for r in rows if r.get("hv_ratio") is not None]
     hvu = [r["hv_ratio_union"] for r in rows if r.get("hv_ratio_union") is not None]
+    hvs = [r["hv_ratio_ea_space"] for r in rows if r.get("hv_ratio_ea_space") is not None]
     sub = [r["ea_space_gap_rel"] for r in rows if r.get("ea_space_gap_rel") is not None]
     sub_abs = [r["ea_space_gap_abs"] for r in rows if r.get("ea_space_gap_abs") is not None]
     return {
@@ -178,6 +191,7 @@ def summarise(rows: list[dict]) -> dict:
         "mean_ea_gap_abs_ea_space": float(np.mean(sub_abs)) if sub_abs else None,
         "mean_hv_ratio": float(np.mean(hv)) if hv else None,
         "mean_hv_ratio_union": float(np.mean(hvu)) if hvu else None,
+        "mean_hv_ratio_ea_space": float(np.mean(hvs)) if hvs else None,
         "issues": sum(len(r.get("issues", [])) for r in rows),
     }
 

@@ -69,10 +69,13 @@ def test_crossval_streams_and_resumes(tmp_path):
 
 def test_crossval_front_hypervolume(tmp_path):
     rows = run_crossval_coverage(["small/one-cell"], time_limit=20, pop_size=16, max_gen=5, front=True,
-                                 front_time_limit=10, out=None)
+                                 front_time_limit=10, out=None, ea_space=True)
     r = rows[0]
     assert r["front_exact_proven"] and r["front_exact"] == [[1.0, 2.0, 0.0]]
     assert 0 < r["hv_ratio_union"] <= 1 + 1e-12
+    # the EA-space front is dominated by (or equal to) the problem's front
+    assert r["front_ea_space_proven"] and all(p[0] <= 1 and p[1] <= 2 for p in r["front_ea_space"])
+    assert r["hv_ratio"] <= r["hv_ratio_ea_space"] + 1e-12 and 0 < r["hv_ratio_ea_space"] <= 1 + 1e-12
 
 
 def test_crossval_warm_start_and_ea_space(tmp_path):

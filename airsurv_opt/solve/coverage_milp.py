@@ -222,7 +222,8 @@ def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa:
 
 
 def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: float = 60.0,
-                 kappa: int | None = 2, flights: int | None = None, f3_levels: int = 4) -> dict:
+                 kappa: int | None = 2, flights: int | None = None, f3_levels: int = 4,
+                 ea_schedule_space: bool = False) -> dict:
     """Exact Pareto front of max (f1, f2, f3) by the epsilon-constraint method.
 
     f1 takes the integer values 0..f1_max (solved); for each f1 >= e1, f3 is either
@@ -231,10 +232,11 @@ def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: f
     both fixed) so every point is non-dominated within its box. The f3 grid makes the
     front exact in f1 and f2 and a sample in f3 (f3 is continuous). Returns the
     non-dominated points (evaluator values), whether every sub-MILP was proven optimal,
-    and the runs."""
+    and the runs. ``ea_schedule_space``: the front of the EA's schedule space (see
+    :func:`solve_coverage_milp`)."""
     t0 = time.perf_counter()
     runs = []
-    kw = dict(solver=solver, time_limit=time_limit, kappa=kappa, flights=flights)
+    kw = dict(solver=solver, time_limit=time_limit, kappa=kappa, flights=flights, ea_schedule_space=ea_schedule_space)
 
     def run(obj, eps):
         r = solve_coverage_milp(inst, objective=obj, eps=eps, **kw)
