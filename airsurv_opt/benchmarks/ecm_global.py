@@ -1,0 +1,149 @@
+"""Global verification of the exact RHC of (4.30) on sampled steps: IPOPT multistart vs SCIP's dual bound.
+
+``global_check(scenario, n_steps, time_limit, ...)`` flies a JPPAPS-GA mission (as ``benchmarks.ecm``'s gap
+study does: the ``_GapRecorder`` decision maker, every ``every``-th step sampled), and on each sampled step
+runs the exact RHC (``solve.rhc_ecm.solve``) and SCIP (``solve.ecm_scip.solve_step``, ``time_limit`` s per
+step split over the two mode patterns, the exact plan as SCIP's start for its pattern).  Per step:
+exact objective, SCIP's incumbent scored by the numpy evaluator, SCIP's dual bound (a valid lower bound of the
+step optimum: see ``solve.ecm_scip``), the certified gap of the exact plan (exact − bound)/|exact|, whether
+exact ≤ SCIP's incumbent, the number of relaxed P_d nodes, times.  Writes ``ecm_global.md`` / ``.json``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from airsurv_opt.benchmarks.ecm import _GapRecorder
+from airsurv_opt.benchmarks.machine import machine_info
+
+
+class _StepSampler(_GapRecorder):
+    """The gap study's GA decision maker, recording a copy of every ``every``-th ``StepProblem``."""
+
+    def __init__(self, every: int, seed: int, n_max: int):
+        super().__init__(every, 0, seed)
+        self.problems, self.n_max = [], n_max
+
+    def __call__(self, prob, k, rng):
+        if k % self.every == 0 and len(self.problems) < self.n_max:
+            self.problems.append((k, copy.deepcopy(prob)))
+        return self.ga(prob, k, rng)
+
+
+def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps: int | None = None):
+    """[(seed, k, StepProblem)] of GA-flown missions of ``scenario`` (every ``every``-th step)."""
+    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.missions.ecm_tracking import run_mission
+
+    out = []
+    for s in seeds:
+        need = n_steps - len(out)
+        if need <= 0:
+            break
+        sc = load(scenario, steps if steps is not None else min(load(scenario).steps, every * need + 1))
+        rec = _StepSampler(every, s, need)
+        run_mission(sc, rec, s)
+        out += [(s, k, p) for k, p in rec.problems]
+    return out[:n_steps]
+
+
+def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float = 60.0, seeds=(0,), every: int = 5,
+                 out_dir: Path | None = Path("benchmarks/results"), name: str = "ecm_global", progress: bool = True):
+    """Exact RHC vs SCIP on ``n_steps`` sampled steps; writes ``{name}.md``/``.json`` under ``out_dir``."""
+    from airsurv_opt.solve import ecm_scip, rhc_ecm
+    from airsurv_opt.missions.ecm_objective import mode_patterns
+
+    t_all = time.perf_counter()
+    probs = sample_steps(scenario, n_steps, seeds, every)
+    rows = []
+    load0 = os.getloadavg()
+    for i, (seed, k, prob) in enumerate(probs):
+        rng = np.random.default_rng([seed, k])
+        if i == 0:
+            rhc_ecm.solve(prob, rng)  # warm-up (CasADi / IPOPT construction), untimed
+        ex = rhc_ecm.solve(prob, rng)
+        pats = mode_patterns(prob.H)
+        hints = {j: (ex.bank, ex.fpa) for j in range(len(pats)) if np.array_equal(pats[j], ex.modes)}
+        sr = ecm_scip.solve_step(prob, time_limit, hints=hints, primal=ex.objective)
+        tol = 1e-9 * max(1.0, abs(ex.objective))
+        den = max(abs(ex.objective), 1e-12)
+        best = min(ex.objective, sr.eval_primal)
+        row = {"seed": seed, "k": k, "exact": ex.objective, "exact_per_pattern": ex.per_pattern,
+               "exact_modes": ex.modes.astype(int).tolist(), "exact_s": ex.time_s,
+               "scip_primal_eval": sr.eval_primal, "scip_dual_bound": sr.dual_bound,
+               "gap_exact": (ex.objective - sr.dual_bound) / den,
+               "gap_best": (best - sr.dual_bound) / max(abs(best), 1e-12),
+               "exact_le_scip_primal": bool(ex.objective <= sr.eval_primal + tol),
+               "bound_le_exact": bool(sr.dual_bound <= ex.objective + tol),
+               "scip_s": sr.time_s,
+               "patterns": [{"modes": p.modes.astype(int).tolist(), "dual_bound": p.dual_bound,
+                             "scip_model_primal": p.scip_primal, "eval_primal": p.eval_primal, "status": p.status,
+                             "rounds": p.rounds, "cuts": p.n_cuts, "relaxed_nodes": p.n_relaxed,
+                             "relaxed_why": p.relaxed_why, "bb_nodes": p.nodes, "time_s": p.time_s}
+                            for p in sr.patterns]}
+        rows.append(row)
+        if progress:
+            print(f"[{i + 1}/{len(probs)}] seed {seed} k {k}: exact {ex.objective:.6g}, SCIP primal "
+                  f"{sr.eval_primal:.6g}, bound {sr.dual_bound:.6g}, gap {row['gap_exact']:.2e} "
+                  f"({sr.time_s:.0f} s)", flush=True)
+        if out_dir is not None:  # write after every step (a long run interrupted keeps what it measured)
+            _write(Path(out_dir), name, scenario, n_steps, time_limit, rows, load0, time.perf_counter() - t_all)
+    return {"scenario": scenario, "rows": rows, "summary": _summary(rows)}
+
+
+def _summary(rows):
+    g = np.array([r["gap_exact"] for r in rows]) if rows else np.array([np.nan])
+    return {"steps": len(rows), "bound_le_exact_violations": int(sum(not r["bound_le_exact"] for r in rows)),
+            "exact_le_scip_primal": int(sum(r["exact_le_scip_primal"] for r in rows)),
+            "gap_exact_median": float(np.median(g)), "gap_exact_max": float(np.max(g)),
+            "steps_with_relaxed_nodes": int(sum(any(p["relaxed_nodes"] for p in r["patterns"]) for r in rows))}
+
+
+def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mi = machine_info()
+    try:  # the objective's source state (other ECM files may be edited in the same working tree)
+        import subprocess
+
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "airsurv_opt"], capture_output=True,
+                               text=True).stdout.split("\n")
+    except OSError:
+        head, dirty = None, []
+    data = {"machine": mi, "git_head": head, "uncommitted": [d for d in dirty if d.strip()], "scenario": scenario, "n_steps_requested": n_steps, "time_limit_s": time_limit,
+            "loadavg_start": load0, "loadavg_end": os.getloadavg(), "wall_s": wall, "summary": _summary(rows),
+            "rows": rows}
+    (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
+    sm = data["summary"]
+    md = [f"# Exact RHC (4.30) vs SCIP global bound — {mi['date']} on {mi['cpu']} ({mi['cores']} cores, shared)", "",
+          f"Scenario {scenario}; steps of a JPPAPS-GA mission (every 5th step, seed 0); SCIP (PySCIPOpt "
+          f"{mi['versions'].get('pyscipopt')}) time limit {time_limit:g} s per step (split over the two mode "
+          f"patterns); load average {load0[0]:.1f} → {os.getloadavg()[0]:.1f}; wall {wall:.0f} s.", "",
+          "| seed | k | exact (IPOPT multistart) | SCIP incumbent (evaluator) | SCIP dual bound | gap (exact − bound)/exact "
+          "| exact ≤ SCIP incumbent | relaxed P_d nodes | SCIP status (per pattern, last round) | exact s | SCIP s |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        st = " / ".join(p["status"][-1] if p["status"] else "–" for p in r["patterns"])
+        rel = " / ".join(str(p["relaxed_nodes"]) for p in r["patterns"])
+        md.append(f"| {r['seed']} | {r['k']} | {r['exact']:.6f} | {r['scip_primal_eval']:.6f} | {r['scip_dual_bound']:.6f} "
+                  f"| {r['gap_exact']:.2e} | {'yes' if r['exact_le_scip_primal'] else 'no'} | {rel} | {st} | "
+                  f"{r['exact_s']:.2f} | {r['scip_s']:.0f} |")
+    md += ["", f"Summary: {sm['steps']} steps; bound ≤ exact on every step: "
+               f"**{'yes' if sm['bound_le_exact_violations'] == 0 else 'NO (' + str(sm['bound_le_exact_violations']) + ')'}**; "
+               f"certified gap of the exact plan median {sm['gap_exact_median']:.2e}, max {sm['gap_exact_max']:.2e}; "
+               f"exact ≤ SCIP incumbent on {sm['exact_le_scip_primal']} of {sm['steps']} steps; steps with relaxed "
+               f"P_d nodes: {sm['steps_with_relaxed_nodes']}.", "",
+           "The bound is SCIP's dual bound of a model that underestimates the objective pointwise (exact kinematics, "
+           "FIM, IRF, penalties and — where the reachable set decides every branch — P_d; gradient cuts of the "
+           "convex predicted-PCRLB traces; relaxed P_d nodes bounded from above), so it is a valid lower bound of the "
+           "step optimum up to SCIP's tolerances (`airsurv_opt/solve/ecm_scip.py`). \"exact ≤ SCIP incumbent: no\" "
+           "means SCIP found a slightly better plan than the IPOPT multistart.", "",
+           "Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
+           f"global_check('{scenario}', {n_steps}, {time_limit:g})\"`", ""]
+    (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")

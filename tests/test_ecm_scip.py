@@ -1,0 +1,176 @@
+"""SCIP global bound of the JPPAPS step (solve.ecm_scip): reachable sets, cut validity, P_d branch fixing,
+the SCIP model's value at fixed controls vs the numpy evaluator, dual bound ≤ exact RHC."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyscipopt")
+
+from airsurv_opt.estimation import kinematics  # noqa: E402
+from airsurv_opt.estimation.predictive import anti_jamming_available  # noqa: E402
+from airsurv_opt.instances.ecm import load  # noqa: E402
+from airsurv_opt.missions.ecm_objective import evaluate, mode_patterns, position_traces  # noqa: E402
+from airsurv_opt.missions.ecm_tracking import EcmMission  # noqa: E402
+from airsurv_opt.solve import ecm_scip as es  # noqa: E402
+
+
+def _problem(name="4.6.1", seed=3, k=3):
+    m = EcmMission(load(name), seed)
+    for t in range(1, k + 1):
+        m.scan(t, True)
+    return m.problem(k)
+
+
+def _jammed(prob):
+    """Jammer 0 between 2° and 6° of UAV 0's LOS to the target, jammer 1 within 2° of UAV 1's (as in
+    tests/test_ecm_objective.py)."""
+    tp = prob.target_pred[:, :, [0, 3, 6]][0]
+    for j, (s, ang) in enumerate([(0, 4.0), (1, 1.0)]):
+        los = tp - prob.pos0[s]
+        perp = np.cross(los, [0, 0, 1.0])
+        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
+        prob.jammer_pred[j] = prob.pos0[s] + 2.0 * los + np.tan(np.deg2rad(ang)) * 2.0 * np.linalg.norm(
+            los, axis=-1, keepdims=True) * perp
+    prob.jammer_angle_error[:] = np.deg2rad(0.5)
+    prob.passive_now = True
+    return prob
+
+
+def _controls(prob, rng, C=None):
+    shape = (prob.S, prob.H) if C is None else (C, prob.S, prob.H)
+    return rng.uniform(-prob.max_bank, prob.max_bank, shape), rng.uniform(-prob.max_fpa, prob.max_fpa, shape)
+
+
+def test_reach_sets_contain_every_trajectory():
+    prob = _problem()
+    rs = es.reach_sets(prob)
+    rng = np.random.default_rng(0)
+    bank, fpa = _controls(prob, rng, 4000)
+    # corners of the box too (extreme turns / climbs)
+    for sb in (-1, 1):
+        for sf in (-1, 1):
+            bank[:2] = sb * prob.max_bank
+            fpa[:2] = sf * prob.max_fpa
+    pos, chi = kinematics.propagate(prob.pos0, prob.heading0, bank, fpa, max_bank=None, max_fpa=None)
+    d = np.linalg.norm(pos[..., :2] - rs.cxy[None], axis=-1)
+    assert (d <= rs.R[None, None, :]).all()
+    assert (pos[..., 2] >= rs.zlo[None] - 1e-9).all() and (pos[..., 2] <= rs.zhi[None] + 1e-9).all()
+    assert (np.abs(chi - rs.chi_mid[None]) <= rs.dchi[None, None, :] + 1e-12).all()
+
+
+def test_trace_oracle_matches_evaluator_and_cuts_are_valid():
+    prob = _problem()
+    rng = np.random.default_rng(1)
+    for modes in mode_patterns(prob.H):
+        pts = [_controls(prob, rng) for _ in range(6)]
+        Is = [es.info_at(prob, b, f, modes) for b, f in pts]
+        for (b, f), I in zip(pts, Is):
+            _, parts = evaluate(prob, b[None], f[None], modes[None], return_parts=True)
+            tr = position_traces(prob, parts["pos"], modes[None], parts["pd"])[0]
+            np.testing.assert_allclose(es.traces_and_grad(prob, I)[0], tr, rtol=1e-10)
+        # gradient cuts underestimate φ everywhere (convexity), also far outside the sampled points
+        extra = [I * 3.0 for I in Is] + [I * 0.2 for I in Is]
+        for I1 in Is:
+            phi1, g1 = es.traces_and_grad(prob, I1)
+            for I2 in Is + extra:
+                phi2 = es.traces_and_grad(prob, I2)[0]
+                lin = phi1 + np.einsum("qhk,qk->qh", g1, (I2 - I1).reshape(I1.shape[0], -1))
+                assert (phi2 >= lin - 1e-9 * np.abs(phi2)).all()
+
+
+@pytest.mark.parametrize("jam", [False, True])
+def test_pd_nodes_bound_the_evaluator(jam):
+    """Decided nodes reproduce (const) or bracket (formula) the evaluator's P_d; relaxed nodes bound it above."""
+    from airsurv_opt.estimation import irf, measurement
+
+    prob = _jammed(_problem()) if jam else _problem()
+    rs = es.reach_sets(prob)
+    rng = np.random.default_rng(2)
+    kinds = set()
+    for modes in mode_patterns(prob.H):
+        aj = anti_jamming_available(modes[None], prob.L, prob.passive_now)[0]
+        err = prob.angle_error_for(modes[0])
+        bank, fpa = _controls(prob, rng, 200)
+        _, parts = evaluate(prob, bank, fpa, np.broadcast_to(modes, (200, prob.H)), return_parts=True)
+        pd = parts["pd"]  # (C, S, Q, H)
+        for s in range(prob.S):
+            for h in range(prob.H):
+                nd = es.pd_node(prob, rs, s, 0, h, bool(aj[h]), err[s, :, h])
+                kinds.add(nd["kind"])
+                v = pd[:, s, 0, h]
+                if nd["kind"] == "zero":
+                    assert (v == 0).all()
+                elif nd["kind"] == "const":
+                    np.testing.assert_allclose(v, nd["value"], atol=1e-12)
+                elif nd["kind"] == "formula":
+                    assert (v >= nd["lo"] - 1e-12).all() and (v <= nd["hi"] + 1e-12).all()
+                else:
+                    assert (v <= nd["hi"]).all()
+    assert kinds & {"const", "formula"}
+    if jam:
+        assert "relaxed" in kinds or "formula" in kinds
+    lam = float(irf.whitened_density(prob.clutter_density, measurement.noise_cov("radar")))
+    assert (np.diff(irf.irf(irf.PD_GRID, np.full(21, lam), 3)) >= 0).all()  # monotone IRF (validity)
+
+
+@pytest.mark.parametrize("name,pattern", [("4.6.1", 0), ("4.6.1", 1), ("4.6.2", 1)])
+def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
+    prob = _problem(name)
+    modes = mode_patterns(prob.H)[pattern]
+    rng = np.random.default_rng(3)
+    for _ in range(2):
+        bank, fpa = _controls(prob, rng)
+        ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
+        r = es.model_value_at(prob, modes, bank, fpa)
+        assert r["n_relaxed"] == 0  # every branch decided: the model is exact here
+        # SCIP feastol 1e-7 (relative) on the information equalities × cut gradients ~1e4: ~1e-6 relative
+        np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
+        np.testing.assert_allclose(r["I"], es.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=0,
+                                   atol=1e-5)  # (q, h) of the active steps, q-major; entries O(1)
+
+
+def test_scip_dual_bound_below_exact_rhc():
+    from airsurv_opt.solve import rhc_ecm
+
+    prob = _problem()
+    ex = rhc_ecm.solve(prob, np.random.default_rng(0))
+    pats = mode_patterns(prob.H)
+    hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}
+    sr = es.solve_step(prob, time_limit=8.0, hints=hints, primal=ex.objective)
+    tol = 1e-7 * abs(ex.objective)
+    assert sr.dual_bound <= ex.objective + tol
+    assert sr.dual_bound <= sr.eval_primal + tol
+    for p in sr.patterns:  # per pattern too
+        i = int(np.flatnonzero((pats == p.modes).all(1))[0])
+        assert p.dual_bound <= ex.per_pattern[i] + tol
+    gap = (ex.objective - sr.dual_bound) / abs(ex.objective)
+    print(f"exact {ex.objective:.6f} bound {sr.dual_bound:.6f} gap {gap:.2e}")
+    assert gap < 0.05
+
+
+@pytest.mark.slow
+def test_scip_certifies_exact_rhc_within_1e3():
+    from airsurv_opt.solve import rhc_ecm
+
+    prob = _problem()
+    ex = rhc_ecm.solve(prob, np.random.default_rng(0))
+    pats = mode_patterns(prob.H)
+    hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}
+    sr = es.solve_step(prob, time_limit=60.0, hints=hints, primal=ex.objective)
+    assert sr.dual_bound <= ex.objective + 1e-7 * abs(ex.objective)
+    assert (ex.objective - sr.dual_bound) / abs(ex.objective) < 1e-3
+    # without the exact plan's value and start, SCIP alone still brackets the exact objective
+    sr2 = es.solve_step(prob, time_limit=60.0)
+    assert sr2.dual_bound <= ex.objective + 1e-7 * abs(ex.objective)
+
+
+@pytest.mark.slow
+def test_relaxed_model_underestimates_on_jammed_geometry():
+    prob = _jammed(_problem())
+    rng = np.random.default_rng(4)
+    for c in range(4):
+        modes = mode_patterns(prob.H)[c % 2]
+        bank, fpa = _controls(prob, rng)
+        ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
+        r = es.model_value_at(prob, modes, bank, fpa, time_limit=60.0)
+        assert r["value"] <= ref * (1 + 1e-6)
