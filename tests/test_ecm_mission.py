@@ -149,3 +149,25 @@ def test_bench_qualitative_check():
     rows[-1] = row("jppaps-ga", 37.5, (36.5, 38.5), 2.0)
     md = qualitative_md(rows)
     assert "RMSE lowest: **no**" in md and "track loss lowest: **tied**" in md
+
+
+def test_true_pd_uses_the_jammer_estimate_at_the_scan_step():
+    """θ(x_j,k, s_k, x̂_j,k) of (4.35) in the mission's true P_d compares the jammer at k with its estimate
+    predicted to k (not the k−1 estimate, one 168 m step behind)."""
+    from airsurv_opt.missions.ecm_tracking import POS, EcmMission
+
+    sc = load("4.6.1", steps=3)
+    m = EcmMission(sc, seed=0)
+    m.jam.x[:] = sc.jammer_truth[:, 0][:, None, :]  # exact jammer states at k = 0 (straight legs, CV exact)
+    seen = []
+    orig = m._true_pd
+
+    def spy(k, s, q):
+        seen.append(m.jam.estimate()[0][:, POS].copy())
+        return orig(k, s, q)
+
+    m._true_pd = spy
+    m.scan(1, True)
+    assert seen
+    err = np.linalg.norm(seen[0] - sc.jammer_truth[:, 1, POS], axis=1)
+    assert err.max() < 20.0, err  # the k−1 estimate would be ≈ 168 m off

@@ -132,6 +132,9 @@ class EcmMission:
 
     def scan(self, k: int, active: bool):
         sc = self.sc
+        # jammer tracks predicted to k first: θ(x_j,k, s_k, x̂_j,k) of (4.35) and the jammed flags compare the
+        # truth at k with the estimate *at k* (the k−1 estimate lagged one 168 m step, ≈ 0.4° at 25 km)
+        self.jam.predict()
         jammed = self._jammed_estimate()
         corrupted = np.zeros(sc.Q, dtype=bool)
         for s in range(sc.S):
@@ -171,7 +174,6 @@ class EcmMission:
                     asc.imm_finish_scan(imm)
                     tr["ex"] = max(res.existence, 1e-3)
                     tr["logic"].record(obs, bool(res.validated.any()) if obs else False, jammed=jammed[s, q])
-            self.jam.predict()
             self.jam.skip_update()
         else:
             for s in range(sc.S):
@@ -181,7 +183,6 @@ class EcmMission:
                         tr["imm"].predict()
                         tr["imm"].skip_update()
                         tr["logic"].record(False, False, jammed=jammed[s, q])
-            self.jam.predict()
             first = True
             for s in range(sc.S):
                 jt = sc.jammer_truth[:, k]
