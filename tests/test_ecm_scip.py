@@ -6,12 +6,12 @@ import pytest
 
 pytest.importorskip("pyscipopt")
 
-from airsurv_opt.estimation import kinematics  # noqa: E402
-from airsurv_opt.estimation.predictive import anti_jamming_available  # noqa: E402
-from airsurv_opt.instances.ecm import load  # noqa: E402
-from airsurv_opt.missions.ecm_objective import evaluate, mode_patterns, position_traces  # noqa: E402
-from airsurv_opt.missions.ecm_tracking import EcmMission  # noqa: E402
-from airsurv_opt.solve import ecm_scip as es  # noqa: E402
+from airsurv_opt.estimation import kinematics
+from airsurv_opt.estimation.predictive import anti_jamming_available
+from airsurv_opt.instances.ecm import load
+from airsurv_opt.missions.ecm_objective import evaluate, mode_patterns, position_traces
+from airsurv_opt.missions.ecm_tracking import EcmMission
+from airsurv_opt.solve import ecm_scip as es
 
 
 def _problem(name="4.6.1", seed=3, k=3):
@@ -104,11 +104,11 @@ def test_pd_nodes_bound_the_evaluator(jam):
                     np.testing.assert_allclose(v, nd["value"], atol=1e-12)
                 elif nd["kind"] == "formula":
                     assert (v >= nd["lo"] - 1e-12).all() and (v <= nd["hi"] + 1e-12).all()
-                else:
+                else:  # relaxed (an upper bound) or mixed (binaries; P_d ≤ its hi)
                     assert (v <= nd["hi"]).all()
     assert kinds & {"const", "formula"}
     if jam:
-        assert "relaxed" in kinds or "formula" in kinds
+        assert "mixed" in kinds  # ρ-threshold branches inside the reachable set: binary form
     lam = float(irf.whitened_density(prob.clutter_density, measurement.noise_cov("radar")))
     assert (np.diff(irf.irf(irf.PD_GRID, np.full(21, lam), 3)) >= 0).all()  # monotone IRF (validity)
 

@@ -56,10 +56,11 @@ def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps:
 def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float = 60.0, seeds=(0,), every: int = 5,
                  out_dir: Path | None = Path("benchmarks/results"), name: str = "ecm_global", progress: bool = True):
     """Exact RHC vs SCIP on ``n_steps`` sampled steps; writes ``{name}.md``/``.json`` under ``out_dir``."""
-    from airsurv_opt.solve import ecm_scip, rhc_ecm
     from airsurv_opt.missions.ecm_objective import mode_patterns
+    from airsurv_opt.solve import ecm_scip, rhc_ecm
 
     t_all = time.perf_counter()
+    source = _source_state()  # at the start: the code this process imports
     probs = sample_steps(scenario, n_steps, seeds, every)
     rows = []
     load0 = os.getloadavg()
@@ -93,7 +94,8 @@ def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float =
                   f"{sr.eval_primal:.6g}, bound {sr.dual_bound:.6g}, gap {row['gap_exact']:.2e} "
                   f"({sr.time_s:.0f} s)", flush=True)
         if out_dir is not None:  # write after every step (a long run interrupted keeps what it measured)
-            _write(Path(out_dir), name, scenario, n_steps, time_limit, rows, load0, time.perf_counter() - t_all)
+            _write(Path(out_dir), name, scenario, n_steps, time_limit, rows, load0, time.perf_counter() - t_all,
+                   seeds, every, source)
     return {"scenario": scenario, "rows": rows, "summary": _summary(rows)}
 
 
@@ -105,28 +107,38 @@ def _summary(rows):
             "steps_with_relaxed_nodes": int(sum(any(p["relaxed_nodes"] for p in r["patterns"]) for r in rows))}
 
 
-def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall):
-    out_dir.mkdir(parents=True, exist_ok=True)
-    mi = machine_info()
-    try:  # the objective's source state (other ECM files may be edited in the same working tree)
+def _source_state():
+    """git HEAD and uncommitted files under airsurv_opt/ (other ECM files may be edited in the same tree)."""
+    try:
         import subprocess
 
-        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "airsurv_opt"], capture_output=True,
-                               text=True).stdout.split("\n")
+                               text=True, check=False).stdout.split("\n")
     except OSError:
         head, dirty = None, []
-    data = {"machine": mi, "git_head": head, "uncommitted": [d for d in dirty if d.strip()], "scenario": scenario, "n_steps_requested": n_steps, "time_limit_s": time_limit,
+    return head, dirty
+
+
+def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall, seeds=(0,), every=5, source=None):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mi = machine_info()
+    head, dirty = source or _source_state()
+    data = {"machine": mi, "seeds": list(seeds), "every": every, "git_head": head, "uncommitted": [d for d in dirty if d.strip()], "scenario": scenario, "n_steps_requested": n_steps, "time_limit_s": time_limit,
             "loadavg_start": load0, "loadavg_end": os.getloadavg(), "wall_s": wall, "summary": _summary(rows),
             "rows": rows}
     (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
     sm = data["summary"]
-    md = [f"# Exact RHC (4.30) vs SCIP global bound — {mi['date']} on {mi['cpu']} ({mi['cores']} cores, shared)", "",
-          f"Scenario {scenario}; steps of a JPPAPS-GA mission (every 5th step, seed 0); SCIP (PySCIPOpt "
-          f"{mi['versions'].get('pyscipopt')}) time limit {time_limit:g} s per step (split over the two mode "
-          f"patterns); load average {load0[0]:.1f} → {os.getloadavg()[0]:.1f}; wall {wall:.0f} s.", "",
-          "| seed | k | exact (IPOPT multistart) | SCIP incumbent (evaluator) | SCIP dual bound | gap (exact − bound)/exact "
-          "| exact ≤ SCIP incumbent | relaxed P_d nodes | SCIP status (per pattern, last round) | exact s | SCIP s |",
+    seeds_s = ", ".join(str(x) for x in seeds)
+    md = [(f"# Exact RHC (4.30) vs SCIP global bound — {mi['date']} on {mi['cpu']} ({mi['cores']} cores, "
+           "shared)"), "",
+          (f"Scenario {scenario}; every {every}th step of JPPAPS-GA missions (seeds {seeds_s}); SCIP (PySCIPOpt "
+           f"{mi['versions'].get('pyscipopt')}) time limit {time_limit:g} s per step (both mode patterns); load "
+           f"average {load0[0]:.1f} → {os.getloadavg()[0]:.1f}; wall {wall:.0f} s; objective source: git "
+           f"{data['git_head'] or '?'}{' + uncommitted ' + str(len(data['uncommitted'])) + ' file(s)' if data['uncommitted'] else ''}."),
+          "",
+          ("| seed | k | exact (IPOPT multistart) | SCIP incumbent (evaluator) | SCIP dual bound | gap (exact − bound)/exact "
+           "| exact ≤ SCIP incumbent | relaxed P_d nodes | SCIP status (per pattern, last round) | exact s | SCIP s |"),
           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = " / ".join(p["status"][-1] if p["status"] else "–" for p in r["patterns"])
@@ -134,16 +146,19 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
         md.append(f"| {r['seed']} | {r['k']} | {r['exact']:.6f} | {r['scip_primal_eval']:.6f} | {r['scip_dual_bound']:.6f} "
                   f"| {r['gap_exact']:.2e} | {'yes' if r['exact_le_scip_primal'] else 'no'} | {rel} | {st} | "
                   f"{r['exact_s']:.2f} | {r['scip_s']:.0f} |")
-    md += ["", f"Summary: {sm['steps']} steps; bound ≤ exact on every step: "
-               f"**{'yes' if sm['bound_le_exact_violations'] == 0 else 'NO (' + str(sm['bound_le_exact_violations']) + ')'}**; "
-               f"certified gap of the exact plan median {sm['gap_exact_median']:.2e}, max {sm['gap_exact_max']:.2e}; "
-               f"exact ≤ SCIP incumbent on {sm['exact_le_scip_primal']} of {sm['steps']} steps; steps with relaxed "
-               f"P_d nodes: {sm['steps_with_relaxed_nodes']}.", "",
-           "The bound is SCIP's dual bound of a model that underestimates the objective pointwise (exact kinematics, "
-           "FIM, IRF, penalties and — where the reachable set decides every branch — P_d; gradient cuts of the "
-           "convex predicted-PCRLB traces; relaxed P_d nodes bounded from above), so it is a valid lower bound of the "
-           "step optimum up to SCIP's tolerances (`airsurv_opt/solve/ecm_scip.py`). \"exact ≤ SCIP incumbent: no\" "
-           "means SCIP found a slightly better plan than the IPOPT multistart.", "",
-           "Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
-           f"global_check('{scenario}', {n_steps}, {time_limit:g})\"`", ""]
+    viol = sm["bound_le_exact_violations"]
+    md += ["", (f"Summary: {sm['steps']} steps; bound ≤ exact on every step: "
+                f"**{'yes' if viol == 0 else 'NO (' + str(viol) + ')'}**; "
+                f"certified gap of the exact plan median {sm['gap_exact_median']:.2e}, max {sm['gap_exact_max']:.2e}; "
+                f"exact ≤ SCIP incumbent on {sm['exact_le_scip_primal']} of {sm['steps']} steps; steps with relaxed "
+                f"P_d nodes: {sm['steps_with_relaxed_nodes']}."), "",
+           ("The bound is SCIP's dual bound of a model that underestimates the objective pointwise (exact kinematics, "
+            "FIM, IRF, penalties and — where the reachable set decides every branch — P_d; gradient cuts of the "
+            "convex predicted-PCRLB traces; relaxed P_d nodes bounded from above), so it is a valid lower bound of the "
+            "step optimum up to SCIP's tolerances, ~1e-6 relative (`airsurv_opt/solve/ecm_scip.py`). A pattern that "
+            "cannot beat the exact value is closed by SCIP under that objective limit. \"exact ≤ SCIP incumbent: "
+            "no\" means SCIP found a slightly better plan than the IPOPT multistart."), "",
+           ("Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
+            f"global_check('{scenario}', {n_steps}, {time_limit:g}, seeds=({seeds_s},), every={every}, "
+            f"name='{name}')\"`"), ""]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")

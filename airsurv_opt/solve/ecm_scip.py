@@ -49,9 +49,21 @@ Why the ``≤``/epigraph forms are exact at the optimum and valid always: φ_h i
 I (Loewner), I is Σ r·FIM with FIM ⪰ 0, r(P_d) is nondecreasing (checked at build time), so the model
 minimum over the auxiliary variables at fixed controls equals max_cuts(I(controls)) ≤ the true value,
 with equality when a cut at that point is present (``model_value_at`` adds it; tests compare with
-``evaluate``).  Caveats: SCIP's tolerances (feasibility 1e-6 relative/absolute on the km-scaled
-equalities, i.e. ~1 mm) make the bound valid up to those tolerances; steps with relaxed nodes give a
-valid but possibly loose bound.
+``evaluate``: agreement to ~1e-6 relative).
+
+Caveats (what "valid" rests on):
+
+* SCIP's tolerances: the solves use ``numerics/feastol`` = ``FEASTOL`` = 1e-7 (relative for large
+  values).  The information equalities enter the cuts with gradients ~1e3–1e4 m², so the model's value can
+  sit up to ~1e-6 relative *below* the evaluator (measured in the tests; 1e-5 with SCIP's default 1e-6).  The
+  bound is therefore valid up to ~1e-6 relative; gaps below that are not resolved.
+* SCIP itself: distances are variables with D² = ‖·‖² (``scip.sqrt`` expressions gave wrong "optimal" values
+  on nearly fixed boxes in SCIP 9 / PySCIPOpt 6); point boxes make the presolve round to "infeasible", so
+  ``model_value_at`` fixes the controls to boxes of width 2e-8 rad.  A solve that ends "infeasible" never
+  contributes a bound (except under ``objlimit``, where it is SCIP's proof that no plan beats the limit).
+* Relaxed nodes (an FOV edge or a ρ threshold inside the reachable set) make the bound valid but loose.
+* The mixed-integer form (mode bit as a binary) is solved as its two mode patterns; with a known value
+  (``solve_step(primal=…)``) the pattern that cannot beat it is closed by SCIP under an objective limit.
 """
 
 from __future__ import annotations
@@ -63,7 +75,14 @@ from functools import lru_cache
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.estimation import detection, irf, kinematics, measurement, pcrlb, predictive
+from airsurv_opt.estimation import (
+    detection,
+    irf,
+    kinematics,
+    measurement,
+    pcrlb,
+    predictive,
+)
 from airsurv_opt.estimation.motion import pos_index
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.missions.ecm_objective import StepProblem, evaluate, mode_patterns
@@ -165,9 +184,15 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     relaxed_hi = min(1.0, max(bhi, f1hi, detection.PD_JAMMED)) + 1e-12
     if fov_out:
         return {"kind": "zero"}
-    if not fov_in or R3 >= Da:
-        return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
+    new_law = hasattr(predictive, "irf_pd")  # see the doc above: which P_d law the evaluator implements
     J = prob.jammer_pred.shape[0]
+    tj = np.asarray(theta_jj, float)  # (J,)
+    # binary form (kind "mixed") possible for the pd_model law with a constant base M_c/N_c
+    mixed_ok = (not new_law) and base_c is not None and R3 < Da
+    mixed = {"kind": "mixed", "base": base_c, "aj": bool(aj_h), "tj": tj, "Da": Da, "Dlo": Dlo, "Dhi": Dhi,
+             "adz_hi": adz_hi, "hi": min(1.0, max(base_c, detection.PD_JAMMED)) if base_c is not None else 1.0}
+    if R3 >= Da:
+        return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
     th = []
     for j in range(J):
         b = prob.jammer_pred[j, h] - c3
@@ -178,6 +203,11 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
         d = np.arcsin(R3 / Da) + np.arcsin(R3 / Db)
         th.append((max(0.0, t0 - d), min(np.pi, t0 + d)))
     th = np.array(th).reshape(J, 2)
+    mixed["th"] = th
+    if not fov_in:
+        if mixed_ok:
+            return dict(mixed, fov_amb=True, why="fov")
+        return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
     tot_sure = (th[:, 1] < rho2).any()
     tot_amb = ((th[:, 0] < rho2) & (th[:, 1] >= rho2)).any()
     if tot_sure:
@@ -185,10 +215,10 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
     in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
     if tot_amb or in1_amb.any():
+        if mixed_ok:
+            return dict(mixed, fov_amb=False, why="rho threshold")
         return {"kind": "relaxed", "hi": relaxed_hi, "why": "rho threshold"}
     J1 = [int(j) for j in np.flatnonzero(in1_sure)]
-    tj = np.asarray(theta_jj, float)  # (J,)
-    new_law = hasattr(predictive, "irf_pd")  # see pd_node's doc: which P_d law the evaluator implements
     if J1:
         tjm = float(tj[J1].max())
         good = bool(aj_h and tjm < rho2)
@@ -363,7 +393,7 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
         raise ParameterError("build_model: at least one cut point is needed (t would be unbounded below)")
     S, H = prob.S, prob.H
     n = prob.target_pred.shape[-1]
-    Q, J = prob.target_pred.shape[0], prob.jammer_pred.shape[0]
+    Q = prob.target_pred.shape[0]
     modes = np.asarray(modes, bool)
     aj = anti_jamming_available(modes[None], prob.L, prob.passive_now)[0]
     err = prob.angle_error_for(modes[0])  # (S, J, H)
@@ -394,6 +424,7 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
                 m.chgVarUb(psi[s][h], min(float(ff[s, h]) + fix_tol, prob.max_fpa))
     # kinematics (4.2)-(4.4), km
     X = [[None] * H for _ in range(S)]
+    CHI = [[None] * H for _ in range(S)]
     for s in range(S):
         x, y, z = (float(v) / KM for v in prob.pos0[s])
         chi = float(prob.heading0[s])
@@ -420,11 +451,11 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
             chi = chi + k  # (4.2): κ = gT tan ϑ / V is the variable itself
             x, y, z = xn, yn, zn
             X[s][h] = (xn, yn, zn)
+            CHI[s][h] = chi  # heading after step h (the FOV's array face)
     obj = 0
     n_relaxed = 0
     nodes = {}
     Ivars, tvars = {}, {}
-    R = measurement.noise_cov("radar")
     tpos = prob.target_pred[..., pos_index(n)] / KM
     jpos = prob.jammer_pred / KM
     geo = {}
@@ -457,11 +488,13 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
                 elif node["kind"] == "relaxed":
                     n_relaxed += 1
                     r = float(_irf_knots(prob, node["hi"], node["hi"])[1][0])
+                elif node["kind"] == "mixed":
+                    r = _pd_mixed(m, scip, prob, node, geometry(s, q, h), X[s][h], CHI[s][h], jpos[:, h], s, q, h)
                 else:
                     r = _pd_formula(m, scip, prob, node, geometry(s, q, h), X[s][h], jpos[:, h], s, q, h)
                 if isinstance(r, float) and r == 0.0:
                     continue
-                dx, dy, dz, rho2, d2, D = geometry(s, q, h)
+                dx, dy, dz, rho2, d2, _ = geometry(s, q, h)
                 ir = m.addVar(f"ir_{s}{q}{h}", lb=0.0)
                 idd = m.addVar(f"id_{s}{q}{h}", lb=0.0)
                 m.addCons(ir * rho2 == 1)
@@ -532,7 +565,7 @@ def _diff(m, tag, a, b):
 
 def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
     """P_d of a fully decided node (module doc) and r = IRF(P_d) by SOS2; returns the r variable."""
-    dx, dy, dz, rho2, d2, D = geo
+    dx, dy, dz, _, _, D = geo
     eps_km = prob.epsilon * KM
     r1, r2 = np.rad2deg(detection.RHO1), np.rad2deg(detection.RHO2)
     if node["f1kind"] == "lin":
@@ -574,6 +607,12 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
             b = m.addVar(f"beta_{s}{q}{h}", vtype="B")
             m.addCons(pd <= f2 + 1.0 * b)
             m.addCons(pd <= f1 + 1.0 * (1 - b))
+    return _irf_of(m, scip, prob, pd, lo, hi, f"{s}{q}{h}")
+
+
+def _irf_of(m, scip, prob, pd, lo, hi, tag):
+    """r = IRF(pd) for pd ∈ [lo, hi]: linear on one segment, else SOS2 over the knots inside."""
+    s, q, h = tag, "", ""
     xk, vk = _irf_knots(prob, lo, hi)
     r = m.addVar(f"r_{s}{q}{h}", lb=float(vk.min()) - 1e-12, ub=float(vk.max()) + 1e-12)
     if len(xk) <= 2:
@@ -589,6 +628,92 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
         m.addCons(r == scip.quicksum(float(a) * l for a, l in zip(vk, lam)))
         m.addConsSOS2(lam)
     return r
+
+
+def _theta_var(m, scip, tag, lo, hi, jpos_hj, Xs, geo):
+    """θ(x_q, s, x_j) ∈ [lo, hi] ⊂ [0, π] by cos θ · |a| |b| = a·b (a: to the target, b: to the jammer)."""
+    dx, dy, dz, _, _, D = geo
+    th = m.addVar(f"th_{tag}", lb=max(lo - 1e-9, 0.0), ub=min(hi + 1e-9, np.pi))
+    bx, by, bz = _diff(m, f"j{tag}", jpos_hj, Xs)
+    Db = m.addVar(f"Db_{tag}", lb=0.0)
+    m.addCons(Db * Db == bx * bx + by * by + bz * bz)
+    ct = m.addVar(f"ct_{tag}", lb=-1.0, ub=1.0)
+    m.addCons(ct == scip.cos(th))
+    m.addCons(ct * D * Db == dx * bx + dy * by + dz * bz)
+    return th
+
+
+def _pd_mixed(m, scip, prob, node, geo, Xs, chi_after, jpos_h, s, q, h):
+    """P_d of ``detection.pd_model`` (f1 := M_c/N_c, a constant base) with binaries for the branches the
+    reachable set does not decide (module doc): per jammer tot_j (θ_j < ρ2) and in1_j (ρ2 ≤ θ_j < ρ1),
+    forced by θ_j ≥ ρ2 − π tot_j, θ_j ≥ ρ1 − π (tot_j + in1_j); a binary g for the anti-jamming increase
+    (g ≤ Σ in1_j, g ≤ 1 − in1_j for every jammer with θ(x_j, s, x̂_j) ≥ ρ2); a binary f for the FOV, f = 1
+    only if D ∈ [0.2, 120] km, |Δz| ≤ sin 80° D and (Δx cos χ + Δy sin χ) ≥ cos 60° ρ (|bearing| ≤ 60°).
+    Every constraint is an upper bound on P_d or forces a binary from the geometry, and P_d is
+    nonincreasing in each "worse" state, so the optimum sits at the true branch: exact, and valid."""
+    dx, dy, dz, rho2, _, D = geo
+    tag = f"{s}{q}{h}"
+    rho1, rho2_ = float(detection.RHO1), float(detection.RHO2)
+    r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2_)
+    base = float(node["base"])
+    th = node["th"]
+    hi = float(node["hi"]) + _WIDEN
+    pd = m.addVar(f"pd_{tag}", lb=0.0, ub=min(hi, 1.0))
+    m.addCons(pd <= base)
+    thmin = m.addVar(f"thmin_{tag}", lb=rho2_ - 1e-9, ub=rho1)
+    in1s = []
+    for j in range(th.shape[0]):
+        lo_j, hi_j = float(th[j, 0]), float(th[j, 1])
+        if lo_j >= rho1:  # surely clear of this jammer
+            continue
+        tv = _theta_var(m, scip, f"{tag}_{j}", lo_j, hi_j, jpos_h[j], Xs, geo)
+        tot = m.addVar(f"tot_{tag}_{j}", vtype="B") if lo_j < rho2_ else 0.0
+        in1 = m.addVar(f"in1_{tag}_{j}", vtype="B") if (lo_j < rho1 and hi_j >= rho2_) else 0.0
+        if hi_j < rho1:  # never clear
+            m.addCons(tot + in1 >= 1)
+        m.addCons(tot + in1 <= 1)
+        if not isinstance(tot, float):
+            m.addCons(tv >= rho2_ - np.pi * tot)  # not total ⇒ θ_j ≥ ρ2
+            m.addCons(pd <= detection.PD_JAMMED + (1 - tot))  # total ⇒ P_d = 0.02
+        m.addCons(tv >= rho1 - np.pi * (tot + in1))  # clear ⇒ θ_j ≥ ρ1
+        if not isinstance(in1, float):
+            m.addCons(thmin <= tv + np.pi * (1 - in1))  # θ_min = min over J1
+            in1s.append((j, in1))
+    frac = (r1 - thmin * (180 / np.pi)) / (r1 - r2)
+    f2 = base - (base - detection.PD_JAMMED) * frac  # (4.34); θ_min = ρ1 (f2 = base) when J1 is empty
+    tjv = np.asarray(node["tj"], float)
+    if node["aj"] and in1s and any(tjv[j] < rho2_ for j, _ in in1s):
+        g = m.addVar(f"g_{tag}", vtype="B")
+        m.addCons(g <= scip.quicksum(b for _, b in in1s))  # pd_model: the increase needs corruption
+        cv = m.addVar(f"c_{tag}", lb=-1.0, ub=0.5)
+        for j, b in in1s:
+            if tjv[j] >= rho2_:
+                m.addCons(g <= 1 - b)  # max θ(x_j, s, x̂_j) over J1 must be < ρ2
+            else:
+                m.addCons(cv <= 0.5 - 0.2 * np.rad2deg(tjv[j]) + 1.5 * (1 - b))  # c = 0.5 − 0.2 max θ (°)
+        m.addCons(pd <= f2 + g)
+        m.addCons(pd <= f2 + cv + 2.0 * (1 - g))  # (4.35), capped by the base (pd <= base above)
+    else:
+        m.addCons(pd <= f2)
+    if node.get("fov_amb"):
+        f = m.addVar(f"fov_{tag}", vtype="B")
+        m.addCons(pd <= f)
+        big_d = node["Dhi"] / KM + 1.0
+        m.addCons(D >= measurement.FOV_RANGE_MIN / KM - big_d * (1 - f))
+        m.addCons(D <= measurement.FOV_RANGE_MAX / KM + big_d * (1 - f))
+        se = float(np.sin(measurement.FOV_ELEVATION))
+        mz = node["adz_hi"] / KM + 1.0
+        m.addCons(dz <= se * D + mz * (1 - f))
+        m.addCons(-dz <= se * D + mz * (1 - f))
+        rh = m.addVar(f"rh_{tag}", lb=0.0)
+        m.addCons(rh * rh == rho2)
+        cchi = m.addVar(f"cfa_{tag}", lb=-1.0, ub=1.0)
+        schi = m.addVar(f"sfa_{tag}", lb=-1.0, ub=1.0)
+        m.addCons(cchi == scip.cos(chi_after))
+        m.addCons(schi == scip.sin(chi_after))
+        mb = 2.0 * big_d
+        m.addCons(dx * cchi + dy * schi >= float(np.cos(measurement.FOV_BEARING)) * rh - mb * (1 - f))
+    return _irf_of(m, scip, prob, pd, 0.0, min(hi, 1.0), tag)
 
 
 def _penalties(m, scip, prob, rs, X, tpos, jpos, sigma):
@@ -656,17 +781,22 @@ def _cut(prob, bank, fpa, modes):
 
 
 def model_value_at(prob: StepProblem, modes, bank, fpa, feastol: float | None = FEASTOL, time_limit: float = 30.0) -> dict:
-    """The SCIP model's objective with the controls fixed to (bank, fpa) and a cut at their information
-    (so the trace epigraph is tight there): equals ``evaluate`` when no node is relaxed (tests)."""
+    """The SCIP model's objective with the controls fixed to (bank, fpa) (a box of half-width ``fix_tol``) and a
+    cut at their information (so the trace epigraph is tight there): equals ``evaluate`` when no node is
+    relaxed, up to SCIP's tolerances and the box (tests)."""
     cut = _cut(prob, bank, fpa, modes)
-    for fix_tol in (1e-8, 1e-7, 1e-6, 1e-5):  # smallest control box SCIP's presolve does not round to "infeasible"
+    ref = float(evaluate(prob, np.asarray(bank)[None], np.asarray(fpa)[None], np.asarray(modes)[None])[0])
+    # smallest control box on which SCIP is numerically sound: on near-point boxes its presolve can round to
+    # "infeasible" or (binary P_d nodes) stop above the evaluator's value, which a box containing the point
+    # cannot have if the model is valid — such results are discarded and the box widened
+    for fix_tol in (1e-8, 1e-6, 1e-4):
         b = build_model(prob, modes, [cut], 1.0, fix=(bank, fpa), time_limit=time_limit, feastol=feastol,
                         fix_tol=fix_tol)
         b.m.optimize()
-        ok = b.m.getNSols() > 0
-        if ok:
+        ok = b.m.getNSols() > 0 and b.m.getStatus() in ("optimal", "gaplimit")
+        if ok and b.m.getObjVal() <= ref + 2e-6 * abs(ref):
             break
-    return {"value": b.m.getObjVal() if ok else float("nan"), "status": b.m.getStatus(), "fix_tol": fix_tol,
+    return {"value": b.m.getObjVal() if ok else float("nan"), "status": b.m.getStatus(), "fix_tol": fix_tol, "ref": ref,
             "n_relaxed": b.n_relaxed, "nodes": b.nodes,
             "I": np.array([[b.m.getVal(v) for v in b.Ivars[k]] for k in sorted(b.Ivars)]) if ok else None}
 
@@ -764,7 +894,9 @@ def solve_pattern(prob: StepProblem, modes, time_limit: float = 60.0, hint=None,
             trail.append({"time_limit": tl, "dual": float(objlimit), "status": "no plan below objlimit",
                           "nodes": int(b.m.getNNodes())})
             break
-        best["dual"] = max(best["dual"], sigma * float(b.m.getDualbound()))
+        db = float(b.m.getDualbound())
+        if status[-1] != "infeasible" and np.isfinite(db) and abs(db) < 1e19:  # never take +inf from a failed solve
+            best["dual"] = max(best["dual"], sigma * db)
         if b.m.getNSols() == 0:
             continue
         sol = b.m.getBestSol()
