@@ -165,12 +165,18 @@ def test_scip_certifies_exact_rhc_within_1e3():
 
 
 @pytest.mark.slow
-def test_relaxed_model_underestimates_on_jammed_geometry():
+def test_binary_pd_nodes_on_jammed_geometry():
+    """ρ-threshold branches inside the reachable set (binary "mixed" nodes): the model never exceeds the evaluator
+    and matches it up to the control box model_value_at needs there (SCIP is unreliable on point boxes)."""
     prob = _jammed(_problem())
     rng = np.random.default_rng(4)
+    n_mixed = 0
     for c in range(4):
         modes = mode_patterns(prob.H)[c % 2]
         bank, fpa = _controls(prob, rng)
         ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
         r = es.model_value_at(prob, modes, bank, fpa, time_limit=60.0)
-        assert r["value"] <= ref * (1 + 1e-6)
+        n_mixed += sum(nd["kind"] == "mixed" for nd in r["nodes"].values())
+        assert r["n_relaxed"] == 0
+        assert ref * (1 - 1e-3) <= r["value"] <= ref * (1 + 2e-6)
+    assert n_mixed > 0

@@ -120,12 +120,13 @@ def _source_state():
     return head, dirty
 
 
-def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall, seeds=(0,), every=5, source=None):
+def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall, seeds=(0,), every=5, source=None,
+           load1=None, mi=None):
     out_dir.mkdir(parents=True, exist_ok=True)
-    mi = machine_info()
+    mi = mi or machine_info()
     head, dirty = source or _source_state()
     data = {"machine": mi, "seeds": list(seeds), "every": every, "git_head": head, "uncommitted": [d for d in dirty if d.strip()], "scenario": scenario, "n_steps_requested": n_steps, "time_limit_s": time_limit,
-            "loadavg_start": load0, "loadavg_end": os.getloadavg(), "wall_s": wall, "summary": _summary(rows),
+            "loadavg_start": load0, "loadavg_end": load1 or os.getloadavg(), "wall_s": wall, "summary": _summary(rows),
             "rows": rows}
     (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
     sm = data["summary"]
@@ -134,14 +135,15 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
            "shared)"), "",
           (f"Scenario {scenario}; every {every}th step of JPPAPS-GA missions (seeds {seeds_s}); SCIP (PySCIPOpt "
            f"{mi['versions'].get('pyscipopt')}) time limit {time_limit:g} s per step (both mode patterns); load "
-           f"average {load0[0]:.1f} → {os.getloadavg()[0]:.1f}; wall {wall:.0f} s; objective source: git "
+           f"average {load0[0]:.1f} → {data['loadavg_end'][0]:.1f}; wall {wall:.0f} s; objective source: git "
            f"{data['git_head'] or '?'}{' + uncommitted ' + str(len(data['uncommitted'])) + ' file(s)' if data['uncommitted'] else ''}."),
           "",
           ("| seed | k | exact (IPOPT multistart) | SCIP incumbent (evaluator) | SCIP dual bound | gap (exact − bound)/exact "
            "| exact ≤ SCIP incumbent | relaxed P_d nodes | SCIP status (per pattern, last round) | exact s | SCIP s |"),
           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        st = " / ".join(p["status"][-1] if p["status"] else "–" for p in r["patterns"])
+        st = " / ".join(("closed: no plan < exact" if p["status"][-1] == "infeasible" else p["status"][-1])
+                        if p["status"] else "–" for p in r["patterns"])
         rel = " / ".join(str(p["relaxed_nodes"]) for p in r["patterns"])
         md.append(f"| {r['seed']} | {r['k']} | {r['exact']:.6f} | {r['scip_primal_eval']:.6f} | {r['scip_dual_bound']:.6f} "
                   f"| {r['gap_exact']:.2e} | {'yes' if r['exact_le_scip_primal'] else 'no'} | {rel} | {st} | "
@@ -153,12 +155,21 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
                 f"exact ≤ SCIP incumbent on {sm['exact_le_scip_primal']} of {sm['steps']} steps; steps with relaxed "
                 f"P_d nodes: {sm['steps_with_relaxed_nodes']}."), "",
            ("The bound is SCIP's dual bound of a model that underestimates the objective pointwise (exact kinematics, "
-            "FIM, IRF, penalties and — where the reachable set decides every branch — P_d; gradient cuts of the "
-            "convex predicted-PCRLB traces; relaxed P_d nodes bounded from above), so it is a valid lower bound of the "
-            "step optimum up to SCIP's tolerances, ~1e-6 relative (`airsurv_opt/solve/ecm_scip.py`). A pattern that "
-            "cannot beat the exact value is closed by SCIP under that objective limit. \"exact ≤ SCIP incumbent: "
+            "FIM, IRF, penalties, P_d — branches the reachable set does not decide by binaries; gradient cuts of the "
+            "convex predicted-PCRLB traces; relaxed P_d nodes, if any, bounded from above), so it is a valid lower bound of the "
+            "step optimum up to SCIP's tolerances, ~1e-6 relative (`airsurv_opt/solve/ecm_scip.py`). The pattern without "
+            "the exact plan is solved first under the objective limit = exact value; \"closed\" = SCIP proved it has no "
+            "plan below the exact value (its bound is then the exact value). \"exact ≤ SCIP incumbent: "
             "no\" means SCIP found a slightly better plan than the IPOPT multistart."), "",
            ("Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
             f"global_check('{scenario}', {n_steps}, {time_limit:g}, seeds=({seeds_s},), every={every}, "
             f"name='{name}')\"`"), ""]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
+
+
+def rewrite(path: Path = Path("benchmarks/results/ecm_global.json")) -> None:
+    """Re-render ``.md`` (and ``.json``) from a stored ``.json`` (same rows, machine stamp, load, source state)."""
+    d = json.loads(Path(path).read_text())
+    _write(Path(path).parent, Path(path).stem, d["scenario"], d["n_steps_requested"], d["time_limit_s"], d["rows"],
+           tuple(d["loadavg_start"]), d["wall_s"], tuple(d.get("seeds", (0,))), d.get("every", 5),
+           (d.get("git_head"), d.get("uncommitted", [])), tuple(d["loadavg_end"]), d["machine"])

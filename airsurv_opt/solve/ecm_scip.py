@@ -25,10 +25,14 @@ What is modelled, term by term (``missions.ecm_objective`` / ``models.rhc_ecm``)
   angle θ by cos θ·|a||b| = a·b (θ ∈ [0, π]), (4.34) with θ_min ≤ θ_j, (4.35)'s
   max(f2, min(f2 + c, f1)) = min(f2 + c, max(f2, f1)) as ``pd ≤ f2 + c``, ``pd ≤ max(f2, f1)``
   (one binary when the sign of f1 − f2 is not decided).  These are ``≤`` forms; they are exact at
-  the optimum because the objective is nonincreasing in P_d (below).  When a branch is **not**
-  decided (the reachable set straddles an FOV edge or a ρ threshold), P_d is **relaxed** to a
-  rigorous upper bound over the reachable set (constant): valid, not exact; counted in
-  ``n_relaxed``.
+  the optimum because the objective is nonincreasing in P_d (below).  When the reachable set straddles
+  an FOV edge or a ρ threshold, the branch is modelled **exactly with binaries** (kind "mixed",
+  ``_pd_mixed``: per jammer "θ < ρ2" / "ρ2 ≤ θ < ρ1" forced by θ, the anti-jamming switch, the FOV
+  switch forced by range, |Δz| ≤ sin 80° D and cos(bearing) ≥ cos 60°) — for the ``detection.pd_model``
+  law with a constant M_c/N_c base, which is what the mission passes.  Any other undecided branch
+  (the ``predictive.irf_pd`` law's nearest-jammer choice, a range-law breakpoint inside the set, a
+  jammer inside the reachable set) is **relaxed** to a rigorous constant upper bound of P_d over the
+  reachable set: valid, not exact; counted in ``n_relaxed``.
 * **IRF r(P_d): exact** — the piecewise-linear interpolant of ``estimation.irf`` at the instance's
   clutter density, by an SOS2 over the knots inside the node's P_d interval.
 * **FIM (3.5b)/(3.11b), (4.18): exact** polynomial form with 1/ρ², 1/d² as auxiliary variables, in
