@@ -43,6 +43,7 @@ bench_app.command("coverage-exact")(cli_coverage_exact.bench)
 bench_app.command("placement")(cli_placement.bench)
 bench_app.command("estimation")(cli_estimation.bench)
 bench_app.command("ecm")(cli_ecm.bench)
+bench_app.command("ecm-global")(cli_ecm.bench_global)
 bench_app.command("sat")(cli_sat.bench)
 
 out = Console()

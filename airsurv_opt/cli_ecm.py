@@ -1,7 +1,7 @@
 """`airsurv-opt ecm run ...` and `airsurv-opt bench ecm` (thesis Chapter 4).
 
-Register in cli.py:  ``app.add_typer(cli_ecm.app, name="ecm")`` and
-``bench_app.command("ecm")(cli_ecm.bench)``.
+Register in cli.py:  ``app.add_typer(cli_ecm.app, name="ecm")``,
+``bench_app.command("ecm")(cli_ecm.bench)`` and ``bench_app.command("ecm-global")(cli_ecm.bench_global)``.
 """
 
 from __future__ import annotations
@@ -128,3 +128,28 @@ def bench(
            for s in scs] if gap_seeds else []
     ecm.write(out_dir, gap, mc_rows)
     Console().print((Path(out_dir) / "ecm.md").read_text())
+
+
+@clean_errors
+def bench_global(
+    scenario: str = typer.Option("4.6.1", "--scenario", help="4.6.1 or 4.6.2"),
+    steps: int = typer.Option(12, "--steps", min=1, help="Sampled steps of GA-flown missions."),
+    time_limit: float = typer.Option(90.0, "--time-limit", min=1.0, help="SCIP time per step (s), over both patterns."),
+    seed: int = typer.Option(0, "--seed", help="Mission seed the steps are sampled from."),
+    every: int = typer.Option(5, "--every", min=1, help="Sample every N-th step."),
+    out_dir: Path = typer.Option(Path("benchmarks/results"), "--out"),
+    name: str = typer.Option("ecm_global", "--name", help="File stem of the .md / .json."),
+    as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
+) -> None:
+    """Global check of the exact RHC: SCIP's certified lower bound of sampled steps (4.30)."""
+    import json
+
+    from airsurv_opt.benchmarks.ecm_global import global_check
+
+    with json_stdout(as_json) as emit:
+        res = global_check(scenario, steps, time_limit, seeds=(seed,), every=every, out_dir=out_dir, name=name,
+                           progress=not as_json)
+    if as_json:
+        emit(json.dumps(res.get("summary", res), default=str))
+    else:
+        typer.echo((out_dir / f"{name}.md").read_text())

@@ -52,6 +52,8 @@ def test_op_solve_reads_files(tmp_path):
         ("10 1\n0 0 0\n1 1 0\n", ["op", "solve", "{f}", "--time-limit", "-1"], "time-limit"),
         ("10 1\n0 0 0\n1 1 0\n", ["crossval", "op", "{f}", "/no/such.txt"], "file not found"),
         (None, ["bench", "op", "--data", "/no/such/dir"], "data"),
+        (None, ["bench", "ecm-global", "--scenario", "9.9", "--out", "{f}.d"], "scenario"),
+        (None, ["coverage", "plan", "coverage/scenario-1", "--select", "best"], "select"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(tmp_path, content, args, needle):

@@ -221,9 +221,9 @@ def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm"
                "stage (constant-control grid, 3^{SH} bank sequences, 512 Sobol points) + IPOPT from the 4 best distinct "
                "coarse points + compass-search polish of the 2 best distinct plans. Global check (a statistical check, not a certificate): best of "
                "20 000 uniform random candidates and of a long GA (200 × 100, 1001 levels) on the same step; gap = "
-               "(best sampled − exact)/|exact| (≥ 0: nothing sampled beats the exact plan). No global MINLP "
-               "certificate (SCIP/Bonmin) is given: the objective (matrix inverses, atan2, FOV and P_d branches) "
-               "was not put into an algebraic MINLP form.", ""]
+               "(best sampled − exact)/|exact| (≥ 0: nothing sampled beats the exact plan). The global certificate "
+               "(SCIP lower bound of the step, solve/ecm_scip.py) is `airsurv-opt bench ecm-global` → "
+               "ecm_global.md.", ""]
         ld = [g.get("loadavg") for g in gap if g.get("loadavg")]
         if ld:
             md += [f"Load average during the gap study: {', '.join(f'{x:.1f}' for x in ld)} (2 cores shared).", ""]
