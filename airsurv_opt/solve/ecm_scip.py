@@ -90,6 +90,7 @@ from airsurv_opt.estimation import (
 from airsurv_opt.estimation.motion import pos_index
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.missions.ecm_objective import StepProblem, evaluate, mode_patterns
+from airsurv_opt.solve.taylor import cosc_series, sinc_series
 
 KM = 1000.0
 _UNIQ = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -346,14 +347,6 @@ def traces_and_grad(prob: StepProblem, Ihat) -> tuple[np.ndarray, np.ndarray]:
 
 # ----------------------------------------------------------------------------- the SCIP model
 
-def _sinc_series(k):
-    k2 = k * k
-    return 1 - k2 / 6 + k2 * k2 / 120 - k2 * k2 * k2 / 5040
-
-
-def _cosc_series(k):
-    k2 = k * k
-    return k * (0.5 - k2 / 24 + k2 * k2 / 720 - k2 * k2 * k2 / 40320)
 
 
 def _irf_knots(prob, lo, hi):
@@ -443,7 +436,7 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
                 sc = m.addVar(f"schi{s}_{h}", lb=-1.0, ub=1.0)
                 m.addCons(cc == scip.cos(chi))
                 m.addCons(sc == scip.sin(chi))
-            s1, c1 = _sinc_series(k), _cosc_series(k)
+            s1, c1 = sinc_series(k), cosc_series(k)
             lo_xy = (rs.cxy[s, h] - rs.R[h]) / KM - 1e-6
             hi_xy = (rs.cxy[s, h] + rs.R[h]) / KM + 1e-6
             xn = m.addVar(f"x{s}_{h}", lb=lo_xy[0], ub=hi_xy[0])

@@ -50,6 +50,7 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.missions import sat_objective as so
 from airsurv_opt.missions.sat_problem import SatDecision, SatStepProblem
 from airsurv_opt.missions.sat_sensors import SensorModel
+from airsurv_opt.solve.taylor import cosc_series, sinc_series
 
 _BATCH = 4096  # boxes bisected per iteration
 
@@ -342,16 +343,6 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
 
 # ----------------------------------------------------------------------------- SCIP cross-check
 
-def _sinc_series(k):
-    """sin κ / κ to O(κ⁸) (|κ| ≤ gT tan Θ / V ≈ 0.11 here: truncation < 1e-13)."""
-    k2 = k * k
-    return 1 - k2 / 6 + k2 * k2 / 120 - k2 * k2 * k2 / 5040
-
-
-def _cosc_series(k):
-    """(1 − cos κ)/κ to O(κ⁹)."""
-    k2 = k * k
-    return k * (0.5 - k2 / 24 + k2 * k2 / 720 - k2 * k2 * k2 / 40320)
 
 
 def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1e-6,
@@ -360,7 +351,7 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
 
     Binary α_{g,τ}, β_{g,t} with (3.30)–(3.31) per group; continuous κ_i (3.21) (ϑ = atan(κV/(gT)))
     and ψ_i; positions (3.22) with sin κ/κ, (1 − cos κ)/κ as their Taylor polynomials (module
-    ``_sinc_series``; error < 1e-13 on the bank range); trace variables tr ≤ Q(P_d(d)) tr(Hᵀ Σ⁻¹ H)
+    ``solve.taylor``; error < 1e-13 on the bank range); trace variables tr ≤ Q(P_d(d)) tr(Hᵀ Σ⁻¹ H)
     (exact at an optimum: the objective increases with every trace); scan terms y ≤ w δ Σ tr and
     y ≤ ȳ α (ȳ the root bound of ``box_upper_bounds``'s cylinders); violations v ≥ 0 for (3.39)–(3.42).
     ``bound`` = SCIP's dual bound, ``objective`` = the evaluator's 𝓕 at SCIP's incumbent.
@@ -399,7 +390,7 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
         z = m.addVar(f"z{i}", lb=z_lo[0, i] - 1e-6, ub=z_hi[0, i] + 1e-6)
         cp = m.addVar(f"cpsi{i}", lb=np.cos(ps) - 1e-9, ub=1.0)
         m.addCons(cp == scip.cos(psi[i]))
-        s1, c1 = _sinc_series(kap[i]), _cosc_series(kap[i])
+        s1, c1 = sinc_series(kap[i]), cosc_series(kap[i])
         m.addCons(x == pos0[i, 0] + vt * cp * (cx * s1 - sx * c1))  # (3.22)
         m.addCons(y == pos0[i, 1] + vt * cp * (sx * s1 + cx * c1))  # (3.22)
         m.addCons(z == pos0[i, 2] + vt * scip.sin(psi[i]))  # (3.22)
