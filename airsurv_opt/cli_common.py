@@ -51,3 +51,10 @@ def json_stdout(enabled: bool = True):
         os.dup2(saved, 1)
         active = False
         os.close(saved)
+
+
+# shared by `coverage plan`, `coverage solve` and `crossval coverage`
+FIRST_WAIT_OPTION = typer.Option(
+    "downtime", "--first-wait",
+    help="EA's bound of the wait before the first flight: downtime (the thesis's chromosome, "
+         "l <= (Tdmax-Tdmin)/Th) | horizon (an extension: up to Tm).")

@@ -11,7 +11,7 @@ from typing import Optional
 from rich.console import Console
 from rich.table import Table
 
-from airsurv_opt.cli_common import clean_errors, json_stdout
+from airsurv_opt.cli_common import FIRST_WAIT_OPTION, clean_errors, json_stdout
 from airsurv_opt.errors import InstanceError
 
 app = typer.Typer(no_args_is_help=True, help="Multi-period coverage path planning and scheduling (thesis Ch. 2).")
@@ -40,6 +40,7 @@ def plan(
     select: str = typer.Option("feasible-ws", help="§2.5.6 decision: feasible-ws (plans meeting (2.20) first, "
                                "then largest (2.36)) | min-violation (least revisit violation when no plan "
                                "meets (2.20)) | ws (largest (2.36), ignoring (2.20))."),
+    first_wait: str = FIRST_WAIT_OPTION,
     out_dir: Path | None = typer.Option(None, "--out", help="Write plan.json, result.json, pareto.json and plots here."),
     plots: bool = typer.Option(True, help="With --out: write map, Gantt, Pareto and convergence plots."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
@@ -62,7 +63,7 @@ def plan(
                 prog.update(task, completed=g, ws=f"{ws:.5f}")
 
             res = plan_coverage(inst, method, seed=seed, pop_size=pop, max_gen=max_gen, p_c=p_c,
-                                on_generation=on_gen, select=select)
+                                on_generation=on_gen, select=select, first_wait=first_wait)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             (out_dir / "result.json").write_text(res.to_json(indent=1))

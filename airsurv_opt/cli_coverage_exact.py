@@ -14,7 +14,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from airsurv_opt.cli_common import clean_errors, json_stdout
+from airsurv_opt.cli_common import FIRST_WAIT_OPTION, clean_errors, json_stdout
 from airsurv_opt.errors import ParameterError
 
 app = typer.Typer(no_args_is_help=True, help="Exact multi-period coverage MILP (thesis (2.1)-(2.25)).")
@@ -52,6 +52,7 @@ def solve(
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan as MIP start."),
     ea_space: bool = typer.Option(False, "--ea-space", help="Restrict the schedule to the EA's: integer wait slots of T_h, at most l_max (§2.5.3)."),
+    first_wait: str = FIRST_WAIT_OPTION,
     out_file: Path | None = typer.Option(None, "--out", help="Also write the Result JSON here."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
 ):
@@ -65,7 +66,7 @@ def solve(
     with json_stdout(as_json) as emit:
         res = solve_coverage_milp(inst, objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap,
                                   kappa=_kappa(kappa), flights=flights, revisit=revisit, symmetry=symmetry,
-                                  warm_start=_warm(warm_start), ea_schedule_space=ea_space)
+                                  warm_start=_warm(warm_start), ea_schedule_space=ea_space, first_wait=first_wait)
     if out_file is not None:
         out_file.parent.mkdir(parents=True, exist_ok=True)
         out_file.write_text(res.to_json(indent=1))
@@ -102,6 +103,7 @@ def crossval(
     ea_space: bool = typer.Option(False, "--ea-space",
                                   help="Also solve over the EA's schedule space (representation vs search gap)."),
     warm: bool = typer.Option(False, "--warm-start", help="The EA's best plan as the MILP's MIP start."),
+    first_wait: str = FIRST_WAIT_OPTION,
     out_file: Path = typer.Option(Path("benchmarks/results/crossval_coverage.jsonl"), "--out",
                                   help="JSON-lines file (resumed when rerun)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the rows and summary as JSON."),
@@ -114,7 +116,7 @@ def crossval(
                                      kappa=_kappa(kappa), ea_seeds=ea_seeds, pop_size=pop, max_gen=max_gen,
                                      front=front, front_time_limit=front_time_limit, out=out_file,
                                      progress=not as_json and sys.stderr.isatty(), ea_space=ea_space,
-                                     warm_start=warm)
+                                     warm_start=warm, first_wait=first_wait)
     summary = summarise(rows)
     if as_json:
         emit(json.dumps({"rows": [{k: v for k, v in r.items() if k != "exact"} for r in rows], "summary": summary},

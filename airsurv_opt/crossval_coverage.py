@@ -17,6 +17,10 @@ cannot represent, the rest is search. With ``front=True`` as well, the EA-space 
 computed too and ``hv_ratio_ea_space`` is the EA's hypervolume over that of the union of
 the EA-space front and the EA's points.
 
+``first_wait`` ("downtime", the thesis's chromosome, default | "horizon", an extension)
+is the EA's bound of the wait before the first flight (``heuristics.moea.chromosome``); the
+EA-space MILP uses the same bound.
+
 Hypervolume reference point (chosen here): the componentwise minimum over both fronts
 minus (1, 1, 1 h). Because the exact front samples f3 on a grid, the ratio is also given
 against the union of both fronts (``hv_ratio_union`` <= 1 always).
@@ -57,14 +61,14 @@ def suite_specs(suite: str, seeds: int) -> list[str]:
 def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | None = 2,
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, ea_space: bool = False,
-                          warm_start: bool = False) -> dict[str, Any]:
+                          warm_start: bool = False, first_wait: str = "downtime") -> dict[str, Any]:
     from airsurv_opt.evaluation.coverage import MissionPlan
     from airsurv_opt.heuristics.moea import plan_coverage
 
     inst = open_small(spec)
     # select="ws": the EA's best (2.36), the quantity the MILP maximises
-    eas = [plan_coverage(inst, "nsga2", seed=s, pop_size=pop_size, max_gen=max_gen, select="ws")
-           for s in range(ea_seeds)]
+    eas = [plan_coverage(inst, "nsga2", seed=s, pop_size=pop_size, max_gen=max_gen, select="ws",
+                         first_wait=first_wait) for s in range(ea_seeds)]
     feas = [r for r in eas if r.evaluation["feasible"]]
     best = max(feas, key=lambda r: r.objective) if feas else None
     start = MissionPlan.from_dict(inst, best.solution) if (warm_start and best is not None) else None
@@ -92,6 +96,7 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         "ea_objective": ea_obj, "ea_objectives": [r.objective for r in eas],
         "ea_f": None if best is None else [best.evaluation[k] for k in ("f1", "f2", "f3")],
         "ea_time_s": float(sum(r.time_s for r in eas)), "ea_seeds": ea_seeds, "ea_pop": pop_size,
+        "first_wait": first_wait,
         "ea_exceeds_optimum": bool(proven and ea_obj is not None and ea_obj > exact.objective + 1e-9),
         "ea_gap_abs": gap_abs, "ea_gap_rel": gap_rel, "gap_reference": "optimum" if proven else "bound",
         "issues": issues, "exact": exact.to_dict(),
@@ -105,7 +110,7 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
             issues.append(f"exact model rejects the EA's feasible plan: {why}")
     if ea_space:
         sub = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
-                                  ea_schedule_space=True, warm_start=start)
+                                  ea_schedule_space=True, first_wait=first_wait, warm_start=start)
         row.update({"ea_space_status": sub.status.value, "ea_space_objective": sub.objective,
                     "ea_space_bound": sub.bound, "ea_space_time_s": sub.time_s})
         if sub.status.value == "optimal" and ea_obj is not None:
@@ -126,7 +131,7 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         sub_ex = []
         if ea_space:  # the front of the EA's own schedule space: HV lost to search alone
             pf_sub = pareto_front(inst, solver=solver, time_limit=front_time_limit, kappa=kappa,
-                                  ea_schedule_space=True)
+                                  ea_schedule_space=True, first_wait=first_wait)
             sub_ex = pf_sub["points"]
             row.update({"front_ea_space": sub_ex, "front_ea_space_proven": pf_sub["exact"],
                         "front_ea_space_time_s": pf_sub["time_s"]})
@@ -149,6 +154,7 @@ def _task(task: dict) -> dict:
     kw = {k: v for k, v in task.items() if k != "key"}
     kw.setdefault("ea_space", False)
     kw.setdefault("warm_start", False)
+    kw.setdefault("first_wait", "downtime")
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
@@ -156,16 +162,17 @@ def run_crossval_coverage(specs=None, *, suite: str = "small", seeds: int = 5, t
                           solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1, pop_size: int = 128,
                           max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0, out=None,
                           progress: bool = False, ea_space: bool = False,
-                          warm_start: bool = False) -> list[dict[str, Any]]:
+                          warm_start: bool = False, first_wait: str = "downtime") -> list[dict[str, Any]]:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with
     ``seeds`` instances), one at a time (timings stay comparable), streamed to the JSON-lines
     file ``out``; a rerun resumes."""
     specs = list(specs) if specs else suite_specs(suite, seeds)
     tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}"
-                     + ("|ea_space" if ea_space else "") + ("|warm" if warm_start else ""),
+                     + ("|ea_space" if ea_space else "") + ("|warm" if warm_start else "")
+                     + ("" if first_wait == "downtime" else f"|first_wait={first_wait}"),
               "spec": s, "time_limit": time_limit, "solver": solver, "kappa": kappa, "ea_seeds": ea_seeds,
               "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit,
-              "ea_space": ea_space, "warm_start": warm_start}
+              "ea_space": ea_space, "warm_start": warm_start, "first_wait": first_wait}
              for s in specs]
     records = run_many(tasks, _task, out=out, executor="serial", progress=progress)
     return [r["result"] if "result" in r else {"instance": r["task"]["spec"], "issues": [r["error"]]} for r in records]

@@ -7,6 +7,7 @@ import numpy as np
 import pyomo.environ as pyo
 import pytest
 
+from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
 from airsurv_opt.instances.coverage_small import fixture, fixture_optima, small_instance
 from airsurv_opt.models.coverage import (
@@ -251,3 +252,19 @@ def test_ea_schedule_space_bounds_the_first_takeoff_and_never_beats_the_full_pro
             t_free = t + next(durs) + dmin
     assert sub.objective <= full.objective + 1e-9
     assert "EA schedule space" in sub.stats["bound_scope"]
+
+
+def test_ea_space_with_the_horizon_first_wait_lies_between():
+    """small/seed-1: the optimum takes off at 1.32 h > l_max T_h = 1 h; allowing the first wait
+    up to the horizon (on the slot grid) recovers most of it but never beats the full problem."""
+    inst = small_instance(1)
+    full = solve_coverage_milp(inst, time_limit=60)
+    thesis = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True)
+    ext = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True, first_wait="horizon")
+    assert full.status.value == thesis.status.value == ext.status.value == "optimal"
+    assert thesis.objective < ext.objective - 1e-3 and ext.objective <= full.objective + 1e-9
+    t0 = ext.evaluation["takeoff_h"][0][0]
+    assert t0 > float(inst.ac_max_slots[0] * inst.slot_h) and abs(t0 / inst.slot_h - round(t0 / inst.slot_h)) < 1e-5
+    assert "horizon" in ext.stats["bound_scope"]
+    with pytest.raises(ParameterError, match="first_wait"):
+        solve_coverage_milp(inst, ea_schedule_space=True, first_wait="late")

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation.coverage import evaluate_plan, evaluate_population
 from airsurv_opt.heuristics.moea.chromosome import Context, random_plan
 from airsurv_opt.heuristics.moea.operators import (
@@ -78,6 +79,21 @@ def test_truncated_normal_slots(s1):
     assert Context(inst, lib, wait=False).slot(0, rng) == 0
 
 
+def test_first_wait_bound(s1):
+    """"downtime" (the thesis's chromosome): every l <= l_max; "horizon": only the first wait may
+    exceed l_max (up to Tm/Th), with the same spread; other waits stay <= l_max."""
+    inst, lib = s1
+    rng = np.random.default_rng(2)
+    lmax = int(inst.ac_max_slots[0])
+    thesis, ext = Context(inst, lib), Context(inst, lib, first_wait="horizon")
+    assert max(thesis.slot(0, rng, first=True) for _ in range(3000)) <= lmax
+    firsts = [ext.slot(0, rng, first=True) for _ in range(3000)]
+    assert max(firsts) > lmax and max(firsts) <= ext.max_first_slots[0] == int(inst.horizon_h / inst.slot_h + 1e-9)
+    assert max(ext.slot(0, rng) for _ in range(3000)) <= lmax
+    with pytest.raises(ParameterError, match="first_wait"):
+        Context(inst, lib, first_wait="late")
+
+
 def test_remove_and_insert_moves(s1):
     inst, lib = s1
     ctx = Context(inst, lib)
@@ -107,7 +123,8 @@ def _check(inst, plan):
 def test_every_operator_keeps_plans_feasible(s1, seed):
     inst, lib = s1
     rng = np.random.default_rng(seed)
-    for ctx in (Context(inst, lib), Context(inst, lib, wait=False), Context(inst, lib, fill_tail=False)):
+    for ctx in (Context(inst, lib), Context(inst, lib, wait=False), Context(inst, lib, fill_tail=False),
+                Context(inst, lib, first_wait="horizon")):
         p1, p2 = random_plan(ctx, rng), random_plan(ctx, rng)
         _check(inst, p1)
         _check(inst, p2)

@@ -164,13 +164,17 @@ def identical_aircraft(inst: CoverageInstance) -> list[tuple[int, int]]:
 def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, flights: int | None = None,
                          objective: str = "ws", weights=None, revisit: str = "soft", symmetry: bool = True,
                          eps: dict | None = None, need: tuple[str, ...] = (), f1_form: str = "bigm",
-                         ea_schedule_space: bool = False) -> pyo.ConcreteModel:
+                         ea_schedule_space: bool = False, first_wait: str = "downtime") -> pyo.ConcreteModel:
     """The visit-indexed MILP (2.1)-(2.25) with objective ``objective`` (ws (2.36) | f1 |
     f2 | f3, maximised) and optional epsilon constraints ``eps = {"f1": lo, "f2": lo,
     "f3": lo}`` (f_k >= lo). ``need`` forces building f1/f3 machinery (for reporting).
     ``ea_schedule_space=True`` restricts the schedule to the chromosome's (Fig. 2.4,
-    §2.5.3): see :func:`add_ea_schedule_space` (a diagnostic model).
+    §2.5.3): see :func:`add_ea_schedule_space` (a diagnostic model); ``first_wait`` the
+    chromosome's bound of the first wait (``heuristics.moea.chromosome.max_wait_slots``).
     Metadata for decoding and reporting in ``m.meta``."""
+    from airsurv_opt.heuristics.moea.chromosome import max_wait_slots
+
+    max_wait_slots(inst, 0, True, first_wait)  # validates first_wait
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if revisit not in ("soft", "hard"):
@@ -189,7 +193,8 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
 
     m = pyo.ConcreteModel(name=f"coverage_milp[{inst.name}]")
     m.meta = {"objective": objective, "weights": w, "revisit": revisit, "symmetry": symmetry, "eps": eps,
-              "bounds": bnd, "uses": sorted(uses), "f1_form": f1_form, "ea_schedule_space": ea_schedule_space}
+              "bounds": bnd, "uses": sorted(uses), "f1_form": f1_form, "ea_schedule_space": ea_schedule_space,
+              "first_wait": first_wait if ea_schedule_space else None}
     AW = [(a, wf) for a in range(inst.n_aircraft) for wf in range(bnd.flights[a])]
     VIS = [(a, wf, i, k) for (a, wf) in AW for i in range(S) for k in range(1, bnd.kappa[a][i] + 1)]
     m.AW = pyo.Set(initialize=AW, dimen=2, ordered=True)
@@ -239,7 +244,7 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     if symmetry:
         add_symmetry_breaking(m, inst)
     if ea_schedule_space:
-        add_ea_schedule_space(m, inst)
+        add_ea_schedule_space(m, inst, first_wait)
     # ---- objectives
     m.f2 = pyo.Expression(expr=sum(m.v[p] for p in m.VIS))  # (2.11)
     if "f1" in uses:
@@ -264,14 +269,16 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     return m
 
 
-def add_ea_schedule_space(m, inst):
+def add_ea_schedule_space(m, inst, first_wait: str = "downtime"):
     """The chromosome's schedule (Fig. 2.4, §2.5.3): the first take-off is l_a1 T_h and each
     later one l_aw T_h after the minimum downtime (2.25), with integer wait slots
-    0 <= l_aw <= l_max = (T^dmax - T^dmin)/T_h. The thesis's problem allows any
-    0 <= t_b1a1 < Tm and a continuous wait h_aw; the EA's space is this one."""
+    0 <= l_aw <= l_max = (T^dmax - T^dmin)/T_h (l_a1 <= Tm/T_h with ``first_wait="horizon"``).
+    The thesis's problem allows any 0 <= t_b1a1 < Tm and a continuous wait h_aw; the EA's space is this one."""
+    from airsurv_opt.heuristics.moea.chromosome import max_wait_slots
+
     Th, Tm = float(inst.slot_h), float(inst.horizon_h)
     m.l_slot = pyo.Var(m.AW, domain=pyo.NonNegativeIntegers,
-                       bounds=lambda m, a, w: (0, int(inst.ac_max_slots[a])))
+                       bounds=lambda m, a, w: (0, max_wait_slots(inst, a, w == 0, first_wait)))
 
     def gap(m, a, w):  # the wait in excess of what (2.25) fixes: zero in the EA's space
         if w == 0:

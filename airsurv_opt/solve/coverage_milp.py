@@ -130,7 +130,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
                         time_limit: float = 60.0, mip_gap: float = 0.0, kappa: int | None = 2,
                         flights: int | None = None, revisit: str = "soft", symmetry: bool = True,
                         eps: dict | None = None, weights=None, threads: int = 1, f1_form: str = "bigm",
-                        warm_start: MissionPlan | str | None = None, ea_schedule_space: bool = False) -> Result:
+                        warm_start: MissionPlan | str | None = None, ea_schedule_space: bool = False,
+                        first_wait: str = "downtime") -> Result:
     """Build, solve, polish, decode and evaluate; one :class:`Result` (problem ``coverage``).
 
     ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first (its time
@@ -138,13 +139,14 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     The proof of optimality stays the solver's: a start only supplies an incumbent.
     ``ea_schedule_space``: solve over the chromosome's schedules only, integer wait slots
     (see :func:`~airsurv_opt.models.coverage.add_ea_schedule_space`); the bound then holds for
-    that restricted problem, which ``stats["bound_scope"]`` says."""
+    that restricted problem, which ``stats["bound_scope"]`` says; ``first_wait`` is the
+    chromosome's bound of the first wait ("downtime" | "horizon", ``heuristics.moea.chromosome``)."""
     if solver not in SOLVERS:
         raise ParameterError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
     t0 = time.perf_counter()
     m = build_coverage_model(inst, kappa=kappa, flights=flights, objective=objective, weights=weights,
                              revisit=revisit, symmetry=symmetry, eps=eps, need=("f1", "f3"),
-                             f1_form=f1_form, ea_schedule_space=ea_schedule_space)
+                             f1_form=f1_form, ea_schedule_space=ea_schedule_space, first_wait=first_wait)
     t_build = time.perf_counter() - t0
     start = None
     if warm_start is not None:
@@ -160,7 +162,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     stats = {**out.stats, "bounds": meta["bounds"].to_dict(), "kappa_param": kappa, "flights_param": flights,
              "objective": objective, "weights": list(meta["weights"]), "revisit": revisit, "symmetry": symmetry,
              "eps": meta["eps"], "f1_form": meta["f1_form"], "time_build_s": t_build, "time_solve_s": out.time_s,
-             "bound_scope": ("EA schedule space (integer wait slots 0..l_max of T_h, §2.5.3)" if ea_schedule_space
+             "bound_scope": (f"EA schedule space (integer wait slots of T_h, first wait bound: {first_wait}, §2.5.3)"
+                             if ea_schedule_space
                              else "problem" if meta["bounds"].exact else "kappa/flights-restricted model"),
              "warm_start": start}
     method = f"milp-{objective}" + ("-eps" if eps else "")
@@ -223,7 +226,7 @@ def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa:
 
 def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: float = 60.0,
                  kappa: int | None = 2, flights: int | None = None, f3_levels: int = 4,
-                 ea_schedule_space: bool = False) -> dict:
+                 ea_schedule_space: bool = False, first_wait: str = "downtime") -> dict:
     """Exact Pareto front of max (f1, f2, f3) by the epsilon-constraint method.
 
     f1 takes the integer values 0..f1_max (solved); for each f1 >= e1, f3 is either
@@ -236,7 +239,8 @@ def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: f
     :func:`solve_coverage_milp`)."""
     t0 = time.perf_counter()
     runs = []
-    kw = dict(solver=solver, time_limit=time_limit, kappa=kappa, flights=flights, ea_schedule_space=ea_schedule_space)
+    kw = dict(solver=solver, time_limit=time_limit, kappa=kappa, flights=flights, ea_schedule_space=ea_schedule_space,
+              first_wait=first_wait)
 
     def run(obj, eps):
         r = solve_coverage_milp(inst, objective=obj, eps=eps, **kw)

@@ -5,6 +5,13 @@ the base b_a at both ends is implied) and, before each flight, the number of wai
 slots l_aw of length Th: the first take-off is at l_a1 Th and flight w+1 takes off
 l_a(w+1) Th after the minimum downtime D (2.25). Flight durations are cached per
 flight (``durs``) because the operators check (2.16) and (2.19) after every move.
+
+Wait-slot bounds (``first_wait``): (2.25) bounds the wait after a downtime by
+h_aw <= T^dmax - T^dmin, i.e. l_aw <= l_max = (T^dmax - T^dmin)/Th; §2.5.3 draws every
+l_a, the first one included, from a normal truncated to 0..l_max ("downtime", the thesis's
+EA, default).  The problem itself bounds the first take-off only by the horizon (2.19);
+``first_wait="horizon"`` (an extension, not the thesis's EA) allows l_a1 up to Tm/Th with the
+same spread l_max/m, so later first take-offs are reachable but rare.
 """
 
 from __future__ import annotations
@@ -16,6 +23,19 @@ import numpy as np
 from airsurv_opt.instances.coverage import CoverageInstance
 
 TOL = 1e-7
+FIRST_WAITS = ("downtime", "horizon")
+
+
+def max_wait_slots(inst: CoverageInstance, a: int, first: bool, first_wait: str = "downtime") -> int:
+    """Upper bound of l_aw (module docstring): l_max, or for the first flight with
+    ``first_wait="horizon"`` floor(Tm/Th) (the undo rule rejects take-offs without a fitting flight)."""
+    if first_wait not in FIRST_WAITS:
+        from airsurv_opt.errors import ParameterError
+
+        raise ParameterError(f"first_wait: '{first_wait}' is not one of {', '.join(FIRST_WAITS)}")
+    if first and first_wait == "horizon":
+        return int(np.floor(float(inst.horizon_h) / float(inst.slot_h) + 1e-9))
+    return int(inst.ac_max_slots[a])
 
 
 @dataclass
@@ -52,6 +72,7 @@ class Context:
     wait: bool = True  # False: no additional wait slots (Method-3)
     mutate: bool = True  # False: no custom mutation (Method-1)
     fill_tail: bool = True  # repair: add library flights while the remaining time allows
+    first_wait: str = "downtime"  # bound of the wait before the first flight (module docstring)
     lib_durs: list[np.ndarray] = field(default_factory=list)
 
     def __post_init__(self):
@@ -62,6 +83,7 @@ class Context:
         self.tf = [float(x) for x in self.inst.ac_max_flight]
         self.dmin = [float(x) for x in self.inst.ac_dmin]
         self.max_slots = [int(x) for x in self.inst.ac_max_slots]
+        self.max_first_slots = [max_wait_slots(self.inst, a, True, self.first_wait) for a in range(self.inst.n_aircraft)]
         self.Tm = float(self.inst.horizon_h)
         self.Th = float(self.inst.slot_h)
         self.poi_aoi = [int(e) for e in self.inst.poi_aoi]
@@ -78,13 +100,14 @@ class Context:
             s += D[i][j]
         return s / self.speed[a]
 
-    def slot(self, a: int, rng: np.random.Generator) -> int:
+    def slot(self, a: int, rng: np.random.Generator, first: bool = False) -> int:
         """Wait slots l_a: rounded zero-mean normal, sd (T^dmax - T^dmin)/(m Th), conditioned
-        on 0 <= l_a <= (T^dmax - T^dmin)/Th (§2.5.3)."""
-        L = self.max_slots[a]
+        on 0 <= l_a <= (T^dmax - T^dmin)/Th (§2.5.3); ``first``: the wait before the first
+        flight, bounded by ``max_first_slots`` (module docstring)."""
+        L = self.max_first_slots[a] if first else self.max_slots[a]
         if not self.wait or L == 0:
             return 0
-        sd = L / self.m
+        sd = max(self.max_slots[a], 1) / self.m
         while True:
             v = int(round(abs(rng.normal(0.0, sd))))
             if v <= L:
@@ -112,7 +135,7 @@ class Context:
                 l = self.slot(a, rng)
                 t0 = self.end_time(plan, a) + self.dmin[a] + l * self.Th
             else:
-                l = self.slot(a, rng)
+                l = self.slot(a, rng, first=True)
                 t0 = l * self.Th
             k = int(rng.integers(len(lib)))
             if t0 + ld[k] > self.Tm + TOL:  # last flight: choose among those satisfying (2.19)

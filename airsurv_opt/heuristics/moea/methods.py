@@ -39,7 +39,7 @@ from airsurv_opt.evaluation.coverage import (
     evaluate_plan,
     weighted_sum,
 )
-from airsurv_opt.heuristics.moea.chromosome import Context, Plan
+from airsurv_opt.heuristics.moea.chromosome import Context, Plan, max_wait_slots
 from airsurv_opt.heuristics.single_period import SPParams, path_library
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.result import Result, Status
@@ -129,8 +129,11 @@ def choose_plan(inst: CoverageInstance, obj: np.ndarray, weights, select: str = 
 def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 0, pop_size: int = 1024,
                   max_gen: int = 200, n_last: int = 10, tol: float = 1e-5, p_c: float = 0.7,
                   sp_params: SPParams | None = None, on_generation=None, library=None,
-                  select: str = "feasible-ws") -> Result:
+                  select: str = "feasible-ws", first_wait: str = "downtime") -> Result:
     """Plan a mission with ``method``; the returned plan is re-scored by the evaluator.
+
+    ``first_wait``: bound of the wait before the first flight, "downtime" (the thesis's
+    chromosome) or "horizon" (an extension; see ``chromosome`` module docstring).
 
     ``select`` is the decision rule of §2.5.6 (module docstring); the plan the other rule
     "min-violation" / "feasible-ws" would pick is evaluated too, in ``stats["alternative"]``.
@@ -145,6 +148,7 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
         raise ParameterError("max_gen: must be >= 1")
     if select not in SELECTIONS:
         raise ParameterError(f"select: '{select}' is not one of {', '.join(SELECTIONS)}")
+    max_wait_slots(inst, 0, True, first_wait)  # validates first_wait
     t0 = time.perf_counter()
     weights = selection_weights(inst, method)
     stats: dict = {"weights": weights}
@@ -168,7 +172,8 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
     elif len(library) != inst.n_aircraft:
         raise ParameterError(f"library: has {len(library)} aircraft, instance has {inst.n_aircraft}")
     stats["library"] = {"paths_per_aircraft": [len(l) for l in library], **lib_stats}
-    ctx = Context(inst, library, p_c=p_c, wait=method != "method3", mutate=method != "method1")
+    ctx = Context(inst, library, p_c=p_c, wait=method != "method3", mutate=method != "method1",
+                  first_wait=first_wait)
     objectives = _OBJECTIVES[method]
     problem = G.CoverageProblem(ctx, objectives, weights)
     common = dict(pop_size=pop_size, sampling=G.PlanSampling(), crossover=G.PlanCrossover(),
@@ -215,7 +220,7 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
         "alternative": {"select": other, **{f: float(alt[f]) for f in ("f1", "f2", "f3", "f4", "ws")}},
         "pareto_front": [[float(v) for v in row] for row in np.unique(front, axis=0)],
         "params": {"p_c": p_c, "p_cs": ctx.p_cs, "p_rm": ctx.p_rm, "p_in": ctx.p_in, "p_rs": ctx.p_rs,
-                   "m": ctx.m, "Th_h": inst.slot_h, "max_gen": max_gen, "n_last": n_last, "tol": tol},
+                   "m": ctx.m, "Th_h": inst.slot_h, "first_wait": first_wait, "max_gen": max_gen, "n_last": n_last, "tol": tol},
     })
     return _result(inst, method, seed, plans[k], time.perf_counter() - t0, stats, weights)
 

@@ -110,7 +110,7 @@ def mutate(ctx: Context, plan: Plan, rng: np.random.Generator) -> Plan:
             else:
                 if not ctx.wait:  # Method-3: no Reschedule
                     continue
-                q.slots[a][w] = ctx.slot(a, rng)  # Reschedule t_b1aw
+                q.slots[a][w] = ctx.slot(a, rng, first=w == 0)  # Reschedule t_b1aw
             if not feasible_aircraft(ctx, q, a):  # Algorithm 2, lines 18-20: undo
                 q.paths[a][w], q.durs[a][w], q.slots[a][w] = old_path, old_dur, old_slot
     return q
