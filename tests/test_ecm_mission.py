@@ -37,6 +37,32 @@ def test_fixed_mode_orders():
     assert sum(not scheduled_mode(t, 9) for t in range(1, 101)) == 10
 
 
+def test_baseline_path_planners_fly_the_fixed_order():
+    """Both planners of the baselines return the scheduled mode; the GA planner scores its chromosomes
+    with the fixed mode sequence (its best objective is the evaluator's value at its controls with
+    those modes, not with a (4.30) pattern)."""
+    from airsurv_opt.errors import ParameterError
+    from airsurv_opt.heuristics import ga_ecm
+    from airsurv_opt.missions.ecm_objective import evaluate
+    from airsurv_opt.missions.ecm_tracking import EcmMission
+
+    m = EcmMission(load("4.6.1"), 1)
+    for t in range(1, 4):
+        m.scan(t, True)
+    prob = m.problem(3)
+    modes = np.array([scheduled_mode(3 + h, 1) for h in range(1, prob.H + 1)])  # PPA1P1: P, A, P
+    assert modes.tolist() == [False, True, False]  # not one of the two patterns of (4.30)
+    genes, obj, _ = ga_ecm.solve(prob, np.random.default_rng(0), fixed_modes=modes)
+    bank, fpa, dm = ga_ecm.decode(prob, genes[None], modes)
+    assert (dm == modes).all()
+    assert obj == pytest.approx(float(evaluate(prob, bank, fpa, dm)[0]), rel=1e-12)
+    rng = np.random.default_rng(0)
+    for planner in ("ga", "grid"):
+        assert BaselineDecisionMaker("ppa1p1", planner=planner)(prob, 3, rng).mode is False
+    with pytest.raises(ParameterError, match="planner"):
+        BaselineDecisionMaker("ppa4p1", planner="astar")
+
+
 def test_mission_runs_seeded_and_metrics_consistent():
     sc = load("4.6.1", steps=25)
     r1 = run_mission(sc, BaselineDecisionMaker("ppa4p1"), seed=7)

@@ -30,16 +30,23 @@ def _jammed(prob):
     return prob
 
 
-@pytest.mark.parametrize("name,jam,trace", [("4.6.1", False, "position"), ("4.6.1", True, "position"),
-                                            ("4.6.2", False, "position"), ("4.6.1", True, "full")])
-def test_casadi_objective_agrees_with_numpy(name, jam, trace):
+@pytest.mark.parametrize("name,jam,trace,expected", [("4.6.1", False, "position", False),
+                                                     ("4.6.1", True, "position", False),
+                                                     ("4.6.2", False, "position", False),
+                                                     ("4.6.1", True, "full", False),
+                                                     ("4.6.1", True, "position", True),
+                                                     ("4.6.2", False, "position", True)])
+def test_casadi_objective_agrees_with_numpy(name, jam, trace, expected):
     from airsurv_opt.models import rhc_ecm
 
     prob = _problem(name)
     prob.trace = trace
+    prob.expected_pd = expected
     if jam:
         prob = _jammed(prob)
         prob.passive_now = True
+        if expected:  # spreads that move sigma points across ρ2 and ρ1
+            prob.jammer_angle_error[:] = np.deg2rad([[[1.5]], [[2.5]]])
     f = rhc_ecm.function_for(prob)
     rng = np.random.default_rng(0)
     C = 60
@@ -47,8 +54,13 @@ def test_casadi_objective_agrees_with_numpy(name, jam, trace):
     fpa = rng.uniform(-prob.max_fpa, prob.max_fpa, (C, prob.S, prob.H))
     modes = mode_patterns(prob.H)[np.arange(C) % 2]
     ref, parts = evaluate(prob, bank, fpa, modes, return_parts=True)
-    if jam:  # the jammed geometry really exercises (4.34)/(4.35) and the total corruption
+    if jam and not expected:  # the jammed geometry really exercises (4.34)/(4.35) and the total corruption
         assert (parts["pd"] == 0.02).any() and ((parts["pd"] > 0.02) & (parts["pd"] < 0.9)).any()
+    if jam and expected:  # the sigma points change P_d against the plain law
+        from dataclasses import replace
+
+        plain = evaluate(replace(prob, expected_pd=False), bank, fpa, modes, return_parts=True)[1]["pd"]
+        assert np.abs(parts["pd"] - plain).max() > 0.05
     aj = anti_jamming_available(modes, prob.L, prob.passive_now)
     cs = np.array([float(f(rhc_ecm.controls_to_z(bank[c], fpa[c]), rhc_ecm.pack(prob, modes[c], aj[c])))
                    for c in range(C)])

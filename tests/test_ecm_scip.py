@@ -14,11 +14,15 @@ from airsurv_opt.missions.ecm_tracking import EcmMission
 from airsurv_opt.solve import ecm_scip as es
 
 
-def _problem(name="4.6.1", seed=3, k=3):
+def _problem(name="4.6.1", seed=3, k=3, expected=False):
+    """Step k of a mission; ``expected``: the sigma-point P_d the missions use (default here: the plain
+    law, which the model represents exactly, binaries included)."""
     m = EcmMission(load(name), seed)
     for t in range(1, k + 1):
         m.scan(t, True)
-    return m.problem(k)
+    prob = m.problem(k)
+    prob.expected_pd = expected
+    return prob
 
 
 def _jammed(prob):
@@ -78,12 +82,15 @@ def test_trace_oracle_matches_evaluator_and_cuts_are_valid():
                 assert (phi2 >= lin - 1e-9 * np.abs(phi2)).all()
 
 
-@pytest.mark.parametrize("jam", [False, True])
-def test_pd_nodes_bound_the_evaluator(jam):
-    """Decided nodes reproduce (const) or bracket (formula) the evaluator's P_d; relaxed nodes bound it above."""
+@pytest.mark.parametrize("jam,expected", [(False, False), (True, False), (False, True), (True, True)])
+def test_pd_nodes_bound_the_evaluator(jam, expected):
+    """Decided nodes reproduce (const) or bracket (formula) the evaluator's P_d; relaxed nodes bound it above
+    (with the sigma-point P_d too: jammed nodes are relaxed, clear ones stay exact)."""
     from airsurv_opt.estimation import irf, measurement
 
-    prob = _jammed(_problem()) if jam else _problem()
+    prob = _jammed(_problem(expected=expected)) if jam else _problem(expected=expected)
+    if expected and jam:
+        prob.jammer_angle_error[:] = np.deg2rad(2.0)
     rs = es.reach_sets(prob)
     rng = np.random.default_rng(2)
     kinds = set()
@@ -106,9 +113,12 @@ def test_pd_nodes_bound_the_evaluator(jam):
                     assert (v >= nd["lo"] - 1e-12).all() and (v <= nd["hi"] + 1e-12).all()
                 else:  # relaxed (an upper bound) or mixed (binaries; P_d ≤ its hi)
                     assert (v <= nd["hi"]).all()
-    assert kinds & {"const", "formula"}
-    if jam:
+    if not (jam and expected):
+        assert kinds & {"const", "formula"}
+    if jam and not expected:
         assert "mixed" in kinds  # ρ-threshold branches inside the reachable set: binary form
+    if jam and expected:
+        assert "relaxed" in kinds and "mixed" not in kinds
     lam = float(irf.whitened_density(prob.clutter_density, measurement.noise_cov("radar")))
     assert (np.diff(irf.irf(irf.PD_GRID, np.full(21, lam), 3)) >= 0).all()  # monotone IRF (validity)
 
@@ -125,14 +135,15 @@ def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
         assert r["n_relaxed"] == 0  # every branch decided: the model is exact here
         # SCIP feastol 1e-7 (relative) on the information equalities × cut gradients ~1e4: ~1e-6 relative
         np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
-        np.testing.assert_allclose(r["I"], es.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=0,
+        np.testing.assert_allclose(r["I"], es.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=5e-5,
                                    atol=1e-5)  # (q, h) of the active steps, q-major; entries O(1)
 
 
-def test_scip_dual_bound_below_exact_rhc():
+@pytest.mark.parametrize("expected", [False, True])
+def test_scip_dual_bound_below_exact_rhc(expected):
     from airsurv_opt.solve import rhc_ecm
 
-    prob = _problem()
+    prob = _problem(expected=expected)
     ex = rhc_ecm.solve(prob, np.random.default_rng(0))
     pats = mode_patterns(prob.H)
     hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}

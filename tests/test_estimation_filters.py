@@ -11,7 +11,7 @@ from airsurv_opt.estimation import measurement as meas
 from airsurv_opt.estimation import motion
 
 SENSOR = np.array([0.0, 0.0, 1000.0])
-R_RADAR = meas.noise_cov("radar")
+R_RADAR = meas.noise_cov("radar", sigma_angle=0.01)  # 10 mrad: the EKF/IMM consistency checks below (ECM default: 20)
 
 
 def _cv_truth(rng, runs, steps, q=1.0):
@@ -40,7 +40,7 @@ def run_ekf_mc(runs, steps, seed):
     out = []
     for k in range(1, steps + 1):
         x, P = flt.ekf_predict(x, P, F, Q)
-        z = meas.measure("radar", truth[:, k], SENSOR, rng)
+        z = meas.measure("radar", truth[:, k], SENSOR, rng, R_RADAR)
         x, P, *_ = flt.ekf_update(x, P, z, "radar", SENSOR, R_RADAR)
         out.append(flt.nees(truth[:, k], x, P))
     return np.array(out).T
@@ -71,7 +71,7 @@ def test_ekf_nees_detects_inconsistency():
     out = []
     for k in range(1, 31):
         x, P = flt.ekf_predict(x, P, F, Q)
-        z = meas.measure("radar", truth[:, k], SENSOR, rng)
+        z = meas.measure("radar", truth[:, k], SENSOR, rng, R_RADAR)
         x, P, *_ = flt.ekf_update(x, P, z, "radar", SENSOR, R_RADAR / 10)
         out.append(flt.nees(truth[:, k], x, P))
     assert not _anees_check(np.array(out).T, 6, 0.85)[3]
@@ -93,7 +93,7 @@ def test_imm_nees_cv_truth():
     out = []
     for k in range(1, 31):
         imm.predict()
-        imm.update(meas.measure("radar", truth[:, k], SENSOR, rng), "radar", np.broadcast_to(SENSOR, (100, 3)), R_RADAR)
+        imm.update(meas.measure("radar", truth[:, k], SENSOR, rng, R_RADAR), "radar", np.broadcast_to(SENSOR, (100, 3)), R_RADAR)
         xe, Pe = imm.estimate()
         out.append(flt.nees(truth[:, k][:, p], xe[:, p], Pe[:, p][:, :, p]))
     frac, mean, band, ok = _anees_check(np.array(out).T, 3, 0.7)
@@ -121,7 +121,7 @@ def run_imm_mc(runs, steps, seed):
     out = []
     for k in range(1, steps + 1):
         imm.predict()
-        z = meas.measure("radar", truth[:, k], SENSOR, rng)
+        z = meas.measure("radar", truth[:, k], SENSOR, rng, R_RADAR)
         imm.update(z, "radar", np.broadcast_to(SENSOR, (runs, 3)), R_RADAR)
         xe, Pe = imm.estimate()
         p = motion.pos_index(9)
@@ -169,7 +169,7 @@ def test_ekf_matches_filterpy():
     ek.x, ek.P, ek.F, ek.Q, ek.R = x0.copy(), P0.copy(), F, Q, R_RADAR
     x, P = x0.copy(), P0.copy()
     for k in range(1, 41):
-        z = meas.measure("radar", truth[k], SENSOR, rng)
+        z = meas.measure("radar", truth[k], SENSOR, rng, R_RADAR)
         ek.predict()
         ek.update(z, lambda v: meas.jacobian("radar", v, SENSOR), lambda v: meas.h("radar", v, SENSOR),
                   residual=_residual)
@@ -206,7 +206,7 @@ def test_imm_matches_filterpy():
     ref = IMMEstimator(fs, np.full(4, 0.25), Pi)
     imm = flt.IMM.init(x0[None], P0[None], Fm, Qm, Pi)
     for k in range(1, 60):
-        z = meas.measure("radar", tr[k], SENSOR, rng)
+        z = meas.measure("radar", tr[k], SENSOR, rng, R_RADAR)
         ref.predict(0)
         ref.update(z)
         imm.predict()

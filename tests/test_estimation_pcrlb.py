@@ -160,13 +160,13 @@ def _ekf_mse_vs_pcrlb(runs, steps, seed):
     for _ in range(steps):
         truth.append(motion.propagate_linear(truth[-1], F, Q, rng))
     truth = np.stack(truth, 1)
-    R = meas.noise_cov("radar")
+    R = meas.noise_cov("radar", sigma_angle=0.01)  # 10 mrad: the EKF is nearly efficient at 20 km
     x, P = np.broadcast_to(xm, (runs, 6)).copy(), np.broadcast_to(P0, (runs, 6, 6)).copy()
     J = np.linalg.inv(P0)
     mse, se, bound = [], [], []
     for k in range(1, steps + 1):
         x, P = flt.ekf_predict(x, P, F, Q)
-        z = meas.measure("radar", truth[:, k], SENSOR, rng)
+        z = meas.measure("radar", truth[:, k], SENSOR, rng, R)
         x, P, *_ = flt.ekf_update(x, P, z, "radar", SENSOR, R)
         # (4.18): expectation over the true-state distribution, by averaging over the runs
         Jz = pcrlb.measurement_information("radar", truth[:, k], SENSOR[None], R).mean(0)

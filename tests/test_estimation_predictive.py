@@ -87,6 +87,24 @@ def test_predict_pd_matches_detection_model():
     np.testing.assert_allclose(pd, 0.7)
 
 
+def test_expected_pd_over_the_jammer_los_uncertainty():
+    """Sigma points of θ: no spread → the plain law; a target 7° off a jammer whose LOS is uncertain by 2°
+    is corrupted with some probability → P_d below f1; the mean of the three points' laws by hand."""
+    uav, head, tgt, jam = _corrupted_geometry(7.0)
+    modes = np.array([[True, True]])
+    err = np.full((1, 1, 2), np.deg2rad(0.5))
+    plain = predictive.predict_pd(uav, head, tgt, jam, modes, err)
+    zero = predictive.predict_pd(uav, head, tgt, jam, modes, err, jammer_los_spread=np.zeros((1, 1, 2)))
+    np.testing.assert_allclose(zero, plain)
+    e = np.deg2rad(2.0)
+    exp = predictive.predict_pd(uav, head, tgt, jam, modes, err, jammer_los_spread=np.full((1, 1, 2), e))
+    D = np.linalg.norm(tgt[0] - uav[0, 0], axis=-1)
+    th = det.los_angle(tgt[0], uav[0, 0], jam[0])
+    by_hand = sum(w * det.pd_model(D, t[:, None]) for t, w in predictive.los_sigma_points(th, e))
+    np.testing.assert_allclose(exp[0, 0, 0], by_hand)
+    assert (exp < plain - 1e-3).all() and (plain == det.pd_range(D)).all()  # θ − e = 5° < ρ1: corrupted
+
+
 def test_evaluate_matches_composition():
     rng = np.random.default_rng(2)
     C, S, H = 6, 2, 3

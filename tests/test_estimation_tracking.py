@@ -13,7 +13,7 @@ from airsurv_opt.estimation import measurement as meas
 from airsurv_opt.estimation.track_logic import TrackLogic, TrackState
 
 SENSOR = np.array([0.0, 0.0, 1000.0])
-R = meas.noise_cov("radar")
+R = meas.noise_cov("radar", sigma_angle=0.01)  # the thresholds below are set for 10 mrad (the ECM default is 20)
 
 
 def _local_clutter(rng, zc, density, half=(3000.0, 0.15, 0.15)):
@@ -28,7 +28,7 @@ def test_pda_reduces_to_ekf_without_clutter_and_skips_without_detection():
     rng = np.random.default_rng(0)
     x = np.array([20_000.0, -100, 5_000, 50, 3_000, 0])
     P = np.diag([200.0**2, 30.0**2] * 3)
-    z = meas.measure("radar", x, SENSOR, rng)
+    z = meas.measure("radar", x, SENSOR, rng, R)
     xe, Pe, *_ = flt.ekf_update(x, P, z, "radar", SENSOR, R)
     res = asc.ipda_update(x, P, z, "radar", SENSOR, R, pd=1.0, density=1e-30)
     np.testing.assert_allclose(res.x[0], xe, rtol=1e-9)
@@ -56,7 +56,7 @@ def _pda_mc(runs, steps, density, seed):
         for _k in range(steps):
             xt = motion.propagate_linear(xt, F, Q, rng)
             x, P = flt.ekf_predict(x, P, F, Q)
-            zt = meas.measure("radar", xt, SENSOR, rng)
+            zt = meas.measure("radar", xt, SENSOR, rng, R)
             Z = _local_clutter(rng, meas.h("radar", x, SENSOR), density)
             if rng.random() < 0.9:  # Pd = 0.9
                 Z = np.vstack([Z, zt])
@@ -117,7 +117,7 @@ def test_imm_ipda_on_maneuvering_target():
             zc = meas.h("radar", np.einsum("m,mn->n", imm.cbar[0], imm.x[0]), sensor)
             Z = _local_clutter(rng, zc, density)
             if rng.random() < 0.9:
-                Z = np.vstack([Z, meas.measure("radar", tr[k], sensor, rng)])
+                Z = np.vstack([Z, meas.measure("radar", tr[k], sensor, rng, R)])
             res = asc.imm_ipda_step(imm, 0, Z, "radar", sensor, R, pd=0.9, density=density, existence=ex)
             asc.imm_finish_scan(imm)
             ex = res.existence
@@ -181,8 +181,8 @@ def test_two_point_init_consistent():
     x2 = F @ xt
     ne = []
     for _ in range(2000):
-        z1 = meas.measure("radar", xt, SENSOR, rng)
-        z2 = meas.measure("radar", x2, SENSOR, rng)
+        z1 = meas.measure("radar", xt, SENSOR, rng, R)
+        z2 = meas.measure("radar", x2, SENSOR, rng, R)
         x, P = track_logic.two_point_init(z1, z2, SENSOR, SENSOR, R, 1.0, n=6)
         ne.append(flt.nees(x2, x, P))
     assert np.mean(ne) == pytest.approx(6.0, rel=0.05)
@@ -230,14 +230,14 @@ def test_track_manager_initiates_confirms_and_deletes():
     rng = np.random.default_rng(0)
     tr = trajectories.generate("benchmark-like-1")
     sensor, heading = np.array([30_000.0, 60_000.0, 500.0]), -np.pi / 2
-    m = track_manager.TrackManager()
+    m = track_manager.TrackManager(R=R)
     first = None
     p = [0, 3, 6]
     for k in range(120):
         active = not (60 <= k < 63)  # three passive scans
         Z = meas.false_alarms(rng, heading)
         if rng.random() < 0.9:
-            Z = np.vstack([Z, meas.measure("radar", tr[k], sensor, rng)])
+            Z = np.vstack([Z, meas.measure("radar", tr[k], sensor, rng, R)])
         m.step(Z, sensor, heading, active=active)
         conf = m.confirmed()
         assert len(conf) <= 1
@@ -275,7 +275,7 @@ def test_ipda_mse_not_below_irf_pcrlb_in_clutter():
             x, P = flt.ekf_predict(x, P, F, Q)
             Z = _local_clutter(rng, meas.h("radar", x, SENSOR), dens)
             if rng.random() < pd:
-                Z = np.vstack([Z, meas.measure("radar", truth[r, k], SENSOR, rng)])
+                Z = np.vstack([Z, meas.measure("radar", truth[r, k], SENSOR, rng, R)])
             res = asc.ipda_update(x, P, Z, "radar", SENSOR, R, pd=pd, density=dens)
             x, P = res.x[0], res.P[0]
             e2[r, k - 1] = np.sum((x - truth[r, k]) ** 2)

@@ -6,8 +6,12 @@ Angles are in a local level frame at the UAV (platform attitude is ignored, as i
 thesis's FIMs).  Everything broadcasts over leading batch axes.
 
 Noise standard deviations are not given in Chapter 4; chosen here (module constants):
-range 25 m, angles 10 mrad (≈ 0.57°, ≈ beamwidth/20 for the 12° beam of §4.6.1), for
-both modes.  The false-alarm density is likewise chosen here (see ``CLUTTER_DENSITY``).
+range 25 m, angles 20 mrad (≈ 1.15°) for both modes.  The angle value follows from the
+12° beam of §4.6.1: monopulse accuracy ≈ θ_3dB / (k_m √(2 SNR)) with k_m ≈ 1.6 is 1.2°
+at SNR = 13 dB, the SNR at which a radar detects with P_d ≈ 0.5–0.9 (P_fa ≈ 1e-6), i.e.
+the operating range of the P_d law (4.33).  (Until 2026-12-14 it was 10 mrad, beamwidth/20,
+the accuracy of a ≈ 20 dB return, for which (4.33)'s P_d of 0.1–0.9 is not consistent.)
+The false-alarm density is likewise chosen here (see ``CLUTTER_DENSITY``).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation.motion import pos_index
 
 SIGMA_RANGE = 25.0  # m (chosen here)
-SIGMA_ANGLE = 0.01  # rad (chosen here), azimuth and elevation, active and passive
+SIGMA_ANGLE = 0.02  # rad (chosen here, see above), azimuth and elevation, active and passive
 
 # §4.6 FOV
 FOV_RANGE_MIN = 200.0  # m

@@ -55,8 +55,24 @@ def anti_jamming_available(modes, L: int = L_STEPS, passive_now=False):
     return out
 
 
+def _angle_axes(e, shape):
+    """(S, J, H) or (C, S, J, H) per-jammer angles → broadcast to the (C, S, Q, H, J) of θ."""
+    e = np.asarray(e, dtype=float)
+    if e.ndim == 4:
+        return np.broadcast_to(np.swapaxes(e, -1, -2)[:, :, None], shape)
+    return np.broadcast_to(np.moveaxis(e, 1, -1)[None, :, None], shape)
+
+
+def los_sigma_points(theta, spread):
+    """Unscented points of the true θ(x_q, s, x_j) given the estimate θ̂ and the jammer LOS's rms angular
+    error ``spread`` (2D, isotropic: σ = spread/√2 per axis; the 2n = 4 points at ±√2σ = ±spread): θ̂ + e,
+    |θ̂ − e| (along the target–jammer direction) and √(θ̂² + e²) (across it, twice).  Weights 1/4, 1/4, 1/2."""
+    return ((theta + spread, 0.25), (np.abs(theta - spread), 0.25), (np.sqrt(theta * theta + spread * spread), 0.5))
+
+
 def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle_error=None,
-               L: int = L_STEPS, passive_now=False, epsilon: float = detection.EPSILON, pd_track=None):
+               L: int = L_STEPS, passive_now=False, epsilon: float = detection.EPSILON, pd_track=None,
+               jammer_los_spread=None):
     """P_d (C, S, Q, H) for candidate waypoints ``uav_pos`` (C, S, H, 3), headings (C, S, H),
     predicted targets (Q, H, 3), predicted jammers (J, H, 3), modes (C, H).
 
@@ -70,14 +86,7 @@ def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle
     D = np.linalg.norm(tp - up, axis=-1)
     jp = np.moveaxis(np.asarray(jammer_pos, dtype=float), 0, -2)[None, None, None]  # (1, 1, 1, H, J, 3)
     th_qj = detection.los_angle(tp[..., None, :], up[..., None, :], jp)  # (C, S, Q, H, J)
-    if jammer_angle_error is None:
-        th_jj = np.zeros(th_qj.shape)
-    else:
-        e = np.asarray(jammer_angle_error, dtype=float)
-        if e.ndim == 4:  # per candidate (C, S, J, H) → (C, S, 1, H, J)
-            th_jj = np.broadcast_to(np.swapaxes(e, -1, -2)[:, :, None], th_qj.shape)
-        else:  # (S, J, H) → (1, S, 1, H, J)
-            th_jj = np.broadcast_to(np.moveaxis(e, 1, -1)[None, :, None], th_qj.shape)
+    th_jj = np.zeros(th_qj.shape) if jammer_angle_error is None else _angle_axes(jammer_angle_error, th_qj.shape)
     aj = anti_jamming_available(modes, L, passive_now)[:, None, None, :]  # (C, 1, 1, H)
     if pd_track is None:
         f1 = None
@@ -85,7 +94,12 @@ def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle
         pt = np.asarray(pd_track, dtype=float)
         pt = pt[None, None, :, None] if pt.ndim == 1 else pt[None, :, :, None]  # (Q,) or (S, Q)
         f1 = np.broadcast_to(pt, D.shape)
-    pd = detection.pd_model(D, th_qj, th_jj, anti_jamming=aj, epsilon=epsilon, f1=f1)  # (4.33)–(4.35)
+    if jammer_los_spread is None:
+        pd = detection.pd_model(D, th_qj, th_jj, anti_jamming=aj, epsilon=epsilon, f1=f1)  # (4.33)–(4.35)
+    else:  # expected P_d over the jammer LOS uncertainty
+        e = _angle_axes(jammer_los_spread, th_qj.shape)
+        pd = sum(wt * detection.pd_model(D, th, th_jj, anti_jamming=aj, epsilon=epsilon, f1=f1)
+                 for th, wt in los_sigma_points(th_qj, e))
     return pd * fov
 
 

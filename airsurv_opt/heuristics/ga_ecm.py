@@ -32,13 +32,16 @@ class GAParams:
     levels: int = 101
 
 
-def decode(prob: StepProblem, genes: np.ndarray):
-    """Chromosomes (C, 2SH+1) → bank, fpa (C, S, H) by (4.31) inverted, modes (C, H) by (4.30)."""
+def decode(prob: StepProblem, genes: np.ndarray, fixed_modes=None):
+    """Chromosomes (C, 2SH+1) → bank, fpa (C, S, H) by (4.31) inverted, modes (C, H) by (4.30)
+    (``fixed_modes`` (H,): that mode sequence for every chromosome, the mode bit ignored)."""
     S, H = prob.S, prob.H
     C = genes.shape[0]
     g = genes[:, : 2 * S * H].reshape(C, 2, S, H)
     bank = (2 * g[:, 0] - 1) * prob.max_bank  # (4.31)
     fpa = (2 * g[:, 1] - 1) * prob.max_fpa  # (4.31)
+    if fixed_modes is not None:
+        return bank, fpa, np.broadcast_to(np.asarray(fixed_modes, dtype=bool), (C, H))
     modes = mode_patterns(H)[(genes[:, -1] > 0.5).astype(int)]  # (4.30): row 1 = u_{k+1} = 1
     return bank, fpa, modes
 
@@ -49,8 +52,9 @@ def encode(prob: StepProblem, bank, fpa, mode: bool) -> np.ndarray:
     return np.concatenate([np.clip(gb, 0, 1).ravel(), np.clip(gf, 0, 1).ravel(), [float(mode)]])  # (4.32)
 
 
-def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams()):
-    """Returns (best genes, best objective, history of best objectives)."""
+def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(), fixed_modes=None):
+    """Returns (best genes, best objective, history of best objectives).  ``fixed_modes`` (H,): path
+    planning only, for that mode sequence (the baselines' independent path planning)."""
     S, H = prob.S, prob.H
     n = 2 * S * H + 1
     pm = 1.0 / n if params.p_m is None else params.p_m
@@ -63,7 +67,7 @@ def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAPara
     pop[:, -1] = rng.integers(0, 2, params.n_pop)
 
     def fit(P):
-        return evaluate(prob, *decode(prob, P))
+        return evaluate(prob, *decode(prob, P, fixed_modes))
 
     f = fit(pop)
     hist = [float(f.min())]

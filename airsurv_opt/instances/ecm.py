@@ -29,6 +29,9 @@ COMMON = {
     "decay": [1.0, 1.0, 1.0],  # a_{k+1..k+H} of (4.21); < 1 would favour u_{k+1} = 0 (its terms sit later)
     "pd_jammer_passive": 0.99,  # detection of a jammer by a passive radar (emitter)
     "init_pos_sigma": 50.0, "init_vel_sigma": 10.0,  # Assumption 1: initial track errors (m, m/s)
+    # the RHC's predicted P_d is the expectation over the jammer LOS uncertainty (three sigma points of θ,
+    # ``estimation.predictive.los_sigma_points``); false: θ from the jammer estimate alone
+    "expected_pd": True,
 }
 
 SCENARIOS: dict[str, dict] = {
@@ -42,7 +45,7 @@ SCENARIOS: dict[str, dict] = {
         "jammer_speed": 168.0, "racetrack_leg": 8000.0, "racetrack_radius": 3000.0,
         "epsilon": 4.5e-5, "steps": 150,
         "chosen_here": ["w", "decay", "racetrack_leg", "racetrack_radius", "jammers.heading0_deg", "steps",
-                        "pd_jammer_passive", "init_pos_sigma", "init_vel_sigma"],
+                        "pd_jammer_passive", "init_pos_sigma", "init_vel_sigma", "expected_pd"],
     },
     "4.6.2": {
         "description": "§4.6.2: two UAVs, two maneuvering targets (benchmark-like trajectories chosen here), "
@@ -65,7 +68,8 @@ SCENARIOS: dict[str, dict] = {
         # ε = 3.3e-5 /m (exponent read as a typo; same form as §4.6.1's 4.5e-5).  The printed value is kept.
         "epsilon": 3.3e-5, "epsilon_printed": 3.3e-3, "steps": 160,
         "chosen_here": ["epsilon (printed 3.3e-3 read as 3.3e-5 /m)", "w", "decay", "targets (trajectories)", "racetrack_leg", "racetrack_radius",
-                        "jammers.heading0_deg", "steps", "pd_jammer_passive", "init_pos_sigma", "init_vel_sigma"],
+                        "jammers.heading0_deg", "steps", "pd_jammer_passive", "init_pos_sigma", "init_vel_sigma",
+                        "expected_pd"],
     },
 }
 

@@ -4,9 +4,15 @@ The mode order is fixed (a active steps, then one passive step: a = 1, 4, 9); th
 minimizes the predictive PCRLB trace of the targets — the objective of (4.30) with the
 mode sequence over the horizon *fixed* to the schedule (so the planner knows which steps
 observe; penalties (4.23)–(4.29) kept for the flyable region).  The path search (chosen
-here) scores every combination of per-UAV constant controls over the horizon on a grid
-(bank ∈ 7 values in [−Θ, Θ], flight path ∈ 3 values in [−Ψ, Ψ]: 21^S candidates) with the
-numpy evaluator and takes the best.
+here; the thesis does not say how the baselines' paths are optimised):
+
+* ``planner="ga"`` (default): the JPPAPS GA of §4.5 (``heuristics.ga_ecm``, same parameters) with
+  the mode sequence fixed, so that the comparison isolates the mode scheduling;
+* ``planner="grid"``: every combination of per-UAV constant controls over the horizon on a
+  grid (bank ∈ 7 values in [−Θ, Θ], flight path ∈ 3 values in [−Ψ, Ψ]: 21^S candidates).
+  Until 2026-12-14 this was the only planner; with the 20 mrad angle noise it lost 18.5 % of
+  the §4.6.1 tracks (PPA9P1, 200 runs) against 7.0 % with the GA — a weaker optimiser, not
+  a property of the fixed mode order.
 """
 
 from __future__ import annotations
@@ -37,16 +43,27 @@ def control_grid(prob: StepProblem, n_bank: int = 7, n_fpa: int = 3):
     return bank, fpa
 
 
+PLANNERS = ("ga", "grid")
+
+
 class BaselineDecisionMaker:
-    def __init__(self, name: str):
+    def __init__(self, name: str, planner: str = "ga"):
         if name not in BASELINES:
             raise ParameterError(f"method must be one of {', '.join(BASELINES)}, got {name!r}")
-        self.name, self.n_active = name, BASELINES[name]
+        if planner not in PLANNERS:
+            raise ParameterError(f"planner must be one of {', '.join(PLANNERS)}, got {planner!r}")
+        self.name, self.n_active, self.planner = name, BASELINES[name], planner
 
     def __call__(self, prob: StepProblem, k: int, rng):
         from airsurv_opt.missions.ecm_tracking import Decision
 
         modes = np.array([scheduled_mode(k + h, self.n_active) for h in range(1, prob.H + 1)])
+        if self.planner == "ga":
+            from airsurv_opt.heuristics import ga_ecm
+
+            genes, obj, _ = ga_ecm.solve(prob, rng, fixed_modes=modes)
+            bank, fpa, _ = ga_ecm.decode(prob, genes[None], modes)
+            return Decision(bank=bank[0, :, 0], fpa=fpa[0, :, 0], mode=bool(modes[0]), objective=obj)
         bank, fpa = control_grid(prob)
         obj = evaluate(prob, bank, fpa, np.broadcast_to(modes, (bank.shape[0], prob.H)))
         i = int(np.argmin(obj))

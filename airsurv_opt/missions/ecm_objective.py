@@ -69,6 +69,7 @@ class StepProblem:
     # (S, J, H) θ(x_j, s, x̂_j) predicted when u_{k+1} = 0: the passive scan at k+1 measures the jammers' AOA
     # (None: same as jammer_angle_error)
     jammer_angle_error_passive: np.ndarray | None = None
+    expected_pd: bool = False
 
     def angle_error_for(self, first_mode_active):
         """θ(x_j, s, x̂_j) (S, J, H) for a pattern whose u_{k+1} is ``first_mode_active``."""
@@ -116,7 +117,8 @@ def evaluate(prob: StepProblem, bank, fpa, modes, return_parts: bool = False):
                        prob.jammer_angle_error_passive[None])
     pd = predictive.predict_pd(pos, chi, tpos, prob.jammer_pred, modes, err, L=prob.L,
                                passive_now=prob.passive_now, epsilon=prob.epsilon,
-                               pd_track=prob.pd_track)  # (4.33)-(4.35), FOV; f1 = M_c/N_c when given
+                               pd_track=prob.pd_track,
+                               jammer_los_spread=prob.jammer_angle_error if prob.expected_pd else None)  # (4.33)-(4.35), FOV
     if prob.trace == "full":
         J0 = pcrlb.inv_spd(prob.P0)
         traces = pcrlb.predictive_pcrlb(J0, prob.F, prob.Gamma, prob.target_pred, pos, modes, "radar",

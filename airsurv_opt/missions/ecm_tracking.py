@@ -257,7 +257,8 @@ class EcmMission:
                            limits={key: p[key] for key in ("h_min", "h_max", "d_target", "d_jammer", "d_uav_min",
                                                            "d_uav_max")},
                            max_bank=np.deg2rad(p["max_bank_deg"]), max_fpa=np.deg2rad(p["max_fpa_deg"]), L=p["L"],
-                           pd_track=pdt, jammer_angle_error_passive=err_p)
+                           pd_track=pdt, jammer_angle_error_passive=err_p,
+                           expected_pd=bool(p.get("expected_pd", True)))
 
 
 def run_mission(sc: EcmScenario, decide, seed: int, record: bool = False) -> dict:

@@ -10,7 +10,9 @@ Same formulation, term by term, as the numpy evaluator ``missions.ecm_objective`
 laws (4.33)–(4.35) (``if_else``), the IRF r(P_d) at the instance's clutter density as the
 exact piecewise-linear interpolant of ``estimation.irf`` (hinge form), the position FIM
 (3.5b)/(3.11b) in (4.18), the PCRLB recursion (4.16)–(4.17) in covariance form, (4.19)–(4.21),
-the penalties (4.23)–(4.29).  ``tests/test_ecm_objective.py`` checks the agreement.
+the penalties (4.23)–(4.29).  With ``expected=True`` P_d is the expectation over the jammer LOS
+uncertainty (``estimation.predictive.los_sigma_points``: three weighted sigma points of θ per
+jammer; the spreads are the parameter ``thsp``).  ``tests/test_ecm_objective.py`` checks the agreement.
 """
 
 from __future__ import annotations
@@ -38,9 +40,14 @@ def _angle(a, b):
     return ca.atan2(ca.norm_2(c), ca.dot(a, b))  # θ(x_q, s, x_j)
 
 
+def _sigma_angles(th, e):
+    """The sigma points of ``predictive.los_sigma_points`` (θ̂ + e, |θ̂ − e|, √(θ̂² + e²)) and weights."""
+    return ((th + e, 0.25), (ca.fabs(th - e), 0.25), (ca.sqrt(th * th + e * e), 0.5))
+
+
 @lru_cache(maxsize=16)
 def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measurement.CLUTTER_DENSITY,
-          trace: str = "position"):
+          trace: str = "position", expected: bool = False):
     R = measurement.noise_cov("radar")
     var_r, var_t, var_p = np.diagonal(R)
     v0, s0, knots, cs = _irf_hinge(clutter_density, R)
@@ -48,7 +55,7 @@ def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measu
     z = ca.SX.sym("z", 2 * S * H)
     sizes = {"pos0": S * 3, "heading0": S, "P0": Q * n * n, "F": n * n, "Gamma": n * n, "tpos": Q * H * 3,
              "jpos": J * H * 3, "thjj": S * J * H, "modes": H, "aj": H, "eps": 1, "decay": H, "w": 5, "alpha": 6,
-             "lim": 6, "bounds": 2, "pdt": S * Q, "use_pdt": 1}
+             "lim": 6, "bounds": 2, "pdt": S * Q, "use_pdt": 1, "thsp": S * J * H if expected else 0}
     p = ca.SX.sym("p", sum(sizes.values()))
     P_, off = {}, 0
     for key, sz in sizes.items():
@@ -97,23 +104,15 @@ def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measu
                 f1 = ca.if_else(D > detection.D_FAR, detection.PD_FAR, ca.if_else(D < detection.D_NEAR,
                                                                                 detection.PD_NEAR, mid))
                 f1 = ca.if_else(P_["use_pdt"][0] > 0.5, P_["pdt"][s * Q + q], f1)  # §4.4.1: f1 := M_c/N_c
-                total, corrupted = 0, 0
-                th_min, tj_max = rho1, -1e9
-                for j in range(J):
-                    th = _angle(d, jpos[j][h] - sp)
-                    inj1 = (th >= rho2) * (th < rho1)
-                    total = ca.fmax(total, th < rho2)
-                    corrupted = ca.fmax(corrupted, inj1)
-                    th_min = ca.if_else(inj1, ca.fmin(th_min, th), th_min)
-                    tj = P_["thjj"][(s * J + j) * H + h]
-                    tj_max = ca.if_else(inj1, ca.fmax(tj_max, tj), tj_max)
-                frac = (np.rad2deg(rho1) - th_min * 180 / np.pi) / (np.rad2deg(rho1) - np.rad2deg(rho2))
-                f2 = f1 - (f1 - detection.PD_JAMMED) * frac  # (4.34)
-                good = corrupted * (tj_max < rho2) * P_["aj"][h]
-                f3 = ca.fmin(f2 + (0.5 - 0.2 * tj_max * 180 / np.pi), f1)  # (4.35)
-                pd = ca.if_else(good, f3, f2)
-                pd = ca.if_else(corrupted, pd, f1)
-                pd = ca.if_else(total, detection.PD_JAMMED, pd) * fov
+                ths = [_angle(d, jpos[j][h] - sp) for j in range(J)]
+                tjs = [P_["thjj"][(s * J + j) * H + h] for j in range(J)]
+                if expected:  # expectation over the jammer LOS uncertainty (three sigma points)
+                    pts = [_sigma_angles(th, P_["thsp"][(s * J + j) * H + h]) for j, th in enumerate(ths)]
+                    pd = sum(pts[0][i][1] * _pd_law(f1, [p_[i][0] for p_ in pts], tjs, P_["aj"][h], rho1, rho2)
+                             for i in range(3))
+                else:
+                    pd = _pd_law(f1, ths, tjs, P_["aj"][h], rho1, rho2)
+                pd = pd * fov
                 r = v0 + s0 * pd  # IRF r_k of (4.18), piecewise-linear in P_d
                 for kn, c in zip(knots, cs):
                     r = r + float(c) * ca.fmax(pd - float(kn), 0)
@@ -152,6 +151,25 @@ def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measu
     return ca.Function("jppaps_obj", [z, p], [obj], ["z", "p"], ["obj"])
 
 
+def _pd_law(f1, ths, tjs, aj, rho1, rho2):
+    """(4.34)–(4.35) for LOS angles ``ths`` and jammer-estimate errors ``tjs`` (one per jammer)."""
+    total, corrupted = 0, 0
+    th_min, tj_max = rho1, -1e9
+    for th, tj in zip(ths, tjs):
+        inj1 = (th >= rho2) * (th < rho1)
+        total = ca.fmax(total, th < rho2)
+        corrupted = ca.fmax(corrupted, inj1)
+        th_min = ca.if_else(inj1, ca.fmin(th_min, th), th_min)
+        tj_max = ca.if_else(inj1, ca.fmax(tj_max, tj), tj_max)
+    frac = (np.rad2deg(rho1) - th_min * 180 / np.pi) / (np.rad2deg(rho1) - np.rad2deg(rho2))
+    f2 = f1 - (f1 - detection.PD_JAMMED) * frac  # (4.34)
+    good = corrupted * (tj_max < rho2) * aj
+    f3 = ca.fmin(f2 + (0.5 - 0.2 * tj_max * 180 / np.pi), f1)  # (4.35)
+    pd = ca.if_else(good, f3, f2)
+    pd = ca.if_else(corrupted, pd, f1)
+    return ca.if_else(total, detection.PD_JAMMED, pd)
+
+
 def pack(prob, modes, aj) -> np.ndarray:
     """Parameter vector of ``build``'s function for a ``missions.ecm_objective.StepProblem``,
     a mode sequence ``modes`` (H,) and anti-jamming availability ``aj`` (H,)."""
@@ -164,7 +182,8 @@ def pack(prob, modes, aj) -> np.ndarray:
              [lim["h_min"], lim["h_max"], lim["d_target"], lim["d_jammer"], lim["d_uav_min"], lim["d_uav_max"]],
              [prob.max_bank, prob.max_fpa],
              np.zeros(prob.S * Q) if prob.pd_track is None else np.asarray(prob.pd_track, float).reshape(prob.S, Q),
-             [0.0 if prob.pd_track is None else 1.0]]
+             [0.0 if prob.pd_track is None else 1.0],
+             prob.jammer_angle_error.ravel() if prob.expected_pd else []]  # spreads of the sigma points
     return np.concatenate([np.asarray(x, float).ravel() for x in parts])
 
 
@@ -181,4 +200,4 @@ def z_to_controls(z, S: int, H: int):
 def function_for(prob):
     n = prob.target_pred.shape[-1]
     return build(prob.S, prob.target_pred.shape[0], prob.jammer_pred.shape[0], prob.H, n, prob.clutter_density,
-                 prob.trace)
+                 prob.trace, bool(prob.expected_pd))

@@ -33,6 +33,10 @@ What is modelled, term by term (``missions.ecm_objective`` / ``models.rhc_ecm``)
   (the ``predictive.irf_pd`` law's nearest-jammer choice, a range-law breakpoint inside the set, a
   jammer inside the reachable set) is **relaxed** to a rigorous constant upper bound of P_d over the
   reachable set: valid, not exact; counted in ``n_relaxed``.
+* **Expected P_d** (``StepProblem.expected_pd``, the missions' default): the mean of the law over three
+  sigma points of θ per jammer; exact where every sigma point is surely outside ρ1 over the reachable set
+  (P_d = f1), otherwise relaxed to the constant upper bound (valid, looser where the jammers are close to
+  the target LOS).
 * **IRF r(P_d): exact** — the piecewise-linear interpolant of ``estimation.irf`` at the instance's
   clutter density, by an SOS2 over the knots inside the node's P_d interval.
 * **FIM (3.5b)/(3.11b), (4.18): exact** polynomial form with 1/ρ², 1/d² as auxiliary variables, in
@@ -208,6 +212,18 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
         d = np.arcsin(R3 / Da) + np.arcsin(R3 / Db)
         th.append((max(0.0, t0 - d), min(np.pi, t0 + d)))
     th = np.array(th).reshape(J, 2)
+    if prob.expected_pd and J:
+        # P_d is the mean over three sigma points of θ per jammer (predictive.los_sigma_points): modelled exactly
+        # only when every sigma point of every jammer is surely outside ρ1 (then P_d = f1 for all of them);
+        # otherwise relaxed to the constant upper bound (valid: the mean is at most the largest value)
+        e = np.asarray(prob.jammer_angle_error[s, :, h], float)
+        lo_, hi_ = th[:, 0], th[:, 1]
+        abs_lo = np.where((lo_ <= e) & (e <= hi_), 0.0, np.minimum(np.abs(lo_ - e), np.abs(hi_ - e)))
+        if not (np.minimum(np.minimum(lo_ + e, abs_lo), np.sqrt(lo_ * lo_ + e * e)) >= rho1).all():
+            return {"kind": "relaxed", "hi": relaxed_hi, "why": "jammer LOS uncertainty"}
+        if not fov_in:  # the binary form would model θ itself
+            return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
+        th = np.maximum(th, rho1)  # all sigma points uncorrupted; no θ variable is built for J1 = ∅
     mixed["th"] = th
     if not fov_in:
         if mixed_ok:
