@@ -177,6 +177,27 @@ def test_bench_qualitative_check():
     assert "RMSE lowest: **no**" in md and "track loss lowest: **tied**" in md
 
 
+def test_bench_paired_comparisons(tmp_path):
+    """McNemar on the discordant seeds and the paired RMSE difference, by hand on a tiny synthetic set."""
+    import json
+
+    from airsurv_opt.benchmarks.ecm import paired_comparisons, paired_md
+
+    def write(m, lost, sse):
+        f = tmp_path / f"{m}.jsonl"
+        f.write_text("\n".join(json.dumps({"task": {"seed": i}, "result": {"lost": [l], "sse_nc": [e], "n_nc": [100]}})
+                               for i, (l, e) in enumerate(zip(lost, sse))))
+        return {"scenario": "4.6.1", "method": m, "runs": len(lost), "jsonl": str(f)}
+
+    rows = [write("jppaps-ga", [False] * 8, [1e5] * 8), write("ppa9p1", [True] * 6 + [False] * 2, [4e5] * 8)]
+    (p,) = paired_comparisons(rows, B=200)
+    assert (p["lost_jppaps_only"], p["lost_baseline_only"]) == (0, 6)
+    assert p["mcnemar_p"] == pytest.approx(2 * 0.5**6)  # exact two-sided binomial on 6 discordant runs
+    assert p["rmse_nc_diff_m"] == pytest.approx(np.sqrt(1e3) - np.sqrt(4e3))
+    assert p["rmse_nc_diff_ci95"][0] == pytest.approx(p["rmse_nc_diff_m"])  # identical runs: no spread
+    assert "0 / 6" in paired_md([p])
+
+
 def test_true_pd_uses_the_jammer_estimate_at_the_scan_step():
     """θ(x_j,k, s_k, x̂_j,k) of (4.35) in the mission's true P_d compares the jammer at k with its estimate
     predicted to k (not the k−1 estimate, one 168 m step behind)."""

@@ -136,7 +136,72 @@ METRICS_MD = """Metrics (as Tables 4.1–4.2 state them; definitions where the t
   holds a confirmed track (M-of-N deletion), or the fused estimate is off the beam — angle ≥ ρ1 or range
   error > 1.5 km from every UAV — on 3 consecutive steps (``estimation.track_logic.BeamLossMonitor``;
   the thesis gives no definition);
-* **passive %**: share of passive scans."""
+* **passive %**: share of passive scans.
+
+Baselines (PPA1P1/4P1/9P1): the fixed mode order, paths planned by the same GA as JPPAPS with that mode
+sequence fixed (``missions.baselines_ecm``, planner "ga"), so that the comparison isolates the mode
+scheduling.  Paired comparisons below use the same seeds (same truth and initial errors)."""
+
+
+def paired_comparisons(mc_rows: list[dict], B: int = 2000, seed: int = 0) -> list[dict]:
+    """JPPAPS vs each baseline on the seeds both ran (per scenario, target): track loss as a paired
+    (McNemar, exact binomial) test on the discordant runs, and the not-corrupted RMSE difference
+    (JPPAPS − baseline) with a paired percentile bootstrap over seeds."""
+    from scipy.stats import binomtest
+
+    def per_seed(row):
+        out = {}
+        for line in Path(row["jsonl"]).read_text().splitlines():
+            rec = json.loads(line)
+            if "result" in rec:
+                out[rec["task"]["seed"]] = rec["result"]
+        return out
+
+    rng = np.random.default_rng(seed)
+    res = []
+    for sc in sorted({r["scenario"] for r in mc_rows}):
+        rows = {r["method"]: r for r in mc_rows if r["scenario"] == sc and r.get("runs") and r.get("jsonl")}
+        for jm in ("jppaps-ga", "jppaps-exact"):
+            if jm not in rows:
+                continue
+            J = per_seed(rows[jm])
+            for bm in ("ppa1p1", "ppa4p1", "ppa9p1"):
+                if bm not in rows:
+                    continue
+                Bm = per_seed(rows[bm])
+                seeds = sorted(set(J) & set(Bm))
+                if not seeds:
+                    continue
+                for q in range(len(J[seeds[0]]["lost"])):
+                    jl = np.array([bool(J[s]["lost"][q]) for s in seeds])
+                    bl = np.array([bool(Bm[s]["lost"][q]) for s in seeds])
+                    n_j, n_b = int((jl & ~bl).sum()), int((bl & ~jl).sum())
+                    p = float(binomtest(n_b, n_j + n_b).pvalue) if n_j + n_b else 1.0
+                    arr = lambda R, k: np.array([R[s][k][q] for s in seeds], float)
+                    js, jn, bs, bn = arr(J, "sse_nc"), arr(J, "n_nc"), arr(Bm, "sse_nc"), arr(Bm, "n_nc")
+                    diff = float(np.sqrt(js.sum() / jn.sum()) - np.sqrt(bs.sum() / bn.sum()))
+                    idx = rng.integers(0, len(seeds), (B, len(seeds)))
+                    d = np.sqrt(js[idx].sum(1) / np.maximum(jn[idx].sum(1), 1)) - \
+                        np.sqrt(bs[idx].sum(1) / np.maximum(bn[idx].sum(1), 1))
+                    res.append({"scenario": sc, "target": q + 1, "jppaps": jm, "baseline": bm, "seeds": len(seeds),
+                                "lost_jppaps_only": n_j, "lost_baseline_only": n_b, "mcnemar_p": p,
+                                "rmse_nc_diff_m": diff,
+                                "rmse_nc_diff_ci95": [float(np.percentile(d, 2.5)), float(np.percentile(d, 97.5))]})
+    return res
+
+
+def paired_md(pairs: list[dict]) -> str:
+    if not pairs:
+        return ""
+    lines = ["### Paired comparisons (same seeds)", "",
+             "| scenario | target | JPPAPS | baseline | seeds | lost only by JPPAPS / only by baseline | McNemar p | "
+             "RMSE not corrupted, JPPAPS − baseline (m) [95 % paired bootstrap] |", "|---|---|---|---|---|---|---|---|"]
+    for p in pairs:
+        lo, hi = p["rmse_nc_diff_ci95"]
+        lines.append(f"| {p['scenario']} | {p['target']} | {p['jppaps']} | {p['baseline']} | {p['seeds']} | "
+                     f"{p['lost_jppaps_only']} / {p['lost_baseline_only']} | {p['mcnemar_p']:.3g} | "
+                     f"{p['rmse_nc_diff_m']:+.1f} [{lo:+.1f}, {hi:+.1f}] |")
+    return "\n".join(lines + [""])
 
 
 def qualitative_md(mc_rows: list[dict]) -> str:
@@ -200,7 +265,8 @@ def tables_md(mc_rows: list[dict]) -> str:
 def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm") -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    data = {"machine": machine_info(), "gap": gap, "monte_carlo": mc_rows, "thesis": THESIS}
+    pairs = paired_comparisons(mc_rows) if mc_rows else []
+    data = {"machine": machine_info(), "gap": gap, "monte_carlo": mc_rows, "paired": pairs, "thesis": THESIS}
     (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
     md = [f"# bench ecm — {data['machine']['date']} on {data['machine']['cpu']} ({data['machine']['cores']} cores, "
           "shared)", ""]
@@ -238,6 +304,6 @@ def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm"
             md.append(f"* {r['scenario']} {r['method']}: {r.get('runs', 0)} runs"
                       f"{'' if not r.get('steps') else ', ' + str(r['steps']) + ' steps'}; {wall}; {r['errors']} errors;"
                       f" mean decision {r.get('decision_ms_mean', float('nan')):.1f} ms")
-        md += ["", tables_md(mc_rows), qualitative_md(mc_rows)]
+        md += ["", tables_md(mc_rows), qualitative_md(mc_rows), paired_md(pairs)]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
     return out_dir
