@@ -21,6 +21,10 @@ the EA-space front and the EA's points.
 is the EA's bound of the wait before the first flight (``heuristics.moea.chromosome``); the
 EA-space MILP uses the same bound.
 
+What the chromosome allows at best (with ``front`` and ``ea_space``): ``representable_*`` —
+the optimum minus the EA-space optimum (weighted sum), and the hypervolume of the proven
+EA-space front over the exact front's: no search over the EA's representation can get closer.
+
 Hypervolume reference point (chosen here): the componentwise minimum over both fronts
 minus (1, 1, 1 h). Because the exact front samples f3 on a grid, the ratio is also given
 against the union of both fronts (``hv_ratio_union`` <= 1 always).
@@ -188,6 +192,10 @@ def summarise(rows: list[dict]) -> dict:
     hvs = [r["hv_ratio_ea_space"] for r in rows if r.get("hv_ratio_ea_space") is not None]
     sub = [r["ea_space_gap_rel"] for r in rows if r.get("ea_space_gap_rel") is not None]
     sub_abs = [r["ea_space_gap_abs"] for r in rows if r.get("ea_space_gap_abs") is not None]
+    rep_gap = [r["exact_objective"] - r["ea_space_objective"] for r in proven
+               if r.get("ea_space_status") == "optimal"]
+    rep_hv = [hypervolume(nondominated(r["front_ea_space"]), np.array(r["hv_ref"])) / r["hv_exact"]
+              for r in rows if r.get("front_ea_space") and r.get("front_ea_space_proven") and r.get("hv_exact")]
     return {
         "instances": len(rows), "proven_optimal": len(proven),
         "ea_exceeds_optimum": sum(bool(r.get("ea_exceeds_optimum")) for r in rows),
@@ -199,6 +207,10 @@ def summarise(rows: list[dict]) -> dict:
         "mean_hv_ratio": float(np.mean(hv)) if hv else None,
         "mean_hv_ratio_union": float(np.mean(hvu)) if hvu else None,
         "mean_hv_ratio_ea_space": float(np.mean(hvs)) if hvs else None,
+        # the best any search in the chromosome's space can do (proven EA-space optima / fronts)
+        "representable_gap_abs": [float(x) for x in rep_gap],
+        "mean_representable_gap_abs": float(np.mean(rep_gap)) if rep_gap else None,
+        "representable_hv_ratio": [float(x) for x in rep_hv],
         "issues": sum(len(r.get("issues", [])) for r in rows),
     }
 

@@ -78,6 +78,10 @@ def test_crossval_front_hypervolume(tmp_path):
     # the EA-space front is dominated by (or equal to) the problem's front
     assert r["front_ea_space_proven"] and all(p[0] <= 1 and p[1] <= 2 for p in r["front_ea_space"])
     assert r["hv_ratio"] <= r["hv_ratio_ea_space"] + 1e-12 and 0 < r["hv_ratio_ea_space"] <= 1 + 1e-12
+    # what the chromosome can represent at best: between the EA's own HV ratio and 1
+    (rep,) = summarise(rows)["representable_hv_ratio"]
+    assert r["hv_ratio"] - 1e-12 <= rep <= 1 + 1e-12
+    assert summarise(rows)["representable_gap_abs"] == [pytest.approx(r["exact_objective"] - r["ea_space_objective"])]
 
 
 def test_crossval_warm_start_and_ea_space(tmp_path):
