@@ -16,7 +16,13 @@ target q and future step h:
   jammer estimate, ``jammer_angle_error`` (from the jammer tracks' covariances);
   otherwise (4.34) applies; θ < ρ2 gives 0.02 either way;
 * optionally the range law f1 is replaced by the track-logic estimate M_c/N_c
-  (``pd_track``, §4.4.1) inside (4.34)–(4.35).
+  (``pd_track``, §4.4.1) inside (4.34)–(4.35);
+* optionally (``jammer_los_spread``, the missions' default, chosen here) P_d is the *expected*
+  law over the jammer LOS uncertainty: the thesis models P_d "considering ... the accuracy of
+  jammer state estimates"; with θ(x̂_q, s, x̂_j) alone a jammer estimate that has drifted by
+  1–2 km (no passive scan for a minute) predicted no corruption where the true geometry was
+  jammed, and the RHC neither avoided that geometry nor valued a passive scan.  The three
+  sigma points of ``los_sigma_points`` use the jammer estimate's rms angular error.
 
 ``L`` = 3 (§4.6).
 """

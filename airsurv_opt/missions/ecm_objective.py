@@ -29,7 +29,10 @@ Terms:
   in closed loop, once the velocity/acceleration variance dominated, the passive-first
   pattern (whose first term is 0 and whose last term follows two updates) looked cheaper
   every step and 4 of 20 JPPAPS runs of §4.6.1 stayed passive for 60–144 of 150 scans;
-* penalties p1…p5 (4.23)–(4.27), P(k) (4.28), P_k (4.29).  (4.25) is printed without the
+* ``expected_pd`` (the missions set it from the scenario's ``expected_pd``, default true): P_d is the
+  mean of the law over the jammer LOS uncertainty (``predictive.los_sigma_points``, spreads
+  ``jammer_angle_error``, the same for both patterns: a passive scan does not move the truth);
+* penalties p1…p5 (4.23)–(4.29), P(k) (4.28), P_k (4.29).  (4.25) is printed without the
   ", 0" of the other max(·, 0) terms; we read it as max(α4 d_S^J − D, 0) like (4.24).
 """
 
@@ -69,7 +72,7 @@ class StepProblem:
     # (S, J, H) θ(x_j, s, x̂_j) predicted when u_{k+1} = 0: the passive scan at k+1 measures the jammers' AOA
     # (None: same as jammer_angle_error)
     jammer_angle_error_passive: np.ndarray | None = None
-    expected_pd: bool = False
+    expected_pd: bool = False  # P_d as the mean over the jammer LOS uncertainty (module doc)
 
     def angle_error_for(self, first_mode_active):
         """θ(x_j, s, x̂_j) (S, J, H) for a pattern whose u_{k+1} is ``first_mode_active``."""
