@@ -109,16 +109,16 @@ def test_pd_nodes_bound_the_evaluator(jam, expected):
                     assert (v == 0).all()
                 elif nd["kind"] == "const":
                     np.testing.assert_allclose(v, nd["value"], atol=1e-12)
-                elif nd["kind"] == "formula":
+                elif nd["kind"] in ("formula", "expected"):
                     assert (v >= nd["lo"] - 1e-12).all() and (v <= nd["hi"] + 1e-12).all()
                 else:  # relaxed (an upper bound) or mixed (binaries; P_d ≤ its hi)
                     assert (v <= nd["hi"]).all()
     if not (jam and expected):
-        assert kinds & {"const", "formula"}
+        assert kinds & {"const", "formula", "expected"}
     if jam and not expected:
         assert "mixed" in kinds  # ρ-threshold branches inside the reachable set: binary form
-    if jam and expected:
-        assert "relaxed" in kinds and "mixed" not in kinds
+    if jam and expected:  # sigma points: exact parts where decided, else relaxed; never the plain binary form
+        assert "mixed" not in kinds and kinds & {"expected", "relaxed"}
     lam = float(irf.whitened_density(prob.clutter_density, measurement.noise_cov("radar")))
     assert (np.diff(irf.irf(irf.PD_GRID, np.full(21, lam), 3)) >= 0).all()  # monotone IRF (validity)
 
@@ -137,6 +137,21 @@ def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
         np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
         np.testing.assert_allclose(r["I"], es.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=5e-5,
                                    atol=1e-5)  # (q, h) of the active steps, q-major; entries O(1)
+
+
+@pytest.mark.parametrize("pattern", [0, 1])
+def test_scip_model_is_exact_for_the_expected_pd(pattern):
+    """Sigma-point P_d (kind "expected": three θ' = T(θ) per jammer, |θ − e| with a binary where needed) equals
+    the evaluator at fixed controls when every part is decided: UAV 1 jammed, jammer 0 moved off UAV 0's LOS."""
+    prob = _jammed(_problem(expected=True))
+    prob.jammer_angle_error[:] = np.deg2rad(2.0)
+    prob.jammer_pred[0] += np.array([0.0, 30_000.0, 0.0])
+    modes = mode_patterns(prob.H)[pattern]
+    bank, fpa = _controls(prob, np.random.default_rng(3))
+    ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
+    r = es.model_value_at(prob, modes, bank, fpa)
+    assert r["n_relaxed"] == 0 and any(nd["kind"] == "expected" for nd in r["nodes"].values())
+    np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
 
 
 @pytest.mark.parametrize("expected", [False, True])

@@ -34,9 +34,12 @@ What is modelled, term by term (``missions.ecm_objective`` / ``models.rhc_ecm``)
   jammer inside the reachable set) is **relaxed** to a rigorous constant upper bound of P_d over the
   reachable set: valid, not exact; counted in ``n_relaxed``.
 * **Expected P_d** (``StepProblem.expected_pd``, the missions' default): the mean of the law over three
-  sigma points of θ per jammer; exact where every sigma point is surely outside ρ1 over the reachable set
-  (P_d = f1), otherwise relaxed to the constant upper bound (valid, looser where the jammers are close to
-  the target LOS).
+  sigma points θ' = θ + e, |θ − e|, √(θ² + e²) per jammer (``predictive.los_sigma_points``).  Each
+  point's branches are decided over its transformed θ interval; when all are, the node ("expected") is
+  exact: one geometric θ per jammer, θ' as variables tied to it (|θ − e| with one binary when θ's
+  interval straddles e), each part as the formula above, P_d = Σ w_i P_d,i.  When a point's interval
+  straddles ρ1 or ρ2 (the plain law's binary form is not extended to the sigma points) the node is relaxed
+  to the mean of the parts' upper bounds — valid, loose.
 * **IRF r(P_d): exact** — the piecewise-linear interpolant of ``estimation.irf`` at the instance's
   clutter density, by an SOS2 over the knots inside the node's P_d interval.
 * **FIM (3.5b)/(3.11b), (4.18): exact** polynomial form with 1/ρ², 1/d² as auxiliary variables, in
@@ -157,7 +160,8 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     """Decide the branches of P_d for UAV s, target q, step h over the reachable set.
 
     Returns a dict with ``kind``: "zero" (target surely outside the FOV: P_d = 0), "const" (``value``),
-    "formula" (every branch decided; the pieces ``base``, ``f1``, ``J1``, ``good``, ``c``, ``case`` and
+    "expected" (sigma-point P_d, every part decided: ``parts`` [(name, weight, node)], geometric ``th``,
+    spreads ``e``, ``lo``/``hi``), "formula" (every branch decided; the pieces ``base``, ``f1``, ``J1``, ``good``, ``c``, ``case`` and
     the rigorous interval ``lo``/``hi`` of P_d) or "relaxed" (``hi``: rigorous upper bound of P_d).
 
     The evaluator's P_d law is followed as the installed ``estimation.predictive`` implements it: with
@@ -212,97 +216,120 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
         d = np.arcsin(R3 / Da) + np.arcsin(R3 / Db)
         th.append((max(0.0, t0 - d), min(np.pi, t0 + d)))
     th = np.array(th).reshape(J, 2)
-    if prob.expected_pd and J:
-        # P_d is the mean over three sigma points of θ per jammer (predictive.los_sigma_points): modelled exactly
-        # only when every sigma point of every jammer is surely outside ρ1 (then P_d = f1 for all of them);
-        # otherwise relaxed to the constant upper bound (valid: the mean is at most the largest value)
-        e = np.asarray(prob.jammer_angle_error[s, :, h], float)
-        lo_, hi_ = th[:, 0], th[:, 1]
-        abs_lo = np.where((lo_ <= e) & (e <= hi_), 0.0, np.minimum(np.abs(lo_ - e), np.abs(hi_ - e)))
-        if not (np.minimum(np.minimum(lo_ + e, abs_lo), np.sqrt(lo_ * lo_ + e * e)) >= rho1).all():
-            return {"kind": "relaxed", "hi": relaxed_hi, "why": "jammer LOS uncertainty"}
-        if not fov_in:  # the binary form would model θ itself
+
+    def decide(th, mixed_ok):
+        mixed["th"] = th
+        if not fov_in:
+            if mixed_ok:
+                return dict(mixed, fov_amb=True, why="fov")
             return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
-        th = np.maximum(th, rho1)  # all sigma points uncorrupted; no θ variable is built for J1 = ∅
-    mixed["th"] = th
-    if not fov_in:
-        if mixed_ok:
-            return dict(mixed, fov_amb=True, why="fov")
-        return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
-    tot_sure = (th[:, 1] < rho2).any()
-    tot_amb = ((th[:, 0] < rho2) & (th[:, 1] >= rho2)).any()
-    if tot_sure:
-        return {"kind": "const", "value": detection.PD_JAMMED}
-    in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
-    in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
-    if tot_amb or in1_amb.any():
-        if mixed_ok:
-            return dict(mixed, fov_amb=False, why="rho threshold")
-        return {"kind": "relaxed", "hi": relaxed_hi, "why": "rho threshold"}
-    J1 = [int(j) for j in np.flatnonzero(in1_sure)]
-    if J1:
-        tjm = float(tj[J1].max())
-        good = bool(aj_h and tjm < rho2)
-    elif not new_law:  # detection.pd_model: not corrupted → P_d = f1 (no anti-jamming increase)
-        good, tjm = False, 0.0
-    else:
-        cand = np.flatnonzero(th[:, 0] <= th[:, 1].min()) if J else np.array([], int)
-        kap_pl = getattr(predictive, "PLAUSIBLE_SIGMAS", None)  # plausibility test of predictive.irf_pd, if any
-        goods = []
-        for j in cand:
-            g = bool(aj_h and tj[j] < rho2)
-            if g and kap_pl is not None:
-                thr = rho1 + kap_pl * float(prob.jammer_angle_error[s, j, h])
-                if th[j, 1] < thr:
-                    pass
-                elif th[j, 0] >= thr:
-                    g = False
-                else:
-                    return {"kind": "relaxed", "hi": relaxed_hi, "why": "plausibility threshold"}
-            goods.append(g)
-        if not any(goods):
+        tot_sure = (th[:, 1] < rho2).any()
+        tot_amb = ((th[:, 0] < rho2) & (th[:, 1] >= rho2)).any()
+        if tot_sure:
+            return {"kind": "const", "value": detection.PD_JAMMED}
+        in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
+        in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
+        if tot_amb or in1_amb.any():
+            if mixed_ok:
+                return dict(mixed, fov_amb=False, why="rho threshold")
+            return {"kind": "relaxed", "hi": relaxed_hi, "why": "rho threshold"}
+        J1 = [int(j) for j in np.flatnonzero(in1_sure)]
+        if J1:
+            tjm = float(tj[J1].max())
+            good = bool(aj_h and tjm < rho2)
+        elif not new_law:  # detection.pd_model: not corrupted → P_d = f1 (no anti-jamming increase)
             good, tjm = False, 0.0
-        elif all(goods) and np.ptp(tj[cand]) == 0:
-            good, tjm = True, float(tj[cand[0]])
         else:
-            return {"kind": "relaxed", "hi": relaxed_hi, "why": "nearest jammer"}
-    zlo_, zhi_ = _lin_zone(eps)
-    if f1lo == f1hi:
-        f1kind = "const"
-    elif Dlo >= zlo_ and Dhi <= zhi_:
-        f1kind = "lin"
-    else:
-        f1kind = "amb"
-    needs_f1 = base_c is None or (good and new_law)
-    if needs_f1 and f1kind == "amb":
-        return {"kind": "relaxed", "hi": relaxed_hi, "why": "range law piece"}
-    r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2)
+            cand = np.flatnonzero(th[:, 0] <= th[:, 1].min()) if J else np.array([], int)
+            kap_pl = getattr(predictive, "PLAUSIBLE_SIGMAS", None)  # plausibility test of predictive.irf_pd, if any
+            goods = []
+            for j in cand:
+                g = bool(aj_h and tj[j] < rho2)
+                if g and kap_pl is not None:
+                    thr = rho1 + kap_pl * float(prob.jammer_angle_error[s, j, h])
+                    if th[j, 1] < thr:
+                        pass
+                    elif th[j, 0] >= thr:
+                        g = False
+                    else:
+                        return {"kind": "relaxed", "hi": relaxed_hi, "why": "plausibility threshold"}
+                goods.append(g)
+            if not any(goods):
+                good, tjm = False, 0.0
+            elif all(goods) and np.ptp(tj[cand]) == 0:
+                good, tjm = True, float(tj[cand[0]])
+            else:
+                return {"kind": "relaxed", "hi": relaxed_hi, "why": "nearest jammer"}
+        zlo_, zhi_ = _lin_zone(eps)
+        if f1lo == f1hi:
+            f1kind = "const"
+        elif Dlo >= zlo_ and Dhi <= zhi_:
+            f1kind = "lin"
+        else:
+            f1kind = "amb"
+        needs_f1 = base_c is None or (good and new_law)
+        if needs_f1 and f1kind == "amb":
+            return {"kind": "relaxed", "hi": relaxed_hi, "why": "range law piece"}
+        r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2)
 
-    def f2_of(base, thmin):
-        fr = 0.0 if thmin is None else (r1 - np.rad2deg(thmin)) / (r1 - r2)
-        return base - (base - detection.PD_JAMMED) * fr
+        def f2_of(base, thmin):
+            fr = 0.0 if thmin is None else (r1 - np.rad2deg(thmin)) / (r1 - r2)
+            return base - (base - detection.PD_JAMMED) * fr
 
-    thlo = float(th[J1, 0].min()) if J1 else None
-    thhi = float(th[J1, 1].min()) if J1 else None
-    f2lo, f2hi = f2_of(blo, thlo), f2_of(bhi, thhi)
-    # cap of (4.35): the range law f1 (predictive.irf_pd) or the base itself (detection.pd_model, f1 := M_c/N_c)
-    cap_lo, cap_hi = (f1lo, f1hi) if new_law else (blo, bhi)
-    node = {"kind": "formula", "base": base_c, "f1kind": f1kind, "f1const": f1lo, "J1": J1, "good": good,
-            "th": th, "Dlo": Dlo, "Dhi": Dhi, "cap": "f1" if new_law else "base"}
-    if not good:
-        node.update(case="f2", lo=f2lo, hi=f2hi)
-    else:
-        c = 0.5 - 0.2 * np.rad2deg(tjm)
-        node["c"] = c
-        if cap_hi <= f2lo:
+        thlo = float(th[J1, 0].min()) if J1 else None
+        thhi = float(th[J1, 1].min()) if J1 else None
+        f2lo, f2hi = f2_of(blo, thlo), f2_of(bhi, thhi)
+        # cap of (4.35): the range law f1 (predictive.irf_pd) or the base itself (detection.pd_model, f1 := M_c/N_c)
+        cap_lo, cap_hi = (f1lo, f1hi) if new_law else (blo, bhi)
+        node = {"kind": "formula", "base": base_c, "f1kind": f1kind, "f1const": f1lo, "J1": J1, "good": good,
+                "th": th, "Dlo": Dlo, "Dhi": Dhi, "cap": "f1" if new_law else "base"}
+        if not good:
             node.update(case="f2", lo=f2lo, hi=f2hi)
-        elif cap_lo >= f2hi:
-            node.update(case="min", lo=min(f2lo + c, cap_lo), hi=min(f2hi + c, cap_hi))
         else:
-            node.update(case="binary", lo=f2lo, hi=min(f2hi + c, max(f2hi, cap_hi)))
-    if node["hi"] - node["lo"] <= 1e-15 and (J1 == [] and (base_c is not None or f1kind == "const")):
-        return {"kind": "const", "value": float(node["lo"])}
-    return node
+            c = 0.5 - 0.2 * np.rad2deg(tjm)
+            node["c"] = c
+            if cap_hi <= f2lo:
+                node.update(case="f2", lo=f2lo, hi=f2hi)
+            elif cap_lo >= f2hi:
+                node.update(case="min", lo=min(f2lo + c, cap_lo), hi=min(f2hi + c, cap_hi))
+            else:
+                node.update(case="binary", lo=f2lo, hi=min(f2hi + c, max(f2hi, cap_hi)))
+        if node["hi"] - node["lo"] <= 1e-15 and (J1 == [] and (base_c is not None or f1kind == "const")):
+            return {"kind": "const", "value": float(node["lo"])}
+        return node
+
+    if not (prob.expected_pd and J):
+        return decide(th, mixed_ok)
+    # expected P_d (predictive.los_sigma_points): the mean of the law at three sigma points of θ per jammer.
+    # Each point's branches are decided over its transformed θ interval; when all are, the node is exact
+    # ("expected": the parts' formulas in θ' = T(θ), modelled by _pd_expected), otherwise relaxed to the
+    # mean of the parts' upper bounds (valid: each part's P_d is at most its bound)
+    e = np.asarray(prob.jammer_angle_error[s, :, h], float)
+    if not fov_in:
+        return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
+    parts = []
+    for name, w in (("plus", 0.25), ("abs", 0.25), ("sq", 0.5)):
+        nd = decide(_sigma_interval(th, e, name), False)
+        parts.append((name, w, nd))
+    if all(nd["kind"] in ("const", "formula") for _, _, nd in parts):
+        lo = sum(w * (nd["value"] if nd["kind"] == "const" else nd["lo"]) for _, w, nd in parts)
+        hi = sum(w * (nd["value"] if nd["kind"] == "const" else nd["hi"]) for _, w, nd in parts)
+        return {"kind": "expected", "parts": parts, "th": th, "e": e, "lo": lo, "hi": hi}
+    hi = sum(w * (nd["value"] if nd["kind"] == "const" else nd.get("hi", relaxed_hi)) for _, w, nd in parts)
+    return {"kind": "relaxed", "hi": min(hi, relaxed_hi), "why": "jammer LOS uncertainty"}
+
+
+def _sigma_interval(th, e, name):
+    """Interval (J, 2) of the sigma point ``name`` of θ ∈ th (predictive.los_sigma_points): θ + e, |θ − e|,
+    √(θ² + e²)."""
+    lo, hi = th[:, 0], th[:, 1]
+    if name == "plus":
+        return np.stack([lo + e, hi + e], 1)
+    if name == "sq":
+        return np.stack([np.sqrt(lo * lo + e * e), np.sqrt(hi * hi + e * e)], 1)
+    straddle = (lo <= e) & (e <= hi)
+    alo = np.where(straddle, 0.0, np.minimum(np.abs(lo - e), np.abs(hi - e)))
+    return np.stack([alo, np.maximum(np.abs(lo - e), np.abs(hi - e))], 1)
 
 
 # ----------------------------------------------------------------------------- the convex trace part
@@ -501,6 +528,8 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
                 elif node["kind"] == "relaxed":
                     n_relaxed += 1
                     r = float(_irf_knots(prob, node["hi"], node["hi"])[1][0])
+                elif node["kind"] == "expected":
+                    r = _pd_expected(m, scip, prob, node, geometry(s, q, h), X[s][h], jpos[:, h], s, q, h)
                 elif node["kind"] == "mixed":
                     r = _pd_mixed(m, scip, prob, node, geometry(s, q, h), X[s][h], CHI[s][h], jpos[:, h], s, q, h)
                 else:
@@ -578,7 +607,71 @@ def _diff(m, tag, a, b):
 
 def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
     """P_d of a fully decided node (module doc) and r = IRF(P_d) by SOS2; returns the r variable."""
-    dx, dy, dz, _, _, D = geo
+    tag = f"{s}{q}{h}"
+
+    def theta_of(j, lo, hi):  # θ(x_q, s, x_j) itself
+        return _theta_var(m, scip, f"{tag}_{j}", lo, hi, jpos_h[j], Xs, geo)
+
+    pd, lo, hi = _pd_var(m, prob, node, geo, theta_of, tag)
+    return _irf_of(m, scip, prob, pd, lo, hi, tag)
+
+
+def _pd_expected(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
+    """Expected P_d (node kind "expected"): Σ_i w_i P_d(θ'_i) over the sigma points θ'_i = T_i(θ) of every
+    jammer (θ + e, |θ − e| with one binary when θ's interval straddles e, √(θ² + e²)), each part modelled as
+    ``_pd_var``; the geometric θ of a jammer is one variable shared by the parts.  Returns r = IRF(P_d)."""
+    tag = f"{s}{q}{h}"
+    th_geo, e = node["th"], node["e"]
+    base = {}
+
+    def geo_theta(j):
+        if j not in base:
+            base[j] = _theta_var(m, scip, f"{tag}_{j}", float(th_geo[j, 0]), float(th_geo[j, 1]), jpos_h[j], Xs, geo)
+        return base[j]
+
+    total, lo_sum, hi_sum = 0, 0.0, 0.0
+    for name, w, part in node["parts"]:
+        if part["kind"] == "const":
+            total = total + w * float(part["value"])
+            lo_sum += w * float(part["value"])
+            hi_sum += w * float(part["value"])
+            continue
+
+        def theta_of(j, lo, hi, name=name):
+            th, ej = geo_theta(j), float(e[j])
+            v = m.addVar(f"th{name}_{tag}_{j}", lb=max(lo - 1e-9, 0.0), ub=hi + 1e-9)
+            if name == "plus":
+                m.addCons(v == th + ej)
+            elif name == "sq":
+                m.addCons(v * v == th * th + ej * ej)
+            elif th_geo[j, 0] >= ej:
+                m.addCons(v == th - ej)
+            elif th_geo[j, 1] <= ej:
+                m.addCons(v == ej - th)
+            else:  # |θ − e| = t⁺ + t⁻, θ − e = t⁺ − t⁻, one of them zero
+                big = float(np.pi)
+                tp, tm = m.addVar(f"tp_{tag}_{j}", lb=0.0, ub=big), m.addVar(f"tm_{tag}_{j}", lb=0.0, ub=big)
+                b = m.addVar(f"bs_{tag}_{j}", vtype="B")
+                m.addCons(th - ej == tp - tm)
+                m.addCons(tp <= big * b)
+                m.addCons(tm <= big * (1 - b))
+                m.addCons(v == tp + tm)
+            return v
+
+        pd_i, lo_i, hi_i = _pd_var(m, prob, part, geo, theta_of, f"{tag}{name}")
+        total = total + w * pd_i
+        lo_sum += w * lo_i
+        hi_sum += w * hi_i
+    lo, hi = max(lo_sum - _WIDEN, 0.0), min(hi_sum + _WIDEN, 1.0)
+    pd = m.addVar(f"pd_{tag}", lb=lo, ub=hi)
+    m.addCons(pd == total)
+    return _irf_of(m, scip, prob, pd, lo, hi, tag)
+
+
+def _pd_var(m, prob, node, geo, theta_of, tag):
+    """The P_d variable of a decided "formula" node, (4.33)–(4.35) in ≤ form (module doc), with the LOS
+    angle of jammer j given by ``theta_of(j, lo, hi)``; returns (pd, lo, hi)."""
+    D = geo[5]
     eps_km = prob.epsilon * KM
     r1, r2 = np.rad2deg(detection.RHO1), np.rad2deg(detection.RHO2)
     if node["f1kind"] == "lin":
@@ -587,19 +680,11 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
         f1 = node["f1const"]
     base = node["base"] if node["base"] is not None else f1
     if node["J1"]:
-        thmin = m.addVar(f"thmin_{s}{q}{h}", lb=float(node["th"][node["J1"], 0].min()) - 1e-9,
+        thmin = m.addVar(f"thmin_{tag}", lb=float(node["th"][node["J1"], 0].min()) - 1e-9,
                          ub=float(node["th"][node["J1"], 1].min()) + 1e-9)
-        x, y, z = Xs
         for j in node["J1"]:
             lo, hi = node["th"][j]
-            th = m.addVar(f"th_{s}{q}{h}_{j}", lb=max(lo - 1e-9, 0.0), ub=min(hi + 1e-9, np.pi))
-            bx, by, bz = _diff(m, f"j{s}{q}{h}{j}", jpos_h[j], (x, y, z))
-            Db = m.addVar(f"Db_{s}{q}{h}_{j}", lb=0.0)
-            m.addCons(Db * Db == bx * bx + by * by + bz * bz)
-            ct = m.addVar(f"ct_{s}{q}{h}_{j}", lb=-1.0, ub=1.0)
-            m.addCons(ct == scip.cos(th))
-            m.addCons(ct * D * Db == dx * bx + dy * by + dz * bz)  # θ(x_q, s, x_j)
-            m.addCons(thmin <= th)  # min over J1 (exact at the optimum: P_d increases with θ_min)
+            m.addCons(thmin <= theta_of(j, float(lo), float(hi)))  # min over J1 (exact at the optimum)
         frac = (r1 - thmin * (180 / np.pi)) / (r1 - r2)
         f2 = base - (base - detection.PD_JAMMED) * frac  # (4.34)
     else:
@@ -608,7 +693,7 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
         f1 = base  # detection.pd_model with f1 := M_c/N_c: (4.35) is capped by the base
     lo, hi = float(node["lo"]) - _WIDEN, float(node["hi"]) + _WIDEN
     lo, hi = max(lo, 0.0), min(hi, 1.0)
-    pd = m.addVar(f"pd_{s}{q}{h}", lb=lo, ub=hi)
+    pd = m.addVar(f"pd_{tag}", lb=lo, ub=hi)
     if node["case"] == "f2":
         m.addCons(pd <= f2)
     else:
@@ -617,10 +702,10 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
         if node["case"] == "min":
             m.addCons(pd <= f1)
         else:
-            b = m.addVar(f"beta_{s}{q}{h}", vtype="B")
+            b = m.addVar(f"beta_{tag}", vtype="B")
             m.addCons(pd <= f2 + 1.0 * b)
             m.addCons(pd <= f1 + 1.0 * (1 - b))
-    return _irf_of(m, scip, prob, pd, lo, hi, f"{s}{q}{h}")
+    return pd, lo, hi
 
 
 def _irf_of(m, scip, prob, pd, lo, hi, tag):
