@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from ecm_geometry import jammed
 
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.heuristics import ga_ecm
@@ -17,19 +18,6 @@ def _problem(name="4.6.1", seed=3, k=3):
     return m.problem(k)
 
 
-def _jammed(prob):
-    """Move jammer 0 onto the target's LOS from UAV 0 (between 2° and 6°), jammer 1 within 2° of UAV 1's."""
-    tp = prob.target_pred[:, :, [0, 3, 6]][0]  # (H, 3)
-    for j, (s, ang) in enumerate([(0, 4.0), (1, 1.0)]):
-        los = tp - prob.pos0[s]
-        perp = np.cross(los, [0, 0, 1.0])
-        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
-        prob.jammer_pred[j] = prob.pos0[s] + 2.0 * los + np.tan(np.deg2rad(ang)) * 2.0 * np.linalg.norm(
-            los, axis=-1, keepdims=True) * perp
-    prob.jammer_angle_error[:] = np.deg2rad(0.5)
-    return prob
-
-
 @pytest.mark.parametrize("name,jam,trace,expected", [("4.6.1", False, "position", False),
                                                      ("4.6.1", True, "position", False),
                                                      ("4.6.2", False, "position", False),
@@ -43,7 +31,7 @@ def test_casadi_objective_agrees_with_numpy(name, jam, trace, expected):
     prob.trace = trace
     prob.expected_pd = expected
     if jam:
-        prob = _jammed(prob)
+        prob = jammed(prob)
         prob.passive_now = True
         if expected:  # spreads that move sigma points across ρ2 and ρ1
             prob.jammer_angle_error[:] = np.deg2rad([[[1.5]], [[2.5]]])
@@ -122,7 +110,7 @@ def test_exact_not_worse_than_ga_on_mission_steps():
     the old 4-start IPOPT lost to the GA by 8e-6 on the first of these."""
     from airsurv_opt.solve import rhc_ecm
 
-    for prob in (_problem(), _jammed(_problem(seed=5, k=4)), _problem("4.6.2", seed=1, k=2)):
+    for prob in (_problem(), jammed(_problem(seed=5, k=4)), _problem("4.6.2", seed=1, k=2)):
         ex = rhc_ecm.solve(prob)
         for sd in range(3):
             _, ga_obj, _ = ga_ecm.solve(prob, np.random.default_rng(sd))
@@ -134,7 +122,7 @@ def test_position_traces_match_core_recursion():
     from airsurv_opt.estimation.measurement import noise_cov
     from airsurv_opt.missions.ecm_objective import position_traces
 
-    prob = _jammed(_problem())
+    prob = jammed(_problem())
     rng = np.random.default_rng(4)
     C = 30
     bank = rng.uniform(-prob.max_bank, prob.max_bank, (C, prob.S, prob.H))

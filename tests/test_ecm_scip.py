@@ -3,6 +3,7 @@ the SCIP model's value at fixed controls vs the numpy evaluator, dual bound ≤ 
 
 import numpy as np
 import pytest
+from ecm_geometry import jammed
 
 pytest.importorskip("pyscipopt")
 
@@ -22,21 +23,6 @@ def _problem(name="4.6.1", seed=3, k=3, expected=False):
         m.scan(t, True)
     prob = m.problem(k)
     prob.expected_pd = expected
-    return prob
-
-
-def _jammed(prob):
-    """Jammer 0 between 2° and 6° of UAV 0's LOS to the target, jammer 1 within 2° of UAV 1's (as in
-    tests/test_ecm_objective.py)."""
-    tp = prob.target_pred[:, :, [0, 3, 6]][0]
-    for j, (s, ang) in enumerate([(0, 4.0), (1, 1.0)]):
-        los = tp - prob.pos0[s]
-        perp = np.cross(los, [0, 0, 1.0])
-        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
-        prob.jammer_pred[j] = prob.pos0[s] + 2.0 * los + np.tan(np.deg2rad(ang)) * 2.0 * np.linalg.norm(
-            los, axis=-1, keepdims=True) * perp
-    prob.jammer_angle_error[:] = np.deg2rad(0.5)
-    prob.passive_now = True
     return prob
 
 
@@ -88,7 +74,7 @@ def test_pd_nodes_bound_the_evaluator(jam, expected):
     (with the sigma-point P_d too: jammed nodes are relaxed, clear ones stay exact)."""
     from airsurv_opt.estimation import irf, measurement
 
-    prob = _jammed(_problem(expected=expected)) if jam else _problem(expected=expected)
+    prob = jammed(_problem(expected=expected), passive_now=True) if jam else _problem(expected=expected)
     if expected and jam:
         prob.jammer_angle_error[:] = np.deg2rad(2.0)
     rs = es.reach_sets(prob)
@@ -143,7 +129,7 @@ def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
 def test_scip_model_is_exact_for_the_expected_pd(pattern):
     """Sigma-point P_d (kind "expected": three θ' = T(θ) per jammer, |θ − e| with a binary where needed) equals
     the evaluator at fixed controls when every part is decided: UAV 1 jammed, jammer 0 moved off UAV 0's LOS."""
-    prob = _jammed(_problem(expected=True))
+    prob = jammed(_problem(expected=True), passive_now=True)
     prob.jammer_angle_error[:] = np.deg2rad(2.0)
     prob.jammer_pred[0] += np.array([0.0, 30_000.0, 0.0])
     modes = mode_patterns(prob.H)[pattern]
@@ -194,7 +180,7 @@ def test_scip_certifies_exact_rhc_within_1e3():
 def test_binary_pd_nodes_on_jammed_geometry():
     """ρ-threshold branches inside the reachable set (binary "mixed" nodes): the model never exceeds the evaluator
     and matches it up to the control box model_value_at needs there (SCIP is unreliable on point boxes)."""
-    prob = _jammed(_problem())
+    prob = jammed(_problem(), passive_now=True)
     rng = np.random.default_rng(4)
     n_mixed = 0
     for c in range(4):
