@@ -73,7 +73,8 @@ def los_sigma_points(theta, spread):
     """Unscented points of the true θ(x_q, s, x_j) given the estimate θ̂ and the jammer LOS's rms angular
     error ``spread`` (2D, isotropic: σ = spread/√2 per axis; the 2n = 4 points at ±√2σ = ±spread): θ̂ + e,
     |θ̂ − e| (along the target–jammer direction) and √(θ̂² + e²) (across it, twice).  Weights 1/4, 1/4, 1/2."""
-    return ((theta + spread, 0.25), (np.abs(theta - spread), 0.25), (np.sqrt(theta * theta + spread * spread), 0.5))
+    # operators only (abs, ** 0.5): the same function serves numpy arrays and CasADi expressions (models.rhc_ecm)
+    return ((theta + spread, 0.25), (abs(theta - spread), 0.25), ((theta * theta + spread * spread) ** 0.5, 0.5))
 
 
 def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle_error=None,

@@ -22,7 +22,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from airsurv_opt.estimation import detection, irf, kinematics_casadi, measurement
+from airsurv_opt.estimation import detection, irf, kinematics_casadi, measurement, predictive
 from airsurv_opt.estimation.motion import pos_index
 
 
@@ -38,11 +38,6 @@ def _irf_hinge(clutter_density: float, R):
 def _angle(a, b):
     c = ca.cross(a, b)
     return ca.atan2(ca.norm_2(c), ca.dot(a, b))  # θ(x_q, s, x_j)
-
-
-def _sigma_angles(th, e):
-    """The sigma points of ``predictive.los_sigma_points`` (θ̂ + e, |θ̂ − e|, √(θ̂² + e²)) and weights."""
-    return ((th + e, 0.25), (ca.fabs(th - e), 0.25), (ca.sqrt(th * th + e * e), 0.5))
 
 
 @lru_cache(maxsize=16)
@@ -107,7 +102,7 @@ def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measu
                 ths = [_angle(d, jpos[j][h] - sp) for j in range(J)]
                 tjs = [P_["thjj"][(s * J + j) * H + h] for j in range(J)]
                 if expected:  # expectation over the jammer LOS uncertainty (three sigma points)
-                    pts = [_sigma_angles(th, P_["thsp"][(s * J + j) * H + h]) for j, th in enumerate(ths)]
+                    pts = [predictive.los_sigma_points(th, P_["thsp"][(s * J + j) * H + h]) for j, th in enumerate(ths)]
                     pd = sum(pts[0][i][1] * _pd_law(f1, [p_[i][0] for p_ in pts], tjs, P_["aj"][h], rho1, rho2)
                              for i in range(3))
                 else:
