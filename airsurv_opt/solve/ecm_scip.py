@@ -194,14 +194,19 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     f1lo, f1hi = _f1(Dhi, eps), _f1(Dlo, eps)
     base_c = None if prob.pd_track is None else float(np.asarray(prob.pd_track, float).reshape(prob.S, -1)[s, q])
     blo, bhi = (f1lo, f1hi) if base_c is None else (base_c, base_c)
-    relaxed_hi = min(1.0, max(bhi, f1hi, detection.PD_JAMMED)) + 1e-12
+    new_law = hasattr(predictive, "irf_pd")  # see the doc above: which P_d law the evaluator implements
+    # a rigorous upper bound of P_d over the reachable set: max(base, 0.02), and the range law f1 where it caps
+    # (4.35) (predictive.irf_pd); with detection.pd_model (4.34) interpolates between the base and 0.02
+    relaxed_hi = min(1.0, max(bhi, f1hi if new_law else 0.0, detection.PD_JAMMED)) + 1e-12
     if fov_out:
         return {"kind": "zero"}
-    new_law = hasattr(predictive, "irf_pd")  # see the doc above: which P_d law the evaluator implements
     J = prob.jammer_pred.shape[0]
     tj = np.asarray(theta_jj, float)  # (J,)
-    # binary form (kind "mixed") possible for the pd_model law with a constant base M_c/N_c
+    # binary form (kind "mixed") possible for the pd_model law with a constant base M_c/N_c; with a base below
+    # 0.02 (4.34) *raises* P_d with corruption, so the branches are modelled with binaries forced the other way
+    # (``_pd_weak_var``), also where the reachable set decides them
     mixed_ok = (not new_law) and base_c is not None and R3 < Da
+    weak_base = mixed_ok and base_c < detection.PD_JAMMED
     mixed = {"kind": "mixed", "base": base_c, "aj": bool(aj_h), "tj": tj, "Da": Da, "Dlo": Dlo, "Dhi": Dhi,
              "adz_hi": adz_hi, "hi": min(1.0, max(base_c, detection.PD_JAMMED)) if base_c is not None else 1.0}
     if R3 >= Da:
@@ -227,6 +232,8 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
         tot_amb = ((th[:, 0] < rho2) & (th[:, 1] >= rho2)).any()
         if tot_sure:
             return {"kind": "const", "value": detection.PD_JAMMED}
+        if weak_base and (th[:, 0] < rho1).any():
+            return dict(mixed, fov_amb=False, why="base below the jammed P_d")
         in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
         in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
         if tot_amb or in1_amb.any():
@@ -301,22 +308,32 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     if not (prob.expected_pd and J):
         return decide(th, mixed_ok)
     # expected P_d (predictive.los_sigma_points): the mean of the law at three sigma points of θ per jammer.
-    # Each point's branches are decided over its transformed θ interval; when all are, the node is exact
-    # ("expected": the parts' formulas in θ' = T(θ), modelled by _pd_expected), otherwise relaxed to the
-    # mean of the parts' upper bounds (valid: each part's P_d is at most its bound)
+    # Each point's branches are decided over its transformed θ interval, with the plain law's binary form
+    # where a point straddles a ρ threshold (and for every point when the FOV is undecided: one FOV switch
+    # for the node); the node ("expected": the parts in θ' = T(θ), modelled by _pd_expected) is then exact.
+    # Otherwise it is relaxed to the mean of the parts' upper bounds (valid: each part is at most its bound)
     e = np.asarray(prob.jammer_angle_error[s, :, h], float)
-    if not fov_in:
+    if not (fov_in or mixed_ok):
         return {"kind": "relaxed", "hi": relaxed_hi, "why": "fov"}
     parts = []
     for name, w in (("plus", 0.25), ("abs", 0.25), ("sq", 0.5)):
-        nd = decide(_sigma_interval(th, e, name), False)
-        parts.append((name, w, nd))
-    if all(nd["kind"] in ("const", "formula") for _, _, nd in parts):
-        lo = sum(w * (nd["value"] if nd["kind"] == "const" else nd["lo"]) for _, w, nd in parts)
-        hi = sum(w * (nd["value"] if nd["kind"] == "const" else nd["hi"]) for _, w, nd in parts)
-        return {"kind": "expected", "parts": parts, "th": th, "e": e, "lo": lo, "hi": hi}
+        th_i = _sigma_interval(th, e, name)
+        nd = decide(th_i, mixed_ok) if fov_in else dict(mixed, th=th_i)
+        parts.append((name, w, dict(nd, fov_amb=False) if nd["kind"] == "mixed" else nd))
+    if all(nd["kind"] in ("const", "formula", "mixed") for _, _, nd in parts):
+        lo = 0.0 if not fov_in else sum(w * _bounds(nd)[0] for _, w, nd in parts)
+        hi = sum(w * _bounds(nd)[1] for _, w, nd in parts)
+        return {"kind": "expected", "parts": parts, "th": th, "e": e, "lo": lo, "hi": hi, "fov_amb": not fov_in,
+                "Dhi": Dhi, "adz_hi": adz_hi}
     hi = sum(w * (nd["value"] if nd["kind"] == "const" else nd.get("hi", relaxed_hi)) for _, w, nd in parts)
     return {"kind": "relaxed", "hi": min(hi, relaxed_hi), "why": "jammer LOS uncertainty"}
+
+
+def _bounds(node):
+    """(lo, hi) of P_d at a decided part of an "expected" node (a "mixed" part: [0, hi])."""
+    if node["kind"] == "const":
+        return float(node["value"]), float(node["value"])
+    return (0.0 if node["kind"] == "mixed" else float(node["lo"])), float(node["hi"])
 
 
 def _sigma_interval(th, e, name):
@@ -529,7 +546,7 @@ def build_model(prob: StepProblem, modes, cuts, sigma: float, fix=None, hint=Non
                     n_relaxed += 1
                     r = float(_irf_knots(prob, node["hi"], node["hi"])[1][0])
                 elif node["kind"] == "expected":
-                    r = _pd_expected(m, scip, prob, node, geometry(s, q, h), X[s][h], jpos[:, h], s, q, h)
+                    r = _pd_expected(m, scip, prob, node, geometry(s, q, h), X[s][h], CHI[s][h], jpos[:, h], s, q, h)
                 elif node["kind"] == "mixed":
                     r = _pd_mixed(m, scip, prob, node, geometry(s, q, h), X[s][h], CHI[s][h], jpos[:, h], s, q, h)
                 else:
@@ -616,7 +633,7 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
     return _irf_of(m, scip, prob, pd, lo, hi, tag)
 
 
-def _pd_expected(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
+def _pd_expected(m, scip, prob, node, geo, Xs, chi_after, jpos_h, s, q, h):
     """Expected P_d (node kind "expected"): Σ_i w_i P_d(θ'_i) over the sigma points θ'_i = T_i(θ) of every
     jammer (θ + e, |θ − e| with one binary when θ's interval straddles e, √(θ² + e²)), each part modelled as
     ``_pd_var``; the geometric θ of a jammer is one variable shared by the parts.  Returns r = IRF(P_d)."""
@@ -629,12 +646,10 @@ def _pd_expected(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
             base[j] = _theta_var(m, scip, f"{tag}_{j}", float(th_geo[j, 0]), float(th_geo[j, 1]), jpos_h[j], Xs, geo)
         return base[j]
 
-    total, lo_sum, hi_sum = 0, 0.0, 0.0
+    total = 0
     for name, w, part in node["parts"]:
         if part["kind"] == "const":
             total = total + w * float(part["value"])
-            lo_sum += w * float(part["value"])
-            hi_sum += w * float(part["value"])
             continue
 
         def theta_of(j, lo, hi, name=name):
@@ -658,13 +673,16 @@ def _pd_expected(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
                 m.addCons(v == tp + tm)
             return v
 
-        pd_i, lo_i, hi_i = _pd_var(m, prob, part, geo, theta_of, f"{tag}{name}")
+        if part["kind"] == "mixed":
+            pd_i, _ = _pd_mixed_var(m, scip, part, theta_of, f"{tag}{name}")
+        else:
+            pd_i = _pd_var(m, prob, part, geo, theta_of, f"{tag}{name}")[0]
         total = total + w * pd_i
-        lo_sum += w * lo_i
-        hi_sum += w * hi_i
-    lo, hi = max(lo_sum - _WIDEN, 0.0), min(hi_sum + _WIDEN, 1.0)
+    lo, hi = max(node["lo"] - _WIDEN, 0.0), min(node["hi"] + _WIDEN, 1.0)
     pd = m.addVar(f"pd_{tag}", lb=lo, ub=hi)
     m.addCons(pd == total)
+    if node["fov_amb"]:
+        m.addCons(pd <= _fov_switch(m, scip, node, geo, chi_after, tag))
     return _irf_of(m, scip, prob, pd, lo, hi, tag)
 
 
@@ -742,21 +760,35 @@ def _theta_var(m, scip, tag, lo, hi, jpos_hj, Xs, geo):
 
 
 def _pd_mixed(m, scip, prob, node, geo, Xs, chi_after, jpos_h, s, q, h):
-    """P_d of ``detection.pd_model`` (f1 := M_c/N_c, a constant base) with binaries for the branches the
-    reachable set does not decide (module doc): per jammer tot_j (θ_j < ρ2) and in1_j (ρ2 ≤ θ_j < ρ1),
-    forced by θ_j ≥ ρ2 − π tot_j, θ_j ≥ ρ1 − π (tot_j + in1_j); a binary g for the anti-jamming increase
-    (g ≤ Σ in1_j, g ≤ 1 − in1_j for every jammer with θ(x_j, s, x̂_j) ≥ ρ2); a binary f for the FOV, f = 1
-    only if D ∈ [0.2, 120] km, |Δz| ≤ sin 80° D and (Δx cos χ + Δy sin χ) ≥ cos 60° ρ (|bearing| ≤ 60°).
-    Every constraint is an upper bound on P_d or forces a binary from the geometry, and P_d is
-    nonincreasing in each "worse" state, so the optimum sits at the true branch: exact, and valid."""
-    dx, dy, dz, rho2, _, D = geo
+    """P_d of a "mixed" node (``_pd_mixed_var`` on the geometric θ, the FOV switch when the FOV is undecided);
+    returns r = IRF(P_d)."""
     tag = f"{s}{q}{h}"
+
+    def theta_of(j, lo, hi):
+        return _theta_var(m, scip, f"{tag}_{j}", lo, hi, jpos_h[j], Xs, geo)
+
+    pd, hi = _pd_mixed_var(m, scip, node, theta_of, tag)
+    if node.get("fov_amb"):
+        m.addCons(pd <= _fov_switch(m, scip, node, geo, chi_after, tag))
+    return _irf_of(m, scip, prob, pd, 0.0, hi, tag)
+
+
+def _pd_mixed_var(m, scip, node, theta_of, tag):
+    """P_d of ``detection.pd_model`` (f1 := M_c/N_c, a constant base) inside the FOV, with binaries for the
+    branches the reachable set does not decide (module doc), the LOS angle of jammer j given by
+    ``theta_of(j, lo, hi)``: per jammer tot_j (θ_j < ρ2) and in1_j (ρ2 ≤ θ_j < ρ1), forced by
+    θ_j ≥ ρ2 − π tot_j, θ_j ≥ ρ1 − π (tot_j + in1_j); a binary g for the anti-jamming increase
+    (g ≤ Σ in1_j, g ≤ 1 − in1_j for every jammer with θ(x_j, s, x̂_j) ≥ ρ2).  Every constraint is an upper
+    bound on P_d or forces a binary from the geometry, and P_d is nonincreasing in each "worse" state, so
+    the optimum sits at the true branch: exact, and valid.  Returns (pd, hi)."""
     rho1, rho2_ = float(detection.RHO1), float(detection.RHO2)
     r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2_)
     base = float(node["base"])
+    if base < detection.PD_JAMMED:
+        return _pd_weak_var(m, scip, node, theta_of, tag)
     th = node["th"]
-    hi = float(node["hi"]) + _WIDEN
-    pd = m.addVar(f"pd_{tag}", lb=0.0, ub=min(hi, 1.0))
+    hi = min(float(node["hi"]) + _WIDEN, 1.0)
+    pd = m.addVar(f"pd_{tag}", lb=0.0, ub=hi)
     m.addCons(pd <= base)
     thmin = m.addVar(f"thmin_{tag}", lb=rho2_ - 1e-9, ub=rho1)
     in1s = []
@@ -764,7 +796,10 @@ def _pd_mixed(m, scip, prob, node, geo, Xs, chi_after, jpos_h, s, q, h):
         lo_j, hi_j = float(th[j, 0]), float(th[j, 1])
         if lo_j >= rho1:  # surely clear of this jammer
             continue
-        tv = _theta_var(m, scip, f"{tag}_{j}", lo_j, hi_j, jpos_h[j], Xs, geo)
+        if hi_j < rho2_:  # surely totally jammed (4.34): P_d = 0.02
+            m.addCons(pd <= detection.PD_JAMMED)
+            continue
+        tv = theta_of(j, lo_j, hi_j)
         tot = m.addVar(f"tot_{tag}_{j}", vtype="B") if lo_j < rho2_ else 0.0
         in1 = m.addVar(f"in1_{tag}_{j}", vtype="B") if (lo_j < rho1 and hi_j >= rho2_) else 0.0
         if hi_j < rho1:  # never clear
@@ -793,25 +828,83 @@ def _pd_mixed(m, scip, prob, node, geo, Xs, chi_after, jpos_h, s, q, h):
         m.addCons(pd <= f2 + cv + 2.0 * (1 - g))  # (4.35), capped by the base (pd <= base above)
     else:
         m.addCons(pd <= f2)
-    if node.get("fov_amb"):
-        f = m.addVar(f"fov_{tag}", vtype="B")
-        m.addCons(pd <= f)
-        big_d = node["Dhi"] / KM + 1.0
-        m.addCons(D >= measurement.FOV_RANGE_MIN / KM - big_d * (1 - f))
-        m.addCons(D <= measurement.FOV_RANGE_MAX / KM + big_d * (1 - f))
-        se = float(np.sin(measurement.FOV_ELEVATION))
-        mz = node["adz_hi"] / KM + 1.0
-        m.addCons(dz <= se * D + mz * (1 - f))
-        m.addCons(-dz <= se * D + mz * (1 - f))
-        rh = m.addVar(f"rh_{tag}", lb=0.0)
-        m.addCons(rh * rh == rho2)
-        cchi = m.addVar(f"cfa_{tag}", lb=-1.0, ub=1.0)
-        schi = m.addVar(f"sfa_{tag}", lb=-1.0, ub=1.0)
-        m.addCons(cchi == scip.cos(chi_after))
-        m.addCons(schi == scip.sin(chi_after))
-        mb = 2.0 * big_d
-        m.addCons(dx * cchi + dy * schi >= float(np.cos(measurement.FOV_BEARING)) * rh - mb * (1 - f))
-    return _irf_of(m, scip, prob, pd, 0.0, min(hi, 1.0), tag)
+    return pd, hi
+
+
+def _pd_weak_var(m, scip, node, theta_of, tag):
+    """``detection.pd_model`` inside the FOV for a constant base below 0.02 (M_c/N_c ≈ 0): then every state is
+    in [base, 0.02] and *worse* jamming raises P_d — total (θ_j < ρ2): 0.02; corrupted, anti-jamming not
+    applicable: f2 = base + (0.02 − base)·frac(θ_min), frac = (ρ1 − θ_min)/(ρ1 − ρ2) in degrees (4.34);
+    corrupted with (4.35) applicable: min(f2 + c, base) = base (c > 0.1 as θ(x_j, s, x̂_j) < ρ2); clear: base.
+    Binaries are therefore forced *down* by the geometry (a state only where θ allows it): tot_j = 1 only if
+    θ_j ≤ ρ2, in1_j = 1 only if θ_j ≤ ρ1, and P_d ≤ base + (0.02 − base)(Σ tot_j + w) with
+    w = max over the jammers in J1 of frac(θ_j) (one-hot z), w ≤ Σ in1_j over the jammers whose estimate
+    error disables (4.35) (when anti-jamming is available).  The model picks the highest state the geometry
+    allows, which is the true one: exact, and valid.  Returns (pd, hi)."""
+    rho1, rho2_ = float(detection.RHO1), float(detection.RHO2)
+    r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2_)
+    base, th, tjv = float(node["base"]), node["th"], np.asarray(node["tj"], float)
+    hi = detection.PD_JAMMED + _WIDEN
+    pd = m.addVar(f"pd_{tag}", lb=0.0, ub=hi)
+    tots, vs, bad_in1 = [], [], []
+    for j in range(th.shape[0]):
+        lo_j, hi_j = float(th[j, 0]), float(th[j, 1])
+        if lo_j >= rho1:  # surely clear of this jammer
+            continue
+        if hi_j < rho2_:  # surely totally jammed
+            m.addCons(pd <= detection.PD_JAMMED)
+            return pd, hi
+        tv = theta_of(j, lo_j, hi_j)
+        if lo_j < rho2_:
+            tot = m.addVar(f"tot_{tag}_{j}", vtype="B")
+            m.addCons(tv <= rho2_ + np.pi * (1 - tot))  # total only if θ_j ≤ ρ2
+            tots.append(tot)
+        if hi_j >= rho2_:
+            in1 = m.addVar(f"in1_{tag}_{j}", vtype="B")
+            m.addCons(tv <= rho1 + np.pi * (1 - in1))  # corrupted only if θ_j ≤ ρ1
+            v = m.addVar(f"v_{tag}_{j}", lb=0.0, ub=1.0)
+            m.addCons(v <= in1)
+            m.addCons(v <= (r1 - tv * (180 / np.pi)) / (r1 - r2) + 50.0 * (1 - in1))  # frac(θ_j) if in J1
+            vs.append(v)
+            if tjv[j] >= rho2_:
+                bad_in1.append(in1)
+    w = m.addVar(f"w_{tag}", lb=0.0, ub=1.0)
+    if len(vs) == 1:
+        m.addCons(w <= vs[0])
+    elif vs:  # w ≤ max_j v_j by a one-hot choice
+        z = [m.addVar(f"z_{tag}_{i}", vtype="B") for i in range(len(vs))]
+        m.addCons(scip.quicksum(z) == 1)
+        for v, zi in zip(vs, z):
+            m.addCons(w <= v + (1 - zi))
+    else:
+        m.addCons(w == 0)
+    if node["aj"]:  # (4.35) applicable unless a jammer of J1 has θ(x_j, s, x̂_j) ≥ ρ2: then P_d = base
+        m.addCons(w <= scip.quicksum(bad_in1) if bad_in1 else w <= 0)
+    m.addCons(pd <= base + (detection.PD_JAMMED - base) * (scip.quicksum(tots) + w))
+    return pd, hi
+
+
+def _fov_switch(m, scip, node, geo, chi_after, tag):
+    """A binary f with f = 1 only if the target is in the FOV (§4.6): D ∈ [0.2, 120] km, |Δz| ≤ sin 80° D and
+    Δx cos χ + Δy sin χ ≥ cos 60° ρ (|bearing| ≤ 60°); the caller bounds P_d ≤ f."""
+    dx, dy, dz, rho2, _, D = geo
+    f = m.addVar(f"fov_{tag}", vtype="B")
+    big_d = node["Dhi"] / KM + 1.0
+    m.addCons(D >= measurement.FOV_RANGE_MIN / KM - big_d * (1 - f))
+    m.addCons(D <= measurement.FOV_RANGE_MAX / KM + big_d * (1 - f))
+    se = float(np.sin(measurement.FOV_ELEVATION))
+    mz = node["adz_hi"] / KM + 1.0
+    m.addCons(dz <= se * D + mz * (1 - f))
+    m.addCons(-dz <= se * D + mz * (1 - f))
+    rh = m.addVar(f"rh_{tag}", lb=0.0)
+    m.addCons(rh * rh == rho2)
+    cchi = m.addVar(f"cfa_{tag}", lb=-1.0, ub=1.0)
+    schi = m.addVar(f"sfa_{tag}", lb=-1.0, ub=1.0)
+    m.addCons(cchi == scip.cos(chi_after))
+    m.addCons(schi == scip.sin(chi_after))
+    mb = 2.0 * big_d
+    m.addCons(dx * cchi + dy * schi >= float(np.cos(measurement.FOV_BEARING)) * rh - mb * (1 - f))
+    return f
 
 
 def _penalties(m, scip, prob, rs, X, tpos, jpos, sigma):
