@@ -103,8 +103,8 @@ def test_pd_nodes_bound_the_evaluator(jam, expected):
         assert kinds & {"const", "formula", "expected"}
     if jam and not expected:
         assert "mixed" in kinds  # ρ-threshold branches inside the reachable set: binary form
-    if jam and expected:  # sigma points: exact parts where decided, else relaxed; never the plain binary form
-        assert "mixed" not in kinds and kinds & {"expected", "relaxed"}
+    if jam and expected:  # sigma points: each part decided or in the binary form, the node "expected"
+        assert "expected" in kinds and "mixed" not in kinds
     lam = float(irf.whitened_density(prob.clutter_density, measurement.noise_cov("radar")))
     assert (np.diff(irf.irf(irf.PD_GRID, np.full(21, lam), 3)) >= 0).all()  # monotone IRF (validity)
 
@@ -140,12 +140,56 @@ def test_scip_model_is_exact_for_the_expected_pd(pattern):
     np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
 
 
+def test_scip_model_is_exact_for_the_expected_pd_with_binaries():
+    """Sigma points straddling ρ1/ρ2 (both jammers on the LOS, e = 2°): the parts in the binary form, the
+    node "expected", nothing relaxed; the model never exceeds the evaluator and matches it."""
+    prob = jammed(_problem(expected=True), passive_now=True)
+    prob.jammer_angle_error[:] = np.deg2rad(2.0)
+    modes = mode_patterns(prob.H)[0]
+    bank, fpa = _controls(prob, np.random.default_rng(4))
+    ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
+    r = es.model_value_at(prob, modes, bank, fpa)
+    parts = [p[2]["kind"] for nd in r["nodes"].values() for p in nd.get("parts", [])]
+    assert r["n_relaxed"] == 0 and "mixed" in parts
+    assert ref * (1 - 1e-4) <= r["value"] <= ref * (1 + 2e-6)
+
+
 @pytest.mark.parametrize("expected", [False, True])
-def test_scip_dual_bound_below_exact_rhc(expected):
+def test_scip_model_is_exact_with_a_base_below_the_jammed_pd(expected):
+    """M_c/N_c = 0 for UAV 0 (no recent detection): (4.34) then *raises* P_d towards 0.02 with corruption, the
+    binaries are forced the other way (``_pd_weak_var``); nothing relaxed, the model matches the evaluator."""
+    prob = jammed(_problem(expected=expected), passive_now=True)
+    prob.pd_track = np.asarray(prob.pd_track, float).reshape(prob.S, -1).copy()
+    prob.pd_track[0] = 0.0
+    if expected:
+        prob.jammer_angle_error[:] = np.deg2rad(2.0)
+    modes = mode_patterns(prob.H)[0]
+    bank, fpa = _controls(prob, np.random.default_rng(5))
+    ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
+    r = es.model_value_at(prob, modes, bank, fpa)
+    whys = [nd.get("why") for nd in r["nodes"].values()]
+    whys += [p[2].get("why") for nd in r["nodes"].values() for p in nd.get("parts", [])]
+    assert r["n_relaxed"] == 0 and "base below the jammed P_d" in whys
+    assert ref * (1 - 1e-4) <= r["value"] <= ref * (1 + 2e-6)
+
+
+@pytest.mark.parametrize("expected,weak", [(False, False), (True, False), (True, True)])
+def test_scip_dual_bound_below_exact_rhc(expected, weak):
+    """SCIP's dual bound ≤ the exact RHC (and ≤ the evaluator at random plans), also on the jammed geometry
+    with a base below 0.02 for UAV 0 (``weak``)."""
     from airsurv_opt.solve import rhc_ecm
 
     prob = _problem(expected=expected)
+    if weak:
+        prob = jammed(prob, passive_now=True)
+        prob.pd_track = np.asarray(prob.pd_track, float).reshape(prob.S, -1).copy()
+        prob.pd_track[0] = 0.0
+        prob.jammer_angle_error[:] = np.deg2rad(2.0)
     ex = rhc_ecm.solve(prob, np.random.default_rng(0))
+    bank, fpa = _controls(prob, np.random.default_rng(6), 2000)
+    for modes in mode_patterns(prob.H):
+        sampled = evaluate(prob, bank, fpa, np.broadcast_to(modes, (2000, prob.H))).min()
+        assert ex.per_pattern[int(np.flatnonzero((mode_patterns(prob.H) == modes).all(1))[0])] <= sampled + 1e-9
     pats = mode_patterns(prob.H)
     hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}
     sr = es.solve_step(prob, time_limit=8.0, hints=hints, primal=ex.objective)

@@ -29,7 +29,10 @@ What is modelled, term by term (``missions.ecm_objective`` / ``models.rhc_ecm``)
   an FOV edge or a ρ threshold, the branch is modelled **exactly with binaries** (kind "mixed",
   ``_pd_mixed``: per jammer "θ < ρ2" / "ρ2 ≤ θ < ρ1" forced by θ, the anti-jamming switch, the FOV
   switch forced by range, |Δz| ≤ sin 80° D and cos(bearing) ≥ cos 60°) — for the ``detection.pd_model``
-  law with a constant M_c/N_c base, which is what the mission passes.  Any other undecided branch
+  law with a constant M_c/N_c base, which is what the mission passes.  A base below 0.02 (a UAV without
+  recent detections: M_c/N_c = 0) reverses the law's monotonicity — (4.34) then *raises* P_d towards 0.02
+  with corruption — so there the branches are always modelled with binaries forced the other way
+  (``_pd_weak_var``: a state only where θ allows it, P_d ≤ the state's value; exact).  Any other undecided branch
   (the ``predictive.irf_pd`` law's nearest-jammer choice, a range-law breakpoint inside the set, a
   jammer inside the reachable set) is **relaxed** to a rigorous constant upper bound of P_d over the
   reachable set: valid, not exact; counted in ``n_relaxed``.
@@ -37,9 +40,10 @@ What is modelled, term by term (``missions.ecm_objective`` / ``models.rhc_ecm``)
   sigma points θ' = θ + e, |θ − e|, √(θ² + e²) per jammer (``predictive.los_sigma_points``).  Each
   point's branches are decided over its transformed θ interval; when all are, the node ("expected") is
   exact: one geometric θ per jammer, θ' as variables tied to it (|θ − e| with one binary when θ's
-  interval straddles e), each part as the formula above, P_d = Σ w_i P_d,i.  When a point's interval
-  straddles ρ1 or ρ2 (the plain law's binary form is not extended to the sigma points) the node is relaxed
-  to the mean of the parts' upper bounds — valid, loose.
+  interval straddles e), each part as the formula above, P_d = Σ w_i P_d,i.  A part whose interval
+  straddles ρ1 or ρ2 is in the binary form on its θ' (``_pd_mixed_var``), and an undecided FOV puts every
+  part in it with one FOV switch for the node; only the laws without a binary form (``predictive.irf_pd``)
+  leave the node relaxed to the mean of the parts' upper bounds — valid, loose.
 * **IRF r(P_d): exact** — the piecewise-linear interpolant of ``estimation.irf`` at the instance's
   clutter density, by an SOS2 over the knots inside the node's P_d interval.
 * **FIM (3.5b)/(3.11b), (4.18): exact** polynomial form with 1/ρ², 1/d² as auxiliary variables, in
@@ -72,7 +76,8 @@ Caveats (what "valid" rests on):
   on nearly fixed boxes in SCIP 9 / PySCIPOpt 6); point boxes make the presolve round to "infeasible", so
   ``model_value_at`` fixes the controls to boxes of width 2e-8 rad.  A solve that ends "infeasible" never
   contributes a bound (except under ``objlimit``, where it is SCIP's proof that no plan beats the limit).
-* Relaxed nodes (an FOV edge or a ρ threshold inside the reachable set) make the bound valid but loose.
+* Relaxed nodes (a branch without a binary form undecided over the reachable set) make the bound valid but
+  loose; the relaxed bound is max(base, 0.02) for ``detection.pd_model`` with a constant base.
 * The mixed-integer form (mode bit as a binary) is solved as its two mode patterns; with a known value
   (``solve_step(primal=…)``) the pattern that cannot beat it is closed by SCIP under an objective limit.
 """
@@ -636,7 +641,8 @@ def _pd_formula(m, scip, prob, node, geo, Xs, jpos_h, s, q, h):
 def _pd_expected(m, scip, prob, node, geo, Xs, chi_after, jpos_h, s, q, h):
     """Expected P_d (node kind "expected"): Σ_i w_i P_d(θ'_i) over the sigma points θ'_i = T_i(θ) of every
     jammer (θ + e, |θ − e| with one binary when θ's interval straddles e, √(θ² + e²)), each part modelled as
-    ``_pd_var``; the geometric θ of a jammer is one variable shared by the parts.  Returns r = IRF(P_d)."""
+    ``_pd_var`` (decided) or ``_pd_mixed_var`` (binaries); the geometric θ of a jammer is one variable shared
+    by the parts; P_d ≤ the FOV switch when the FOV is undecided.  Returns r = IRF(P_d)."""
     tag = f"{s}{q}{h}"
     th_geo, e = node["th"], node["e"]
     base = {}
