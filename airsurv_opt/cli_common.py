@@ -58,3 +58,9 @@ FIRST_WAIT_OPTION = typer.Option(
     "downtime", "--first-wait",
     help="EA's bound of the wait before the first flight: downtime (the thesis's chromosome, "
          "l <= (Tdmax-Tdmin)/Th) | horizon (an extension: up to Tm).")
+
+# the runner's executor options, shared by the Monte Carlo commands (`ecm run`, `sat run`, `placement track`) and
+# their benchmarks
+EXECUTOR_OPTION = typer.Option("local", "--executor", help="local | serial | dask (runner executors).")
+SCHEDULER_OPTION = typer.Option(None, "--scheduler", help="Dask scheduler address (implies --executor dask).")
+WORKERS_OPTION = typer.Option(None, "--workers", help="Worker processes (default: the machine's cores).")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import typer
 
-from airsurv_opt.cli_common import clean_errors, json_stdout
+from airsurv_opt.cli_common import EXECUTOR_OPTION, SCHEDULER_OPTION, WORKERS_OPTION, clean_errors, json_stdout
 
 app = typer.Typer(no_args_is_help=True, help="Chapter 4: joint path planning and radar active/passive scheduling.")
 
@@ -28,9 +28,9 @@ def run(
     runs: int = typer.Option(1, "--runs", min=1, help="Monte Carlo runs (seeds seed..seed+runs-1)."),
     seed: int = typer.Option(0, "--seed"),
     steps: int = typer.Option(None, "--steps", help="Shorter mission (default: the scenario's length)."),
-    executor: str = typer.Option("local", "--executor", help="local | serial | dask"),
-    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (implies --executor dask)."),
-    workers: int = typer.Option(None, "--workers"),
+    executor: str = EXECUTOR_OPTION,
+    scheduler: str = SCHEDULER_OPTION,
+    workers: int = WORKERS_OPTION,
     out: Path = typer.Option(None, "--out", help="JSON-lines file of the runs (resumable)."),
     plot: Path = typer.Option(None, "--plot", help="Write Figs. 4.2/4.3-like plots of the first run here (PNG)."),
     as_json: bool = typer.Option(False, "--json", help="Print one Result JSON (metrics in solution/stats)."),
@@ -101,9 +101,9 @@ def bench(
     exact_scenarios: str = typer.Option("4.6.1", "--exact-scenarios", help="Scenarios on which jppaps-exact is run."),
     gap_seeds: int = typer.Option(2, "--gap-seeds", min=0, help="GA missions of the per-step gap study."),
     gap_every: int = typer.Option(5, "--gap-every", min=1),
-    executor: str = typer.Option("local", "--executor"),
-    scheduler: str = typer.Option(None, "--scheduler"),
-    workers: int = typer.Option(None, "--workers"),
+    executor: str = EXECUTOR_OPTION,
+    scheduler: str = SCHEDULER_OPTION,
+    workers: int = WORKERS_OPTION,
 ) -> None:
     """GA vs exact per step, decision speed, and Tables 4.1–4.2 next to the thesis's."""
     from rich.console import Console

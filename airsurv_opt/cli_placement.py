@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from airsurv_opt.cli_common import clean_errors, json_stdout
+from airsurv_opt.cli_common import EXECUTOR_OPTION, WORKERS_OPTION, clean_errors, json_stdout
 from airsurv_opt.errors import ParameterError
 
 app = typer.Typer(no_args_is_help=True, help="Optimal 3D sensor placement (thesis §3.3, §3.6).")
@@ -136,8 +136,8 @@ def track(
     steps: int = typer.Option(60, "--steps", help="Time steps of dt seconds."),
     dt: float = typer.Option(1.0, "--dt", help="Time step (s); sensors move at most V·dt per step."),
     speed: float = typer.Option(4.0, "--speed", help="Sensor speed V (m/s)."),
-    executor: str = typer.Option("local", "--executor", help="serial | local | dask (runner executors)."),
-    workers: Optional[int] = typer.Option(None, "--workers"),
+    executor: str = EXECUTOR_OPTION,
+    workers: Optional[int] = WORKERS_OPTION,
     out_dir: Path = typer.Option(Path("benchmarks/results/placement_tracking"), "--out"),
     as_json: bool = typer.Option(False, "--json"),
 ):

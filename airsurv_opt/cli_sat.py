@@ -10,7 +10,7 @@ from pathlib import Path
 
 import typer
 
-from airsurv_opt.cli_common import clean_errors, json_stdout
+from airsurv_opt.cli_common import EXECUTOR_OPTION, SCHEDULER_OPTION, WORKERS_OPTION, clean_errors, json_stdout
 
 app = typer.Typer(no_args_is_help=True, help="Chapter 3: joint path planning and scanning for mobile 3D search-and-track.")
 
@@ -47,9 +47,9 @@ def run(
     seed: int = typer.Option(0, "--seed"),
     time_limit: float = typer.Option(None, "--time-limit",
                                      help="Per-step time limit of the jpps-exact decision (s; default 2)."),
-    executor: str = typer.Option("local", "--executor", help="local | serial | dask"),
-    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (implies --executor dask)."),
-    workers: int = typer.Option(None, "--workers"),
+    executor: str = EXECUTOR_OPTION,
+    scheduler: str = SCHEDULER_OPTION,
+    workers: int = WORKERS_OPTION,
     out: Path = typer.Option(None, "--out", help="JSON-lines file of the runs (resumable)."),
     plot: Path = typer.Option(None, "--plot", help="Write Figs. 3.25–3.27-like plots and the 3D trajectories here."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result JSON (metrics in solution)."),
@@ -129,9 +129,9 @@ def bench(
     gap_seeds: int = typer.Option(2, "--gap-seeds", min=0, help="jpps-ga missions of the per-step GA vs exact study."),
     gap_every: int = typer.Option(5, "--gap-every", min=1, help="Solve exactly every n-th step of those missions."),
     measure_n: int = typer.Option(30, "--measure-n", min=0, help="sat_exact.measure_decisions sample problems."),
-    executor: str = typer.Option("local", "--executor"),
-    scheduler: str = typer.Option(None, "--scheduler"),
-    workers: int = typer.Option(None, "--workers"),
+    executor: str = EXECUTOR_OPTION,
+    scheduler: str = SCHEDULER_OPTION,
+    workers: int = WORKERS_OPTION,
     no_resume: bool = typer.Option(False, "--no-resume", help="Recompute the Monte Carlo JSON-lines files."),
 ) -> None:
     """Monte Carlo comparison (Figs. 3.25–3.27), GA vs exact per step, decision speed; sat.md / sat.json."""
