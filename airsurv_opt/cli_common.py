@@ -64,3 +64,18 @@ FIRST_WAIT_OPTION = typer.Option(
 EXECUTOR_OPTION = typer.Option("local", "--executor", help="local | serial | dask (runner executors).")
 SCHEDULER_OPTION = typer.Option(None, "--scheduler", help="Dask scheduler address (implies --executor dask).")
 WORKERS_OPTION = typer.Option(None, "--workers", help="Worker processes (default: the machine's cores).")
+
+
+def run_monte_carlo(tasks, fn, *, out, executor: str, scheduler, workers, progress: bool):
+    """The runner on Monte Carlo ``tasks`` (executor "dask" when a scheduler is given): (results, errors).
+    A ParameterError when every run failed."""
+    from airsurv_opt.errors import ParameterError
+    from airsurv_opt.runner import run_many
+
+    recs = run_many(tasks, fn, out=out, executor="dask" if scheduler else executor, scheduler=scheduler,
+                    workers=workers, progress=progress)
+    res = [r["result"] for r in recs if "result" in r]
+    errors = [r["error"] for r in recs if "error" in r]
+    if not res:
+        raise ParameterError(f"every run failed: {errors[0] if errors else 'no runs'}")
+    return res, errors

@@ -10,7 +10,14 @@ from pathlib import Path
 
 import typer
 
-from airsurv_opt.cli_common import EXECUTOR_OPTION, SCHEDULER_OPTION, WORKERS_OPTION, clean_errors, json_stdout
+from airsurv_opt.cli_common import (
+    EXECUTOR_OPTION,
+    SCHEDULER_OPTION,
+    WORKERS_OPTION,
+    clean_errors,
+    json_stdout,
+    run_monte_carlo,
+)
 
 app = typer.Typer(no_args_is_help=True, help="Chapter 4: joint path planning and radar active/passive scheduling.")
 
@@ -42,21 +49,13 @@ def run(
     from airsurv_opt.instances.ecm import load
     from airsurv_opt.missions import ecm_montecarlo as mc
     from airsurv_opt.result import Result, Status
-    from airsurv_opt.runner import run_many
-
     if method not in mc.METHODS:
         raise ParameterError(f"--method must be one of {', '.join(mc.METHODS)}, got {method!r}")
     sc = load(scenario, steps)
-    if scheduler:
-        executor = "dask"
     with json_stdout(as_json) as emit:
         t0 = time.perf_counter()
-        recs = run_many(mc.tasks(scenario, method, runs, seed, steps), mc.run_task, out=out, executor=executor,
-                        scheduler=scheduler, workers=workers, progress=not as_json)
-        res = [r["result"] for r in recs if "result" in r]
-        errors = [r["error"] for r in recs if "error" in r]
-        if not res:
-            raise ParameterError(f"every run failed: {errors[0] if errors else 'no runs'}")
+        res, errors = run_monte_carlo(mc.tasks(scenario, method, runs, seed, steps), mc.run_task, out=out,
+                                      executor=executor, scheduler=scheduler, workers=workers, progress=not as_json)
         agg = mc.aggregate(res)
         if plot:
             from airsurv_opt.missions.ecm_plots import plot_run
