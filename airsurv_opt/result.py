@@ -136,3 +136,19 @@ def checked_status(
         if gap is None or gap > optimal_gap:
             status = Status.FEASIBLE if bound is None else Status.TIME_LIMIT
     return status, message
+
+
+def verified_result(problem: str, instance: str, sense: str, status: Status | str, *, evaluation, solution,
+                    objective: float | None, bound: float | None = None, claimed_objective: float | None = None,
+                    optimal_gap: float = 1e-6, message: str = "", stats: dict | None = None, **fields) -> Result:
+    """The :class:`Result` of a solver's answer after the evaluator's verdict ``evaluation`` (an object with
+    ``feasible``, ``violations``, ``to_dict()``; ``None``: no solution): the status by :func:`checked_status`,
+    the gap from ``objective`` and ``bound``; ``fields``: the other Result fields (method, solver, time_s, …)."""
+    ev = evaluation
+    status, message = checked_status(
+        status, evaluated=ev is not None, feasible=ev is None or ev.feasible,
+        violations=() if ev is None else ev.violations, objective=objective, claimed_objective=claimed_objective,
+        bound=bound, optimal_gap=optimal_gap, message=message)
+    return Result(problem=problem, instance=instance, sense=sense, status=status, objective=objective, bound=bound,
+                  gap=relative_gap(objective, bound), solution=solution,
+                  evaluation=None if ev is None else ev.to_dict(), stats=stats or {}, message=message, **fields)

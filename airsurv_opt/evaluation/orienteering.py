@@ -71,51 +71,16 @@ def evaluate_op(inst: OPInstance, solution: OPSolution | list[int] | tuple[int, 
     return OPEvaluation(not violations, objective, length, violations)
 
 
-def op_result(
-    inst: OPInstance,
-    *,
-    method: str,
-    solver: str,
-    route,
-    status,
-    bound: float | None = None,
-    time_s: float = 0.0,
-    solver_version: str = "",
-    seed: int | None = None,
-    stats: dict | None = None,
-    claimed_objective: float | None = None,
-    message: str = "",
-):
+def op_result(inst: OPInstance, *, route, status, **fields):
     """Wrap a solver's route into a :class:`Result`, re-checked by :func:`evaluate_op`.
 
-    A route the evaluator rejects, or a ``claimed_objective`` (the solver's own
-    value) that disagrees with the evaluator, turns the result into ``error``.
+    ``fields``: ``method``, ``solver`` and optionally ``bound``, ``time_s``, ``solver_version``, ``seed``,
+    ``stats``, ``claimed_objective`` (the solver's own value), ``message``.  A route the evaluator rejects, or a
+    ``claimed_objective`` that disagrees with the evaluator, turns the result into ``error``.
     """
-    from airsurv_opt.result import Result, checked_status, relative_gap
+    from airsurv_opt.result import verified_result
 
-    objective = solution = evaluation = None
-    ev = None
-    if route is not None:
-        ev = evaluate_op(inst, route)
-        solution, evaluation, objective = {"route": [int(v) for v in route]}, ev.to_dict(), ev.objective
-    status, message = checked_status(
-        status, evaluated=ev is not None, feasible=ev is None or ev.feasible, violations=ev.violations if ev else (),
-        objective=objective, claimed_objective=claimed_objective, bound=bound, message=message)
-    return Result(
-        problem="op",
-        instance=inst.name,
-        method=method,
-        status=status,
-        objective=objective,
-        bound=bound,
-        gap=relative_gap(objective, bound),
-        time_s=time_s,
-        solver=solver,
-        solver_version=solver_version,
-        seed=seed,
-        sense="max",
-        solution=solution,
-        evaluation=evaluation,
-        stats=stats or {},
-        message=message,
-    )
+    ev = evaluate_op(inst, route) if route is not None else None
+    return verified_result("op", inst.name, "max", status, evaluation=ev,
+                           solution={"route": [int(v) for v in route]} if ev is not None else None,
+                           objective=ev.objective if ev is not None else None, **fields)

@@ -111,55 +111,17 @@ def placement_solution(inst: PlacementInstance, positions) -> dict:
     }
 
 
-def placement_result(
-    inst: PlacementInstance,
-    *,
-    method: str,
-    solver: str,
-    positions,
-    status,
-    bound: float | None = None,
-    time_s: float = 0.0,
-    solver_version: str = "",
-    seed: int | None = None,
-    stats: dict | None = None,
-    claimed_objective: float | None = None,
-    message: str = "",
-):
+def placement_result(inst: PlacementInstance, *, positions, status, **fields):
     """Wrap a solver's configuration into a :class:`Result` re-checked by :func:`evaluate_placement`.
 
-    A configuration the evaluator rejects, or a ``claimed_objective`` disagreeing with
-    the evaluator (relative 1e-6), turns the result into ``error``.  ``optimal`` survives
-    only with a bound within relative 1e-4 (the global solver's certified tolerance).
+    ``fields`` as for ``evaluation.orienteering.op_result``.  A configuration the evaluator rejects, or a
+    ``claimed_objective`` disagreeing with the evaluator (relative 1e-6), turns the result into ``error``.
+    ``optimal`` survives only with a bound within relative 1e-4 (the global solver's certified tolerance).
     """
-    from airsurv_opt.result import Result, checked_status, relative_gap
+    from airsurv_opt.result import verified_result
 
-    objective = solution = evaluation = ev = None
-    if positions is not None:
-        ev = evaluate_placement(inst, positions)
-        solution, evaluation, objective = placement_solution(inst, positions), ev.to_dict(), ev.objective
-        if not ev.feasible and not math.isfinite(ev.objective):
-            objective = None
-    status, message = checked_status(
-        status, evaluated=ev is not None, feasible=ev is None or ev.feasible, violations=ev.violations if ev else (),
-        objective=objective, claimed_objective=claimed_objective, bound=bound, optimal_gap=1e-4 + 1e-12,
-        message=message)
-    gap = relative_gap(objective, bound)
-    return Result(
-        problem="placement",
-        instance=inst.name,
-        method=method,
-        status=status,
-        objective=objective,
-        bound=bound,
-        gap=gap,
-        time_s=time_s,
-        solver=solver,
-        solver_version=solver_version,
-        seed=seed,
-        sense="min",
-        solution=solution,
-        evaluation=evaluation,
-        stats=stats or {},
-        message=message,
-    )
+    ev = evaluate_placement(inst, positions) if positions is not None else None
+    objective = None if ev is None or (not ev.feasible and not math.isfinite(ev.objective)) else ev.objective
+    return verified_result("placement", inst.name, "min", status, evaluation=ev,
+                           solution=placement_solution(inst, positions) if ev is not None else None, objective=objective,
+                           optimal_gap=1e-4 + 1e-12, **fields)
