@@ -122,6 +122,6 @@ def placement_result(inst: PlacementInstance, *, positions, status, **fields):
 
     ev = evaluate_placement(inst, positions) if positions is not None else None
     objective = None if ev is None or (not ev.feasible and not math.isfinite(ev.objective)) else ev.objective
-    return verified_result("placement", inst.name, "min", status, evaluation=ev,
-                           solution=placement_solution(inst, positions) if ev is not None else None, objective=objective,
-                           optimal_gap=1e-4 + 1e-12, **fields)
+    solution = None if ev is None else placement_solution(inst, positions)
+    return verified_result("placement", inst.name, "min", status, evaluation=ev, solution=solution,
+                           objective=objective, optimal_gap=1e-4 + 1e-12, **fields)
