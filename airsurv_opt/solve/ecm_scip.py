@@ -211,7 +211,7 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     # 0.02 (4.34) *raises* P_d with corruption, so the branches are modelled with binaries forced the other way
     # (``_pd_weak_var``), also where the reachable set decides them
     mixed_ok = (not new_law) and base_c is not None and R3 < Da
-    weak_base = mixed_ok and base_c < detection.PD_JAMMED
+    weak_base = base_c is not None and base_c < detection.PD_JAMMED
     mixed = {"kind": "mixed", "base": base_c, "aj": bool(aj_h), "tj": tj, "Da": Da, "Dlo": Dlo, "Dhi": Dhi,
              "adz_hi": adz_hi, "hi": min(1.0, max(base_c, detection.PD_JAMMED)) if base_c is not None else 1.0}
     if R3 >= Da:
@@ -237,8 +237,10 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
         tot_amb = ((th[:, 0] < rho2) & (th[:, 1] >= rho2)).any()
         if tot_sure:
             return {"kind": "const", "value": detection.PD_JAMMED}
-        if weak_base and (th[:, 0] < rho1).any():
-            return dict(mixed, fov_amb=False, why="base below the jammed P_d")
+        if weak_base and (th[:, 0] < rho1).any():  # the decided forms assume a base ≥ 0.02
+            if mixed_ok:
+                return dict(mixed, fov_amb=False, why="base below the jammed P_d")
+            return {"kind": "relaxed", "hi": relaxed_hi, "why": "base below the jammed P_d"}
         in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
         in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
         if tot_amb or in1_amb.any():
