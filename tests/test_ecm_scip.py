@@ -26,6 +26,16 @@ def _problem(name="4.6.1", seed=3, k=3, expected=False):
     return prob
 
 
+def _without_detections_of_uav0(prob, expected):
+    """M_c/N_c = 0 for UAV 0 (a base below the jammed P_d 0.02); with the sigma-point P_d, jammer LOS errors of
+    2° (sigma points straddling ρ1/ρ2)."""
+    prob.pd_track = np.asarray(prob.pd_track, float).reshape(prob.S, -1).copy()
+    prob.pd_track[0] = 0.0
+    if expected:
+        prob.jammer_angle_error[:] = np.deg2rad(2.0)
+    return prob
+
+
 def _controls(prob, rng, C=None):
     shape = (prob.S, prob.H) if C is None else (C, prob.S, prob.H)
     return rng.uniform(-prob.max_bank, prob.max_bank, shape), rng.uniform(-prob.max_fpa, prob.max_fpa, shape)
@@ -158,11 +168,7 @@ def test_scip_model_is_exact_for_the_expected_pd_with_binaries():
 def test_scip_model_is_exact_with_a_base_below_the_jammed_pd(expected):
     """M_c/N_c = 0 for UAV 0 (no recent detection): (4.34) then *raises* P_d towards 0.02 with corruption, the
     binaries are forced the other way (``_pd_weak_var``); nothing relaxed, the model matches the evaluator."""
-    prob = jammed(_problem(expected=expected), passive_now=True)
-    prob.pd_track = np.asarray(prob.pd_track, float).reshape(prob.S, -1).copy()
-    prob.pd_track[0] = 0.0
-    if expected:
-        prob.jammer_angle_error[:] = np.deg2rad(2.0)
+    prob = _without_detections_of_uav0(jammed(_problem(expected=expected), passive_now=True), expected)
     modes = mode_patterns(prob.H)[0]
     bank, fpa = _controls(prob, np.random.default_rng(5))
     ref = float(evaluate(prob, bank[None], fpa[None], modes[None])[0])
@@ -181,16 +187,13 @@ def test_scip_dual_bound_below_exact_rhc(expected, weak):
 
     prob = _problem(expected=expected)
     if weak:
-        prob = jammed(prob, passive_now=True)
-        prob.pd_track = np.asarray(prob.pd_track, float).reshape(prob.S, -1).copy()
-        prob.pd_track[0] = 0.0
-        prob.jammer_angle_error[:] = np.deg2rad(2.0)
+        prob = _without_detections_of_uav0(jammed(prob, passive_now=True), expected)
     ex = rhc_ecm.solve(prob, np.random.default_rng(0))
-    bank, fpa = _controls(prob, np.random.default_rng(6), 2000)
-    for modes in mode_patterns(prob.H):
-        sampled = evaluate(prob, bank, fpa, np.broadcast_to(modes, (2000, prob.H))).min()
-        assert ex.per_pattern[int(np.flatnonzero((mode_patterns(prob.H) == modes).all(1))[0])] <= sampled + 1e-9
     pats = mode_patterns(prob.H)
+    bank, fpa = _controls(prob, np.random.default_rng(6), 2000)
+    for i, modes in enumerate(pats):
+        sampled = evaluate(prob, bank, fpa, np.broadcast_to(modes, (2000, prob.H))).min()
+        assert ex.per_pattern[i] <= sampled + 1e-9
     hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}
     sr = es.solve_step(prob, time_limit=8.0, hints=hints, primal=ex.objective)
     tol = 1e-7 * abs(ex.objective)
