@@ -49,6 +49,7 @@ def run(
     from airsurv_opt.instances.ecm import load
     from airsurv_opt.missions import ecm_montecarlo as mc
     from airsurv_opt.result import Result, Status
+
     if method not in mc.METHODS:
         raise ParameterError(f"--method must be one of {', '.join(mc.METHODS)}, got {method!r}")
     sc = load(scenario, steps)

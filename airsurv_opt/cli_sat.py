@@ -68,6 +68,7 @@ def run(
     from airsurv_opt.instances.sat import load
     from airsurv_opt.missions import sat_montecarlo as mc
     from airsurv_opt.result import Result, Status
+
     if method not in mc.METHODS:
         raise ParameterError(f"--method must be one of {', '.join(mc.METHODS)}, got {method!r}")
     if runs < 1:
