@@ -51,14 +51,19 @@ SCENARIOS: dict[str, dict] = {
         "description": "§4.6.2: two UAVs, two maneuvering targets (benchmark-like trajectories chosen here), "
                        "two racetrack jammers",
         "uav_pos": [[40000.0, 50000.0, 500.0], [50000.0, 50000.0, 500.0]], "uav_heading_deg": [-90.0, -90.0],
-        # The core's "benchmark-like" trajectories start 21 and 32 km from the UAVs, where (4.33) gives
-        # P_d = 0.1 and every track is deleted within ~10 s; chosen here: the same segment lists
-        # (turns, acceleration) started 8–10 km south of the UAVs, at 200 / 220 m/s.
+        # The thesis's targets come from benchmark [4] and are shown in Fig. 4.4 only.  Chosen here: the
+        # core's "benchmark-like" segment lists (turns, acceleration) at 200 / 220 m/s, started 8–12 km
+        # south of the UAVs (from the core's 21 and 32 km, (4.33) gives P_d = 0.1 and every track is
+        # deleted within ~10 s), at 1.8 / 1.7 km altitude and headings such that the jamming geometry is
+        # the one §4.6.2 describes for Fig. 4.5: target 2 within 6° of a jammer's LOS from ~35 s to ~45 s,
+        # target 1 in shorter intervals between ~40 s and ~70 s (measured on seeds 0–2 of JPPAPS-GA, PPA9P1,
+        # PPA1P1).  The earlier choice (3 / 4 km altitude, far above the jammers' elevation as seen from
+        # the UAVs) left target 2 never corrupted.
         "targets": [{**trajectories.TARGET_TRAJECTORIES["benchmark-like-1"],
-                     "start": {"pos": [45_000.0, 42_000.0, 3_000.0], "speed": 200.0, "heading_deg": -80.0,
+                     "start": {"pos": [51_700.0, 41_800.0, 1_800.0], "speed": 200.0, "heading_deg": -97.0,
                                "climb": 0.0}},
                     {**trajectories.TARGET_TRAJECTORIES["benchmark-like-2"],
-                     "start": {"pos": [52_000.0, 40_000.0, 4_000.0], "speed": 220.0, "heading_deg": -100.0,
+                     "start": {"pos": [38_700.0, 42_700.0, 1_700.0], "speed": 220.0, "heading_deg": -56.0,
                                "climb": 0.0}}],
         "jammers": [{"start": [55000.0, -20000.0, 3000.0], "clockwise": True, "heading0_deg": 90.0},
                     {"start": [80000.0, -20000.0, 3000.0], "clockwise": True, "heading0_deg": 90.0}],
