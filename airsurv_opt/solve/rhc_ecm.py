@@ -32,6 +32,13 @@ from airsurv_opt.missions.ecm_objective import StepProblem, evaluate, mode_patte
 from airsurv_opt.models import rhc_ecm
 
 _SOLVERS: dict = {}
+# Caps per IPOPT solve.  The loop is real time (T = 1 s, ≤ 8 solves per decision), so the solve is
+# cut by CPU time; on this machine, idle, 0.05 s is 25–31 iterations (the solves rarely converge;
+# every iterate returned is re-scored, then polished).  Under CPU contention a solve stops after
+# fewer iterations, so a decision is not bit-reproducible across loads; tests pin the iteration
+# count instead (and clear ``_SOLVERS``).
+IPOPT_MAX_CPU_S = 0.05
+IPOPT_MAX_ITER = 100
 
 
 def _solver(prob: StepProblem):
@@ -40,8 +47,8 @@ def _solver(prob: StepProblem):
     if key not in _SOLVERS:
         z = ca.SX.sym("z", f.size1_in(0))
         p = ca.SX.sym("p", f.size1_in(1) + 1)  # last entry: objective scale (the best start's |objective|)
-        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 100,
-                "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_cpu_time": 0.05}
+        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": IPOPT_MAX_ITER,
+                "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_cpu_time": IPOPT_MAX_CPU_S}
         _SOLVERS[key] = ca.nlpsol("jppaps", "ipopt", {"x": z, "p": p, "f": f(z, p[:-1]) / p[-1]}, opts)
     return _SOLVERS[key]
 
