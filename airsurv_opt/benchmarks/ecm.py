@@ -25,13 +25,20 @@ import numpy as np
 
 from airsurv_opt.benchmarks.machine import machine_info
 
+# Per method and target: RMSE corrupted (m), RMSE not corrupted (m), track loss (%); then passive (%).
 THESIS = {
-    "4.6.1": {"ppa1p1": [208, 238, 13, 50], "ppa4p1": [320, 183, 11.9, 20], "ppa9p1": [443, 135, 10.1, 10],
-              "jppaps": [260, 101, 9.5, 15]},
-    # Table 4.2 as printed is garbled (row labels shifted); values per column in printed order
-    "4.6.2": {"ppa1p1": [642, 1951, 574, 0, 10.7, 50], "ppa4p1": [592, 1996, 513, 0, 7.2, 20],
-              "ppa9p1": [429, 2017, 424, 324, 6.8, 10], "jppaps": [460, 1327, 345, 317, 7.7, 9]},
+    "4.6.1": {"ppa1p1": [[208, 238, 13]], "ppa4p1": [[320, 183, 11.9]], "ppa9p1": [[443, 135, 10.1]],
+              "jppaps": [[260, 101, 9.5]]},
+    # Table 4.2 as printed has shifted row labels.  Read here, with the text of §4.6.2: row 2 is target 2
+    # corrupted (JPPAPS best, 1327); row 3 is target 1 not corrupted (JPPAPS lowest, 345; second lowest,
+    # 460, when corrupted); row 4 holds target 1's track loss (0: "no track loss for target 1") for
+    # PPA1P1/PPA4P1 but target 2's not-corrupted RMSE (324, 317) for PPA9P1/JPPAPS; the not-corrupted
+    # RMSE of target 2 for PPA1P1/PPA4P1 is not printed (None).
+    "4.6.2": {"ppa1p1": [[642, 574, 0], [1951, None, 10.7]], "ppa4p1": [[592, 513, 0], [1996, None, 7.2]],
+              "ppa9p1": [[429, 424, 0], [2017, 324, 6.8]], "jppaps": [[460, 345, 0], [1327, 317, 7.7]]},
 }
+THESIS_PASSIVE = {"4.6.1": {"ppa1p1": 50, "ppa4p1": 20, "ppa9p1": 10, "jppaps": 15},
+                  "4.6.2": {"ppa1p1": 50, "ppa4p1": 20, "ppa9p1": 10, "jppaps": 9}}
 TARGET_GA_MS, TARGET_EXACT_MS = 100.0, 1000.0
 
 
@@ -249,15 +256,17 @@ def tables_md(mc_rows: list[dict]) -> str:
                   "track loss % [95% CI] | passive % | thesis (corr / not corr / loss / passive) |",
                   "|---|---|---|---|---|---|---|---|"]
         for r in rows:
-            th = THESIS.get(sc, {}).get("jppaps" if r["method"].startswith("jppaps") else r["method"])
+            key = "jppaps" if r["method"].startswith("jppaps") else r["method"]
+            th = THESIS.get(sc, {}).get(key)
             for q, t in enumerate(r["targets"]):
-                if sc == "4.6.1":
-                    ths = " / ".join(str(x) for x in th) if th else ""
-                else:
-                    ths = "printed table garbled; see ecm.json" if q == 0 else ""
+                ths = (" / ".join("?" if x is None else str(x) for x in th[q] + [THESIS_PASSIVE[sc][key]])
+                       if th and q < len(th) else "")
                 lines.append(f"| {r['method']} | {r['runs']} | {q + 1} | {_fmt(t['rmse_corrupted_m'], t['rmse_corrupted_ci95'])}"
                              f" | {_fmt(t['rmse_not_corrupted_m'], t['rmse_not_corrupted_ci95'])}"
                              f" | {_fmt(t['track_loss_pct'], t['track_loss_ci95'])} | {r['passive_pct']:.1f} | {ths} |")
+        if sc == "4.6.2":
+            lines += ["", "Thesis column: Table 4.2 as printed has shifted row labels; read as stated at "
+                      "`THESIS` in airsurv_opt/benchmarks/ecm.py (? = not printed)."]
         lines.append("")
     return "\n".join(lines)
 
@@ -266,7 +275,8 @@ def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm"
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     pairs = paired_comparisons(mc_rows) if mc_rows else []
-    data = {"machine": machine_info(), "gap": gap, "monte_carlo": mc_rows, "paired": pairs, "thesis": THESIS}
+    data = {"machine": machine_info(), "gap": gap, "monte_carlo": mc_rows, "paired": pairs, "thesis": THESIS,
+            "thesis_passive": THESIS_PASSIVE}
     (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
     md = [f"# bench ecm — {data['machine']['date']} on {data['machine']['cpu']} ({data['machine']['cores']} cores, "
           "shared)", ""]

@@ -33,7 +33,7 @@ from airsurv_opt.models import rhc_ecm
 
 _SOLVERS: dict = {}
 # Caps per IPOPT solve.  The loop is real time (T = 1 s, ≤ 8 solves per decision), so the solve is
-# cut by CPU time; on this machine, idle, 0.05 s is 25–31 iterations (the solves rarely converge;
+# cut by CPU time; on this machine, idle, 0.05 s is 25–31 iterations (on the tests' step no solve converges;
 # every iterate returned is re-scored, then polished).  Under CPU contention a solve stops after
 # fewer iterations, so a decision is not bit-reproducible across loads; tests pin the iteration
 # count instead (and clear ``_SOLVERS``).
