@@ -55,8 +55,9 @@ SCENARIOS: dict[str, dict] = {
         # core's "benchmark-like" segment lists (turns, acceleration) at 200 / 220 m/s, started 8–12 km
         # south of the UAVs (from the core's 21 and 32 km, (4.33) gives P_d = 0.1 and every track is
         # deleted within ~10 s), at 1.8 / 1.7 km altitude and headings such that the jamming geometry is
-        # the one §4.6.2 describes for Fig. 4.5: target 2 within 6° of a jammer's LOS from ~35 s to ~45 s,
-        # target 1 in shorter intervals between ~40 s and ~70 s (measured on seeds 0–2 of JPPAPS-GA, PPA9P1,
+        # close to the one §4.6.2 describes for Fig. 4.5: target 2 within 6° of a jammer's LOS from ~35 s
+        # to ~45 s (thesis: 35–54 s; here for UAV 1 only), target 1 in shorter intervals, never for both
+        # UAVs at once (UAV 1 ~41–47 s, UAV 2 ~56–69 s; measured on seeds 0–2 of JPPAPS-GA, PPA9P1 and
         # PPA1P1).  The earlier choice (3 / 4 km altitude, far above the jammers' elevation as seen from
         # the UAVs) left target 2 never corrupted.
         "targets": [{**trajectories.TARGET_TRAJECTORIES["benchmark-like-1"],
