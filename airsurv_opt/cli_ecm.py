@@ -94,8 +94,8 @@ def bench(
     runs_462: int = typer.Option(None, "--runs-462", min=0, help="Runs per method on 4.6.2 (default: --runs)."),
     exact_runs: int = typer.Option(None, "--exact-runs", min=0, help="Runs of jppaps-exact (default: min(--runs, 20))."),
     steps_462: int = typer.Option(105, "--steps-462", min=1,
-                                  help="4.6.2 mission length (chosen: the recorded trajectories take both targets "
-                                       "behind the UAVs' one-face arrays at ~108 s)."),
+                                  help="4.6.2 mission length (chosen: both targets turn back past the UAVs, out of "
+                                       "their one-face arrays, and their tracks are deleted at ~113 s)."),
     scenarios: str = typer.Option("4.6.1,4.6.2", "--scenarios"),
     methods: str = typer.Option("ppa1p1,ppa4p1,ppa9p1,jppaps-ga,jppaps-exact", "--methods"),
     exact_scenarios: str = typer.Option("4.6.1", "--exact-scenarios", help="Scenarios on which jppaps-exact is run."),
