@@ -31,6 +31,16 @@ def test_scenarios_carry_thesis_values():
         load("4.6.3")
 
 
+def test_scenario_4_6_2_jams_both_targets():
+    """§4.6.2's chosen trajectories give the jamming of Fig. 4.5: both targets corrupted at some
+    step (target 2 from ~35 s), with the radars active and the paths planned (PPA9P1)."""
+    sc = load("4.6.2", steps=50)
+    r = run_mission(sc, BaselineDecisionMaker("ppa9p1"), seed=0, record=True)
+    corrupt = np.array(r["record"]["corrupt"])
+    assert corrupt[:, 1].any() and corrupt[:, 0].any()
+    assert not corrupt[:30].any()  # nothing in the first 30 s
+
+
 def test_fixed_mode_orders():
     assert [scheduled_mode(t, 1) for t in range(1, 7)] == [True, False] * 3
     assert [scheduled_mode(t, 4) for t in range(1, 11)] == ([True] * 4 + [False]) * 2

@@ -52,7 +52,7 @@ SCENARIOS: dict[str, dict] = {
                        "two racetrack jammers",
         "uav_pos": [[40000.0, 50000.0, 500.0], [50000.0, 50000.0, 500.0]], "uav_heading_deg": [-90.0, -90.0],
         # The thesis's targets come from benchmark [4] and are shown in Fig. 4.4 only.  Chosen here: the
-        # core's "benchmark-like" segment lists (turns, acceleration) at 200 / 220 m/s, started 8–12 km
+        # core's "benchmark-like" segment lists (turns, acceleration) at 200 / 220 m/s, started 7–9 km
         # south of the UAVs (from the core's 21 and 32 km, (4.33) gives P_d = 0.1 and every track is
         # deleted within ~10 s), at 1.8 / 1.7 km altitude and headings such that the jamming geometry is
         # close to the one §4.6.2 describes for Fig. 4.5: target 2 within 6° of a jammer's LOS from ~35 s
