@@ -50,9 +50,9 @@ def plan(
 
     from airsurv_opt.evaluation.coverage import MissionPlan
     from airsurv_opt.heuristics.moea import plan_coverage
-    from airsurv_opt.instances.coverage import open_coverage
+    from airsurv_opt.instances.library import open_instance
 
-    inst = open_coverage(instance)
+    inst = open_instance("coverage", instance)
     with json_stdout(as_json) as emit:
         show = sys.stderr.isatty() and method != "method2"
         with Progress(TextColumn("generation {task.completed:.0f}"), BarColumn(), TextColumn("best ws {task.fields[ws]}"),
@@ -103,7 +103,7 @@ def evaluate(
     import time
 
     from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
-    from airsurv_opt.instances.coverage import open_coverage
+    from airsurv_opt.instances.library import open_instance
     from airsurv_opt.instances.validation import read_json_file
     from airsurv_opt.result import Result, Status
 
@@ -115,7 +115,7 @@ def evaluate(
     name = instance or data.get("instance")
     if not name:
         raise InstanceError(f"{plan_file}: names no instance; pass --instance")
-    inst = open_coverage(name.removeprefix("library:"))
+    inst = open_instance("coverage", name)
     t0 = time.perf_counter()
     mp = MissionPlan.from_dict(inst, data)
     ev = evaluate_plan(inst, mp)

@@ -47,7 +47,7 @@ def run(
 
     from airsurv_opt.errors import ParameterError
     from airsurv_opt.instances.ecm import load
-    from airsurv_opt.missions import ecm_montecarlo as mc
+    from airsurv_opt.montecarlo import ecm as mc
     from airsurv_opt.result import Result, Status
 
     if method not in mc.METHODS:

@@ -33,16 +33,16 @@ def list_instances(as_json: bool = typer.Option(False, "--json", help="Print the
     """Embedded §3.7 scenarios."""
     import json
 
-    from airsurv_opt.instances import sat
+    from airsurv_opt.instances import library
 
-    names = sat.available()
+    names = library.family_names("sat")
     if as_json:
         print(json.dumps(names))
         return
     from rich.console import Console
 
     for n in names:
-        Console().print(f"{n}: {sat.load(n).description}")
+        Console().print(f"{n}: {library.load(n).description}")
 
 
 @app.command("run")
@@ -65,8 +65,8 @@ def run(
     import time
 
     from airsurv_opt.errors import ParameterError
-    from airsurv_opt.instances.sat import load
-    from airsurv_opt.missions import sat_montecarlo as mc
+    from airsurv_opt.instances.library import open_instance
+    from airsurv_opt.montecarlo import sat as mc
     from airsurv_opt.result import Result, Status
 
     if method not in mc.METHODS:
@@ -76,7 +76,7 @@ def run(
     if time_limit is not None and not time_limit > 0:
         raise ParameterError(f"--time-limit must be > 0 seconds, got {time_limit}")
     exact_options = {"time_limit": time_limit} if (time_limit is not None and method == "jpps-exact") else None
-    inst = load(instance)
+    inst = open_instance("sat", instance)
     with json_stdout(as_json) as emit:
         t0 = time.perf_counter()
         res, errors = run_monte_carlo(mc.tasks(instance, method, runs, seed, exact_options=exact_options), mc.run_task,

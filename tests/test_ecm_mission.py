@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from airsurv_opt.errors import InstanceError
 from airsurv_opt.instances.ecm import load
-from airsurv_opt.missions import ecm_montecarlo as mc
+from airsurv_opt.montecarlo import ecm as mc
 from airsurv_opt.missions.baselines_ecm import BaselineDecisionMaker, scheduled_mode
 from airsurv_opt.missions.ecm_tracking import run_mission
 
@@ -53,7 +53,7 @@ def test_baseline_path_planners_fly_the_fixed_order():
     those modes, not with a (4.30) pattern)."""
     from airsurv_opt.errors import ParameterError
     from airsurv_opt.heuristics import ga_ecm
-    from airsurv_opt.missions.ecm_objective import evaluate
+    from airsurv_opt.evaluation.ecm import evaluate
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
     m = EcmMission(load("4.6.1"), 1)

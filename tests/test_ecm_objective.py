@@ -7,7 +7,7 @@ from ecm_geometry import jammed
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.heuristics import ga_ecm
 from airsurv_opt.instances.ecm import load
-from airsurv_opt.missions.ecm_objective import evaluate, mode_patterns, penalties
+from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, penalties
 from airsurv_opt.missions.ecm_tracking import EcmMission
 
 
@@ -134,7 +134,7 @@ def test_exact_not_worse_than_ga_on_mission_steps(load_independent_ipopt):
 def test_position_traces_match_core_recursion():
     from airsurv_opt.estimation import kinematics, pcrlb, predictive
     from airsurv_opt.estimation.measurement import noise_cov
-    from airsurv_opt.missions.ecm_objective import position_traces
+    from airsurv_opt.evaluation.ecm import position_traces
 
     prob = jammed(_problem())
     rng = np.random.default_rng(4)

@@ -10,7 +10,7 @@ pytest.importorskip("pyscipopt")
 from airsurv_opt.estimation import kinematics
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.instances.ecm import load
-from airsurv_opt.missions.ecm_objective import evaluate, mode_patterns, position_traces
+from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, position_traces
 from airsurv_opt.missions.ecm_tracking import EcmMission
 from airsurv_opt.solve import ecm_scip as es
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from airsurv_opt.instances import sat
+from airsurv_opt.instances.library import open_instance
 from airsurv_opt.missions import baselines_sat as bl
-from airsurv_opt.missions import sat_objective as so
+from airsurv_opt.evaluation import sat as so
 
 GRID = (7, 3, 2)
 
@@ -44,7 +44,7 @@ def test_spiral_goes_from_the_centroid_outwards():
 @pytest.mark.parametrize("name", bl.PATTERNS)
 def test_pattern_scans_cover_every_cube_n_end_times_and_are_feasible(name):
     rng = np.random.default_rng(4)
-    inst = sat.load("sat/fixed-target")
+    inst = open_instance("sat", "sat/fixed-target")
     params = inst.sat_params()
     dm = bl.PatternDecisionMaker(name, GRID, n_end=4, n_bank=3, n_fpa=3)
     counts = np.zeros(42, int)

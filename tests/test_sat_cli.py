@@ -52,9 +52,9 @@ def test_bad_input_exits_2_with_one_line(args, needle):
 
 
 def test_bad_instance_file_names_the_field(tmp_path):
-    from airsurv_opt.instances import sat
+    from airsurv_opt.instances.library import open_instance
 
-    data = sat.load("sat/fixed-target").model_dump()
+    data = open_instance("sat", "sat/fixed-target").model_dump()
     data["uav_heading_deg"] = [0.0]
     f = tmp_path / "bad.json"
     f.write_text(json.dumps(data))

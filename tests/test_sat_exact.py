@@ -8,8 +8,8 @@ import itertools
 import numpy as np
 import pytest
 
-from airsurv_opt.missions import sat_objective as so
-from airsurv_opt.missions.sat_problem import SatDecision
+from airsurv_opt.evaluation import sat as so
+from airsurv_opt.evaluation.sat_step import SatDecision
 from airsurv_opt.solve import sat_exact as se
 
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from airsurv_opt.heuristics import ga_sat
-from airsurv_opt.missions import sat_objective as so
+from airsurv_opt.evaluation import sat as so
 from airsurv_opt.solve import sat_exact as se
 
 

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 from airsurv_opt.errors import InstanceError
-from airsurv_opt.instances import sat
-from airsurv_opt.missions import sat_objective as so
+from airsurv_opt.instances.library import open_instance
+from airsurv_opt.evaluation import sat as so
 from airsurv_opt.missions import search_track as st
 from airsurv_opt.missions.baselines_sat import PatternDecisionMaker
 
 
 @pytest.fixture(scope="module")
 def fixed():
-    return sat.load("sat/fixed-target")
+    return open_instance("sat", "sat/fixed-target")
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def test_instances_carry_thesis_values(fixed):
     assert fixed.grid == (7, 3, 2) and fixed.n_cubes == 42 and fixed.scan_m == 6 and fixed.n_end == 4
     assert fixed.target_offset == (-400, 200, 100) and fixed.start_threshold == 25
     np.testing.assert_allclose(fixed.psd, [0.1, 0.1, 0.01])
-    r = sat.load("random-target")
+    r = open_instance("sat", "random-target")
     assert r.target_mode == "random" and r.track_steps_after_detection == 10
     for key in ("dt", "d_ss_max", "penalty_u", "delta_recovery_steps", "rho_ref", "w_search", "s2_pd"):
         assert "not stated; chosen" in fixed.chosen[key] or "chosen" in fixed.chosen[key]
@@ -46,15 +46,15 @@ def test_bad_instance_file_names_the_field(tmp_path, fixed):
     f = tmp_path / "bad.json"
     f.write_text(json.dumps(data))
     with pytest.raises(InstanceError, match="field 'scan_m'") as e:
-        sat.load(str(f))
+        open_instance("sat", str(f))
     assert "\n" not in str(e.value)
     data = fixed.model_dump()
     data["space_est_size"] = [1000.0, 450.0, 300.0]  # not a multiple of the 150 m cube
     f.write_text(json.dumps(data))
     with pytest.raises(InstanceError, match="space_est_size"):
-        sat.load(str(f))
+        open_instance("sat", str(f))
     with pytest.raises(InstanceError, match="unknown sat instance"):
-        sat.load("sat/nope")
+        open_instance("sat", "sat/nope")
 
 
 def test_cwna_process_noise_and_importance_functions():
@@ -173,7 +173,7 @@ def test_seeded_reproducibility_short_mission(fixed):
 
 
 def test_random_target_ends_ten_steps_after_detection():
-    inst = sat.load("sat/random-target")
+    inst = open_instance("sat", "sat/random-target")
     r = st.run_mission(inst, PatternDecisionMaker("lawnmower", inst.grid, inst.n_end), seed=2)
     off = np.array(r["target_offset"][0])
     assert (np.abs(off) <= np.array(inst.space_size) / 2).all()

@@ -10,9 +10,9 @@ import pytest
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation import kinematics, pcrlb
-from airsurv_opt.missions import sat_objective as so
-from airsurv_opt.missions import sat_sensors as ss
-from airsurv_opt.missions.sat_problem import SatDecision, SatParams
+from airsurv_opt.evaluation import sat as so
+from airsurv_opt.instances import sat_sensors as ss
+from airsurv_opt.evaluation.sat_step import SatDecision, SatParams
 
 
 def _random_decision(pb, rng):

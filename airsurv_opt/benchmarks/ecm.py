@@ -9,7 +9,7 @@
 2. **Speed.**  Decision times of GA and exact on those steps (median, p95, max; targets
    100 ms and 1 s).
 3. **Tables 4.1 / 4.2.**  Monte Carlo through ``runner.run_many`` (JSON lines under
-   ``out_dir``, resumable) for each method; metrics of ``missions.ecm_montecarlo.aggregate``
+   ``out_dir``, resumable) for each method; metrics of ``montecarlo.ecm.aggregate``
    next to the thesis's numbers.
 Results: ``ecm.md`` / ``ecm.json`` with the machine stamp.
 """
@@ -107,7 +107,7 @@ def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int
 def monte_carlo(scenario: str, method: str, runs: int, out_dir: Path, executor: str = "local",
                 scheduler: str | None = None, workers: int | None = None, steps: int | None = None,
                 progress: bool = True):
-    from airsurv_opt.missions import ecm_montecarlo as mc
+    from airsurv_opt.montecarlo import ecm as mc
     from airsurv_opt.runner import run_many
 
     import os

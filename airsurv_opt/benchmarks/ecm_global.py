@@ -56,7 +56,7 @@ def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps:
 def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float = 60.0, seeds=(0,), every: int = 5,
                  out_dir: Path | None = Path("benchmarks/results"), name: str = "ecm_global", progress: bool = True):
     """Exact RHC vs SCIP on ``n_steps`` sampled steps; writes ``{name}.md``/``.json`` under ``out_dir``."""
-    from airsurv_opt.missions.ecm_objective import mode_patterns
+    from airsurv_opt.evaluation.ecm import mode_patterns
     from airsurv_opt.solve import ecm_scip, rhc_ecm
 
     t_all = time.perf_counter()

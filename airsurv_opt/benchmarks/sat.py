@@ -7,11 +7,10 @@
    on the same seeds (common random numbers).  Wall time and load average of every method's run.
 2. **GA vs exact on real mission steps.**  A jpps-ga mission is flown; on every ``every``-th step
    the same ``SatStepProblem`` is also solved by ``solve.sat_exact.solve_exact`` and both
-   decisions are scored by ``sat_objective.evaluate``: exact ≥ GA on every sampled step
+   decisions are scored by ``evaluation.sat.evaluate``: exact ≥ GA on every sampled step
    (violations counted), the GA's relative gap (exact − GA)/|exact|, the certified bound's
    tightness (bound − exact)/|exact|, decision times.
-3. **Sampled problems**: ``solve.sat_exact.measure_decisions(n, seed)`` when the decision module
-   provides it (else the same comparison on ``sat_objective.sample_problem`` problems here).
+3. **Sampled problems**: :func:`measure_decisions` on ``evaluation.sat.sample_problem`` problems.
 Results: ``sat.md`` / ``sat.json`` with the machine stamp; plots under ``sat-plots/``.
 """
 
@@ -25,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from airsurv_opt.benchmarks.machine import machine_info
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.evaluation import sat as so
 
 TARGET_GA_MS, TARGET_EXACT_MS, TARGET_RUN_MIN = 100.0, 2000.0, 20.0
 TIGHT_GAP = 1e-8  # gap_tol of the re-solve of a step where the GA beat the exact incumbent
@@ -39,7 +40,7 @@ def _stats(x) -> dict:
 
 
 def _compare(pb, ga, ex) -> dict:
-    from airsurv_opt.missions import sat_objective as so
+    from airsurv_opt.evaluation import sat as so
 
     fg, fe = so.evaluate(pb, ga), so.evaluate(pb, ex)
     scale = max(abs(fe), 1e-12)
@@ -96,10 +97,10 @@ def _summarize_rows(rows: list[dict]) -> dict:
 
 
 def gap_study(instance: str, seeds: list[int], every: int = 5) -> dict:
-    from airsurv_opt.instances.sat import load
+    from airsurv_opt.instances.library import open_instance
     from airsurv_opt.missions.search_track import run_mission
 
-    inst = load(instance)
+    inst = open_instance("sat", instance)
     rows = []
     for s in seeds:
         rec = _GapRecorder(s, every)
@@ -112,38 +113,66 @@ def gap_study(instance: str, seeds: list[int], every: int = 5) -> dict:
     return out
 
 
-def measure_sampled(n: int, seed: int = 0) -> dict:
-    """GA vs exact on sampled §3.7-like problems (the decision module's measure_decisions if present)."""
-    from airsurv_opt.solve import sat_exact
+def _sample_stats(x) -> dict:
+    x = np.asarray(x, dtype=float)
+    return {"mean": float(x.mean()), "median": float(np.median(x)), "p95": float(np.quantile(x, 0.95)),
+            "max": float(x.max()), "min": float(x.min())}
 
-    if hasattr(sat_exact, "measure_decisions"):
-        res = sat_exact.measure_decisions(n, seed)
-        return {"source": "solve.sat_exact.measure_decisions", "result": res}
+
+def measure_decisions(n: int, seed: int, *, gap_tol: float = 1e-3, time_limit: float = 2.0, ga_kwargs=None,
+                      sample_kwargs=None) -> dict:
+    """GA vs exact on ``n`` random §3.7-like steps (``evaluation.sat.sample_problem``), seeded.
+
+    Per step: exact and GA decision times, the GA's gap (𝓕_exact − 𝓕_GA)/|𝓕_exact| (negative when the
+    GA found a point better than the exact incumbent, which the gap tolerance allows), the bound's
+    tightness (bound − 𝓕_exact)/|𝓕_exact|, and (bound − 𝓕_GA)/|𝓕_exact| ≥ 0 (the certified GA gap).
+    The first IPOPT solver construction is done before timing.  Returns summary statistics, the
+    per-step lists, the load average and the machine stamp.
+    """
     from airsurv_opt.heuristics.ga_sat import solve_ga
-    from airsurv_opt.missions import sat_objective as so
+    from airsurv_opt.solve.sat_exact import solve_exact
 
+    if n < 1:
+        raise ParameterError("n must be >= 1")
     rng = np.random.default_rng(seed)
+    ga_kwargs = dict(ga_kwargs or {})
+    sample_kwargs = dict(sample_kwargs or {})
+    solve_exact(so.sample_problem(np.random.default_rng(seed + 10**6), **sample_kwargs), time_limit=time_limit)  # warm-up
+    load0 = os.getloadavg()
     rows = []
-    warm = False
-    for i in range(n):
-        pb = so.sample_problem(rng, n_cubes=42, n_targets=int(rng.integers(0, 3)))
-        t0 = time.perf_counter()
-        ga = solve_ga(pb, np.random.default_rng([seed, i]))
-        ga_ms = 1e3 * (time.perf_counter() - t0)
-        if not warm:
-            sat_exact.solve_exact(pb)
-            warm = True
-        t1 = time.perf_counter()
-        ex = sat_exact.solve_exact(pb)
-        rows.append(dict(_compare(pb, ga, ex), ga_ms=ga_ms, exact_ms=1e3 * (time.perf_counter() - t1)))
-    return {"source": "benchmarks.sat (sample_problem; measure_decisions not available)",
-            "result": _summarize_rows(rows)}
+    for k in range(n):
+        pb = so.sample_problem(rng, **sample_kwargs)
+        ex = solve_exact(pb, gap_tol=gap_tol, time_limit=time_limit)
+        t = time.perf_counter()
+        ga = solve_ga(pb, np.random.default_rng([seed, k]), **ga_kwargs)
+        t_ga = time.perf_counter() - t
+        den = max(abs(ex.objective), 1e-12)
+        rows.append({"exact_time": ex.solve_time, "ga_time": t_ga, "exact_status": ex.status,
+                     "ga_gap": (ex.objective - ga.objective) / den, "bound_gap": (ex.bound - ex.objective) / den,
+                     "ga_certified_gap": (ex.bound - ga.objective) / den, "exact_objective": ex.objective,
+                     "ga_objective": ga.objective, "bound": ex.bound, "exact_nodes": ex.nodes,
+                     "penalized": bool(ex.objective < 0)})
+    col = {key: [r[key] for r in rows] for key in rows[0]}
+    return {"n": n, "seed": seed, "gap_tol": gap_tol, "time_limit": time_limit, "ga_kwargs": ga_kwargs,
+            "exact_time": _sample_stats(col["exact_time"]), "ga_time": _sample_stats(col["ga_time"]),
+            "ga_gap": _sample_stats(col["ga_gap"]), "bound_gap": _sample_stats(col["bound_gap"]),
+            "ga_certified_gap": _sample_stats(col["ga_certified_gap"]),
+            "exact_optimal": int(sum(s == "optimal" for s in col["exact_status"])),
+            "ga_above_exact": int(sum(g < 0 for g in col["ga_gap"])),
+            "ga_above_bound": int(sum(g < 0 for g in col["ga_certified_gap"])),
+            "penalized_steps": int(sum(col["penalized"])),
+            "loadavg_before": load0, "loadavg_after": os.getloadavg(), "machine": machine_info(), "rows": rows}
+
+
+def measure_sampled(n: int, seed: int = 0) -> dict:
+    """GA vs exact on sampled §3.7-like problems (:func:`measure_decisions`)."""
+    return {"source": "benchmarks.sat.measure_decisions", "result": measure_decisions(n, seed)}
 
 
 def monte_carlo(instance: str, method: str, runs: int, out_dir: Path, executor: str = "local",
                 scheduler: str | None = None, workers: int | None = None, resume: bool = True,
                 progress: bool = True) -> tuple[dict, list[dict]]:
-    from airsurv_opt.missions import sat_montecarlo as mc
+    from airsurv_opt.montecarlo import sat as mc
     from airsurv_opt.runner import run_many
 
     from airsurv_opt.runner import load_records
@@ -312,15 +341,15 @@ def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fi
         methods=("lawnmower", "spiral", "jpps-ga"), gap_seeds: int = 2, gap_every: int = 5, measure_n: int = 30,
         executor: str = "local", scheduler: str | None = None, workers: int | None = None,
         resume: bool = True) -> Path:
-    from airsurv_opt.instances.sat import load
-    from airsurv_opt.missions import sat_montecarlo as mc
+    from airsurv_opt.instances.library import open_instance
+    from airsurv_opt.montecarlo import sat as mc
     from airsurv_opt.missions import sat_plots
 
     out_dir = Path(out_dir)
     plot_dir = out_dir / "sat-plots"
     mc_rows, paired_rows, plots = [], [], []
     for inst_name in scenarios:
-        inst = load(inst_name)
+        inst = open_instance("sat", inst_name)
         aggs, results = {}, {}
         plan = [(m, runs) for m in methods] + ([("jpps-exact", exact_runs)] if exact_runs else [])
         for method, n in plan:
@@ -344,7 +373,7 @@ def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fi
                 plots.append(sat_plots.plot_trajectories(one, inst, plot_dir / f"sat-{inst.name.split('/')[-1]}-"
                                                                             f"{method}-3d.png"))
     for m_ in mc_rows:
-        m_["instance"] = load(m_["instance"]).name
+        m_["instance"] = open_instance("sat", m_["instance"]).name
     _carry_wall_times(out_dir / "sat.json", mc_rows)
     gap = [gap_study(s, list(range(gap_seeds)), every=gap_every) for s in scenarios] if gap_seeds else []
     measured = measure_sampled(measure_n) if measure_n else None

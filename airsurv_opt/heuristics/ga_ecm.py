@@ -7,7 +7,7 @@ drawn from ``levels`` evenly spaced values (§4.5 "divided into evenly spaced nu
 Binary tournament selection, one-point crossover with probability P_c, per-gene mutation
 with probability P_m (bit flipped, continuous gene redrawn uniformly), elitism of the
 ``n_elite`` best.  Fitness = −objective of (4.30), evaluated by the vectorized numpy
-evaluator ``missions.ecm_objective.evaluate`` (one batched call per generation).
+evaluator ``evaluation.ecm.evaluate`` (one batched call per generation).
 
 Defaults (chosen here; the thesis gives no numbers): N_pop = 40, N_gen = 25, P_c = 0.9,
 P_m = 1/(2SH+1), 2 elites, 101 levels.
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from airsurv_opt.missions.ecm_objective import StepProblem, evaluate, mode_patterns
+from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate, mode_patterns
 
 
 @dataclass
@@ -103,8 +103,6 @@ class GADecisionMaker:
         self.params = params
 
     def __call__(self, prob: StepProblem, k: int, rng: np.random.Generator):
-        from airsurv_opt.missions.ecm_tracking import Decision
-
         genes, obj, _ = solve(prob, rng, self.params)
         bank, fpa, modes = decode(prob, genes[None])
         return Decision(bank=bank[0, :, 0], fpa=fpa[0, :, 0], mode=bool(modes[0, 0]), objective=obj,

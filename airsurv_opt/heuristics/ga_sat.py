@@ -14,7 +14,7 @@ Chromosome of group g (§3.5): N_c cube bits, N_d target bits, then 2·N_s^g ang
 * groups in order (§3.5): group g decides given the decisions of groups < g; the UAVs of later
   groups are taken as flying straight and level (ϑ = ψ = 0, chosen) and their scans are not
   counted while g decides;
-* fitness = ``sat_objective.evaluate_batch`` (the one evaluator) on the whole step problem.
+* fitness = ``evaluation.sat.evaluate_batch`` (the one evaluator) on the whole step problem.
 
 N_pop, N_gen, P_c, P_m, the number of levels and of elites are not stated in §3.7 (chosen):
 N_pop = 64, N_gen = 50, P_c = 0.8, P_m = 1/N_ind, 2 elites, 41 levels; with these a §3.7 decision
@@ -32,8 +32,8 @@ import time
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.missions import sat_objective as so
-from airsurv_opt.missions.sat_problem import SatDecision, SatStepProblem
+from airsurv_opt.evaluation import sat as so
+from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
 
 
 def repair(rng: np.random.Generator, bits: np.ndarray, m: int) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from shapely.geometry import Point, Polygon, box
 
-from airsurv_opt.errors import InstanceError
+from airsurv_opt.errors import InstanceError, ParameterError
 from airsurv_opt.instances.validation import build_validated, read_json_file
 
 TIME_TOL = 1e-9
@@ -288,6 +288,19 @@ class CoverageInstance(BaseModel):
         return float(np.sum(self.horizon_h * self.ac_speed / dmin * frac))
 
 
+FIRST_WAITS = ("downtime", "horizon")  # bounds of the first wait l_a1 of the EA's schedule space
+
+
+def max_wait_slots(inst: CoverageInstance, a: int, first: bool, first_wait: str = "downtime") -> int:
+    """Upper bound of l_aw (``heuristics.moea.chromosome``): l_max, or for the first flight with
+    ``first_wait="horizon"`` floor(Tm/Th) (the undo rule rejects take-offs without a fitting flight)."""
+    if first_wait not in FIRST_WAITS:
+        raise ParameterError(f"first_wait: '{first_wait}' is not one of {', '.join(FIRST_WAITS)}")
+    if first and first_wait == "horizon":
+        return int(np.floor(float(inst.horizon_h) / float(inst.slot_h) + 1e-9))
+    return int(inst.ac_max_slots[a])
+
+
 def make_coverage_instance(source: str = "<data>", **fields) -> CoverageInstance:
     """Build a :class:`CoverageInstance`, turning validation errors into one-line InstanceErrors."""
     return build_validated(CoverageInstance, source, fields)
@@ -303,17 +316,3 @@ def read_coverage_file(path, name: str | None = None) -> CoverageInstance:
         raise InstanceError(f"{p}: expected a JSON object")
     data.setdefault("name", name or p.stem)
     return make_coverage_instance(source=str(p), **data)
-
-
-def open_coverage(spec: str) -> CoverageInstance:
-    """An embedded instance name (``coverage/scenario-1``) or a JSON file path."""
-    from pathlib import Path
-
-    from airsurv_opt.instances.library import available, load
-
-    if Path(spec).is_file():
-        return read_coverage_file(spec)
-    name = spec if spec.startswith("coverage/") else f"coverage/{spec}"
-    if name in available():
-        return load(name)
-    raise InstanceError(f"unknown coverage instance '{spec}' (not a file, not in the library)")

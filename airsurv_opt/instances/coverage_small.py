@@ -134,8 +134,8 @@ def small_suite(n: int, start: int = 0) -> list[CoverageInstance]:
 
 
 def open_small(spec: str) -> CoverageInstance:
-    """``small/seed-N``, ``small/<fixture>``, or anything :func:`open_coverage` opens."""
-    from airsurv_opt.instances.coverage import open_coverage
+    """``small/seed-N``, ``small/<fixture>``, or anything ``library.open_instance("coverage", spec)`` opens."""
+    from airsurv_opt.instances.library import open_instance
 
     key = spec.removeprefix("small/")
     if key.startswith("seed-") and key[5:].isdigit():
@@ -146,7 +146,7 @@ def open_small(spec: str) -> CoverageInstance:
         n, _, a = key[7:].partition("x")
         if n.isdigit() and (a == "" or a.isdigit()):
             return ladder_instance(int(n), int(a or 2))
-    return open_coverage(spec)
+    return open_instance("coverage", spec)
 
 
 def ladder_instance(n_cells: int, n_aircraft: int = 2) -> CoverageInstance:

@@ -10,15 +10,39 @@ the JSON fields that end in ``_deg``.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from airsurv_opt.errors import InstanceError
+from airsurv_opt.instances.sat_sensors import S1, S2, SensorModel
 from airsurv_opt.instances.validation import build_validated, read_json_file
 
 Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class SatParams:
+    """Fixed parameters of the §3.7 scenario (values the thesis states, others chosen and said so)."""
+
+    speed: float = 50.0  # m/s, V of §3.7
+    dt: float = 1.0  # s, T (not stated in §3.7; chosen: 1 s like §4.6)
+    max_bank_deg: float = 30.0  # Θ (3.23), §3.7
+    max_fpa_deg: float = 12.0  # Ψ (3.24), §3.7
+    h_min: float = 500.0  # m, (3.15), §3.7
+    h_max: float = 5000.0  # m, (3.15), §3.7
+    d_target_min: float = 1000.0  # m, d_{s-p} of (3.17): UAV-to-centroid, §3.7
+    d_ss_min: float = 200.0  # m, (3.18), §3.7
+    d_ss_max: float = float("inf")  # m, (3.19); §3.7 enforces b4 = 1 but states no value
+    b: tuple[int, int, int, int] = (1, 1, 1, 1)  # constraint switches of (3.43), §3.7
+    penalty_u: float = 1e6  # 𝒰 of (3.39)–(3.42) (not stated; chosen)
+    scan_m: int = 6  # M of (3.30), §3.7
+    s1: SensorModel = S1  # radar on the centroid (3.25); noise / P_d not stated; chosen (sat_sensors)
+    s2: SensorModel = S2  # passive scanner (3.26)–(3.27); noise / P_d not stated; chosen (sat_sensors)
+    g: float = 9.80665  # m/s², g of (3.20)
+
 
 
 class SatInstance(BaseModel):
@@ -165,9 +189,6 @@ class SatInstance(BaseModel):
 
     def sat_params(self):
         """The decision contract's :class:`SatParams` (sensors built from this instance)."""
-        from airsurv_opt.missions.sat_problem import SatParams
-        from airsurv_opt.missions.sat_sensors import SensorModel
-
         s1 = SensorModel(kind="radar", sigma_range=self.s1_sigma_range,
                          sigma_angle=math.radians(self.s1_sigma_angle_deg), pd_max=self.s1_pd[0],
                          pd_r50=self.s1_pd[1], pd_width=self.s1_pd[2])
@@ -187,29 +208,3 @@ class SatInstance(BaseModel):
 def make_sat_instance(source: str = "<data>", **fields) -> SatInstance:
     """Build a :class:`SatInstance`; validation errors become one-line InstanceErrors naming the field."""
     return build_validated(SatInstance, source, dict(fields))
-
-
-def load(name_or_path: str) -> SatInstance:
-    """An embedded scenario (``sat/fixed-target``, ``fixed-target``) or a JSON file."""
-    from pathlib import Path
-
-    from airsurv_opt.instances import library
-
-    stem = name_or_path.removeprefix("sat/")
-    if f"sat/{stem}" in library.available():
-        return library.load(f"sat/{stem}")
-    p = Path(name_or_path)
-    if p.suffix == ".json" or p.exists():
-        data = read_json_file(p)
-        if not isinstance(data, dict):
-            raise InstanceError(f"{p}: expected a JSON object of instance fields")
-        data.setdefault("name", p.stem)
-        return make_sat_instance(source=str(p), **data)
-    avail = [n for n in library.available() if n.startswith("sat/")]
-    raise InstanceError(f"unknown sat instance '{name_or_path}'; available: {', '.join(avail)}")
-
-
-def available() -> list[str]:
-    from airsurv_opt.instances import library
-
-    return [n for n in library.available() if n.startswith("sat/")]

@@ -22,7 +22,7 @@ import itertools
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.missions.ecm_objective import StepProblem, evaluate
+from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate
 
 BASELINES = {"ppa1p1": 1, "ppa4p1": 4, "ppa9p1": 9}
 
@@ -55,8 +55,6 @@ class BaselineDecisionMaker:
         self.name, self.n_active, self.planner = name, BASELINES[name], planner
 
     def __call__(self, prob: StepProblem, k: int, rng):
-        from airsurv_opt.missions.ecm_tracking import Decision
-
         modes = np.array([scheduled_mode(k + h, self.n_active) for h in range(1, prob.H + 1)])
         if self.planner == "ga":
             from airsurv_opt.heuristics import ga_ecm

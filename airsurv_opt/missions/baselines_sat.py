@@ -19,8 +19,8 @@ term w_o G_o (3.34), the detected-target information Σ_t w_d ρ_t Σ_i tr Φ_{i
 β = 1 for every detected target, i.e. as if they were observed) and the penalties
 bᵀP (3.39)–(3.43) — no cube term — over a grid of n_bank × n_fpa evenly spaced angles per UAV
 (all combinations over the UAVs, 7 × 5 by default; chosen), with the decision helper's
-``sat_objective`` functions.  The recorded decision (pattern scans + these controls) is
-scored by ``sat_objective.evaluate`` like every other method.
+``evaluation.sat`` functions.  The recorded decision (pattern scans + these controls) is
+scored by ``evaluation.sat.evaluate`` like every other method.
 """
 
 from __future__ import annotations
@@ -31,8 +31,8 @@ import time
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.missions import sat_objective as so
-from airsurv_opt.missions.sat_problem import SatDecision, SatStepProblem
+from airsurv_opt.evaluation import sat as so
+from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
 
 PATTERNS = ("lawnmower", "spiral")
 

@@ -39,20 +39,11 @@ from airsurv_opt.estimation import association as asc
 from airsurv_opt.estimation import detection, fusion, kinematics, measurement, motion, pcrlb, track_logic
 from airsurv_opt.estimation import filters as flt
 from airsurv_opt.instances.ecm import EcmScenario
-from airsurv_opt.missions.ecm_objective import StepProblem
+from airsurv_opt.evaluation.ecm import Decision, StepProblem
 
 POS = np.array([0, 3, 6])
 JAM_Q = 0.5  # (m/s²)², process noise of the jammer tracks' models (chosen here)
 JAM_CA_Q = 0.01  # (m/s³)² -ish DWPA increment variance of the jammer tracks' CA model (chosen here)
-
-
-@dataclass
-class Decision:
-    bank: np.ndarray  # (S,)
-    fpa: np.ndarray  # (S,)
-    mode: bool  # u_{k+1}
-    objective: float = float("nan")
-    info: dict | None = None
 
 
 def _angle_error(P_pos, rel):

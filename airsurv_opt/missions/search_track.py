@@ -40,10 +40,10 @@ One cycle per step k (T = dt, the cooperative control of §3.5 / Fig. 3.4):
    target's detection (by the end rule if it is never detected); ``max_steps`` is a guard.
 8. **Decision.**  A ``SatStepProblem`` (predicted centroid, cubes, targets for k+1, δ, ρ and the
    weights w(k) of (3.44) divided by Ḡ_o, Ḡ_c, Ḡ_d (3.45)–(3.47), computed with
-   ``sat_objective.information_traces`` at the current UAV positions, the scan set of k−1 and
+   ``evaluation.sat.information_traces`` at the current UAV positions, the scan set of k−1 and
    δ(k−1), ρ(k−1)) is handed to ``decide(problem) -> SatDecision``; every decision is checked
-   (``sat_objective.check_decision``: (3.23), (3.24), (3.30), (3.31)) and scored by
-   ``sat_objective.evaluate``.
+   (``evaluation.sat.check_decision``: (3.23), (3.24), (3.30), (3.31)) and scored by
+   ``evaluation.sat.evaluate``.
 
 Weight policy w = [w_o, w_c, w_d] (chosen here, following the thesis's examples after (3.47)):
 [1, 0, 0] before the start rule; ``w_search`` while no target is detected (w_d = 0, as the
@@ -71,8 +71,8 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation import association as asc
 from airsurv_opt.estimation import fusion, kinematics, measurement, motion, pcrlb
 from airsurv_opt.instances.sat import SatInstance
-from airsurv_opt.missions import sat_objective as so
-from airsurv_opt.missions.sat_problem import SatDecision, SatStepProblem
+from airsurv_opt.evaluation import sat as so
+from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
 
 POS = motion.pos_index(6)  # [x, vx, y, vy, z, vz]
 VEL = motion.vel_index(6)
@@ -389,7 +389,7 @@ def run_mission(inst: SatInstance, decide, seed: int, record: bool = False) -> d
     Per step k (0 = start): UAV positions, centroid truth / estimate / position PCRLB trace (m²),
     the start-rule quantity, the scans executed at k, and per detected target the truth,
     fused estimate and position PCRLB trace (m²).  Every decision is checked and scored by
-    ``sat_objective.evaluate``; ``record=True`` also keeps the step problems and decisions.
+    ``evaluation.sat.evaluate``; ``record=True`` also keeps the step problems and decisions.
     """
     m = SatMission(inst, seed)
     steps = []

@@ -48,7 +48,7 @@ import pyomo.environ as pyo
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation.coverage import MissionPlan
-from airsurv_opt.instances.coverage import CoverageInstance
+from airsurv_opt.instances.coverage import CoverageInstance, max_wait_slots
 
 OBJECTIVES = ("ws", "f1", "f2", "f3")
 BASE = -1
@@ -170,10 +170,8 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     "f3": lo}`` (f_k >= lo). ``need`` forces building f1/f3 machinery (for reporting).
     ``ea_schedule_space=True`` restricts the schedule to the chromosome's (Fig. 2.4,
     §2.5.3): see :func:`add_ea_schedule_space` (a diagnostic model); ``first_wait`` the
-    chromosome's bound of the first wait (``heuristics.moea.chromosome.max_wait_slots``).
+    chromosome's bound of the first wait (``instances.coverage.max_wait_slots``).
     Metadata for decoding and reporting in ``m.meta``."""
-    from airsurv_opt.heuristics.moea.chromosome import max_wait_slots
-
     max_wait_slots(inst, 0, True, first_wait)  # validates first_wait
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective: expected one of {', '.join(OBJECTIVES)}, got {objective!r}")
@@ -274,8 +272,6 @@ def add_ea_schedule_space(m, inst, first_wait: str = "downtime"):
     later one l_aw T_h after the minimum downtime (2.25), with integer wait slots
     0 <= l_aw <= l_max = (T^dmax - T^dmin)/T_h (l_a1 <= Tm/T_h with ``first_wait="horizon"``).
     The thesis's problem allows any 0 <= t_b1a1 < Tm and a continuous wait h_aw; the EA's space is this one."""
-    from airsurv_opt.heuristics.moea.chromosome import max_wait_slots
-
     Th, Tm = float(inst.slot_h), float(inst.horizon_h)
     m.l_slot = pyo.Var(m.AW, domain=pyo.NonNegativeIntegers,
                        bounds=lambda m, a, w: (0, max_wait_slots(inst, a, w == 0, first_wait)))

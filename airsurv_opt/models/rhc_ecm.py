@@ -5,7 +5,7 @@
 (see ``pack``) including the mode sequence u_{k+1..k+H} and the anti-jamming availability
 of each future step, so that each mode pattern of (4.30) is a continuous NLP in z.
 
-Same formulation, term by term, as the numpy evaluator ``missions.ecm_objective``:
+Same formulation, term by term, as the numpy evaluator ``evaluation.ecm``:
 (4.2)–(4.4) (``estimation.kinematics_casadi``), the §4.6 FOV, the LOS angles θ and the P_d
 laws (4.33)–(4.35) (``if_else``), the IRF r(P_d) at the instance's clutter density as the
 exact piecewise-linear interpolant of ``estimation.irf`` (hinge form), the position FIM
@@ -166,7 +166,7 @@ def _pd_law(f1, ths, tjs, aj, rho1, rho2):
 
 
 def pack(prob, modes, aj) -> np.ndarray:
-    """Parameter vector of ``build``'s function for a ``missions.ecm_objective.StepProblem``,
+    """Parameter vector of ``build``'s function for a ``evaluation.ecm.StepProblem``,
     a mode sequence ``modes`` (H,) and anti-jamming availability ``aj`` (H,)."""
     n = prob.target_pred.shape[-1]
     Q = prob.target_pred.shape[0]

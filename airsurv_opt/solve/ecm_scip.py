@@ -3,11 +3,11 @@
 ``solve_step(prob, time_limit)`` solves each of the two mode patterns of (4.30) (``mode_patterns``;
 the mixed-integer form with the mode bit binary is the minimum over the two patterns, which is what is
 returned) with PySCIPOpt's spatial branch-and-bound on a model that **underestimates the objective
-of ``missions.ecm_objective.evaluate`` pointwise in the controls**, so that SCIP's dual bound is a
+of ``evaluation.ecm.evaluate`` pointwise in the controls**, so that SCIP's dual bound is a
 valid lower bound of the per-step optimum, and reports SCIP's dual bound, SCIP's incumbent, and the
 numpy evaluator's value at that incumbent (the primal value used for the gap).
 
-What is modelled, term by term (``missions.ecm_objective`` / ``models.rhc_ecm``):
+What is modelled, term by term (``evaluation.ecm`` / ``models.rhc_ecm``):
 
 * **Kinematics (4.2)–(4.4): exact.**  Variables κ_{s,h} = gT tan ϑ / V (bank = atan(κV/(gT)), a
   bijection on the box (4.5)) and ψ_{s,h} (4.6); headings χ = χ_0 + Σκ (4.2); the step
@@ -101,7 +101,7 @@ from airsurv_opt.estimation import (
 )
 from airsurv_opt.estimation.motion import pos_index
 from airsurv_opt.estimation.predictive import anti_jamming_available
-from airsurv_opt.missions.ecm_objective import StepProblem, evaluate, mode_patterns
+from airsurv_opt.evaluation.ecm import StepProblem, evaluate, mode_patterns
 from airsurv_opt.solve.taylor import cosc_series, sinc_series
 
 KM = 1000.0

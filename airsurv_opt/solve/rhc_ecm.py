@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from airsurv_opt.estimation.predictive import anti_jamming_available
-from airsurv_opt.missions.ecm_objective import StepProblem, evaluate, mode_patterns
+from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate, mode_patterns
 from airsurv_opt.models import rhc_ecm
 
 _SOLVERS: dict = {}
@@ -229,8 +229,6 @@ class ExactDecisionMaker:
         self.n_starts, self.n_random = n_starts, n_random
 
     def __call__(self, prob: StepProblem, k: int, rng: np.random.Generator):
-        from airsurv_opt.missions.ecm_tracking import Decision
-
         r = solve(prob, rng, self.n_starts, self.n_random)
         return Decision(bank=r.bank[:, 0], fpa=r.fpa[:, 0], mode=bool(r.modes[0]), objective=r.objective,
                         info={"per_pattern": r.per_pattern})

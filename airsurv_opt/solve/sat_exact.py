@@ -5,7 +5,7 @@ Structure (issue 7):
 1. **Scans for fixed controls.**  For given (ϑ, ψ) the scan terms α_{g,τ} w_c δ_τ Σ_{i∈g} tr Φ_{iτ}
    and β_{g,t} w_d ρ_t Σ_{i∈g} tr Φ_{it} are nonnegative and (3.30)–(3.31) is one cardinality
    constraint per group (groups are independent), so the best scan set of each group is the
-   top-M of its ``scan_value`` terms (``sat_objective.best_objective``).  What remains is
+   top-M of its ``scan_value`` terms (``evaluation.sat.best_objective``).  What remains is
    max_u f(u) over the box |ϑ_i| ≤ Θ, |ψ_i| ≤ Ψ (2·Ns continuous angles).
 
 2. **Branch-and-bound over boxes of angles** (vectorized numpy).  For a box B with centre u_c
@@ -47,9 +47,9 @@ import time
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.missions import sat_objective as so
-from airsurv_opt.missions.sat_problem import SatDecision, SatStepProblem
-from airsurv_opt.missions.sat_sensors import SensorModel
+from airsurv_opt.evaluation import sat as so
+from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
+from airsurv_opt.instances.sat_sensors import SensorModel
 from airsurv_opt.solve.taylor import cosc_series, sinc_series
 
 _BATCH = 4096  # boxes bisected per iteration
@@ -481,58 +481,3 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
     return SatDecision(bank=bank, fpa=fpa, scan_cubes=cubes, scan_targets=targets, objective=so.evaluate(problem, dec),
                        bound=float(m.getDualbound()), status=f"scip:{status}:{m.getObjVal():.12g}",
                        solve_time=time.perf_counter() - t0, nodes=int(m.getNNodes()))
-
-
-# ----------------------------------------------------------------------------- measurement
-
-def _stats(x) -> dict:
-    x = np.asarray(x, dtype=float)
-    return {"mean": float(x.mean()), "median": float(np.median(x)), "p95": float(np.quantile(x, 0.95)),
-            "max": float(x.max()), "min": float(x.min())}
-
-
-def measure_decisions(n: int, seed: int, *, gap_tol: float = 1e-3, time_limit: float = 2.0, ga_kwargs=None,
-                      sample_kwargs=None) -> dict:
-    """GA vs exact on ``n`` random §3.7-like steps (``sat_objective.sample_problem``), seeded.
-
-    Per step: exact and GA decision times, the GA's gap (𝓕_exact − 𝓕_GA)/|𝓕_exact| (negative when the
-    GA found a point better than the exact incumbent, which the gap tolerance allows), the bound's
-    tightness (bound − 𝓕_exact)/|𝓕_exact|, and (bound − 𝓕_GA)/|𝓕_exact| ≥ 0 (the certified GA gap).
-    The first IPOPT solver construction is done before timing.  Returns summary statistics, the
-    per-step lists, the load average and the machine stamp.
-    """
-    import os
-
-    from airsurv_opt.benchmarks.machine import machine_info
-    from airsurv_opt.heuristics.ga_sat import solve_ga  # measurement only: brings the GA and the solver together
-
-    if n < 1:
-        raise ParameterError("n must be >= 1")
-    rng = np.random.default_rng(seed)
-    ga_kwargs = dict(ga_kwargs or {})
-    sample_kwargs = dict(sample_kwargs or {})
-    solve_exact(so.sample_problem(np.random.default_rng(seed + 10**6), **sample_kwargs), time_limit=time_limit)  # warm-up
-    load0 = os.getloadavg()
-    rows = []
-    for k in range(n):
-        pb = so.sample_problem(rng, **sample_kwargs)
-        ex = solve_exact(pb, gap_tol=gap_tol, time_limit=time_limit)
-        t = time.perf_counter()
-        ga = solve_ga(pb, np.random.default_rng([seed, k]), **ga_kwargs)
-        t_ga = time.perf_counter() - t
-        den = max(abs(ex.objective), 1e-12)
-        rows.append({"exact_time": ex.solve_time, "ga_time": t_ga, "exact_status": ex.status,
-                     "ga_gap": (ex.objective - ga.objective) / den, "bound_gap": (ex.bound - ex.objective) / den,
-                     "ga_certified_gap": (ex.bound - ga.objective) / den, "exact_objective": ex.objective,
-                     "ga_objective": ga.objective, "bound": ex.bound, "exact_nodes": ex.nodes,
-                     "penalized": bool(ex.objective < 0)})
-    col = {key: [r[key] for r in rows] for key in rows[0]}
-    return {"n": n, "seed": seed, "gap_tol": gap_tol, "time_limit": time_limit, "ga_kwargs": ga_kwargs,
-            "exact_time": _stats(col["exact_time"]), "ga_time": _stats(col["ga_time"]),
-            "ga_gap": _stats(col["ga_gap"]), "bound_gap": _stats(col["bound_gap"]),
-            "ga_certified_gap": _stats(col["ga_certified_gap"]),
-            "exact_optimal": int(sum(s == "optimal" for s in col["exact_status"])),
-            "ga_above_exact": int(sum(g < 0 for g in col["ga_gap"])),
-            "ga_above_bound": int(sum(g < 0 for g in col["ga_certified_gap"])),
-            "penalized_steps": int(sum(col["penalized"])),
-            "loadavg_before": load0, "loadavg_after": os.getloadavg(), "machine": machine_info(), "rows": rows}

@@ -20,22 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from airsurv_opt.instances.coverage import CoverageInstance
+from airsurv_opt.instances.coverage import CoverageInstance, max_wait_slots
 
 TOL = 1e-7
-FIRST_WAITS = ("downtime", "horizon")
-
-
-def max_wait_slots(inst: CoverageInstance, a: int, first: bool, first_wait: str = "downtime") -> int:
-    """Upper bound of l_aw (module docstring): l_max, or for the first flight with
-    ``first_wait="horizon"`` floor(Tm/Th) (the undo rule rejects take-offs without a fitting flight)."""
-    if first_wait not in FIRST_WAITS:
-        from airsurv_opt.errors import ParameterError
-
-        raise ParameterError(f"first_wait: '{first_wait}' is not one of {', '.join(FIRST_WAITS)}")
-    if first and first_wait == "horizon":
-        return int(np.floor(float(inst.horizon_h) / float(inst.slot_h) + 1e-9))
-    return int(inst.ac_max_slots[a])
 
 
 @dataclass

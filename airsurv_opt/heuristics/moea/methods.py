@@ -39,7 +39,8 @@ from airsurv_opt.evaluation.coverage import (
     evaluate_plan,
     weighted_sum,
 )
-from airsurv_opt.heuristics.moea.chromosome import Context, Plan, max_wait_slots
+from airsurv_opt.heuristics.moea.chromosome import Context, Plan
+from airsurv_opt.instances.coverage import max_wait_slots
 from airsurv_opt.heuristics.single_period import SPParams, path_library
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.result import Result, Status

@@ -9,15 +9,18 @@ from __future__ import annotations
 
 import json
 from importlib import resources
+from pathlib import Path
 
 from airsurv_opt.errors import InstanceError
 from airsurv_opt.instances.coverage import make_coverage_instance
+from airsurv_opt.instances.ecm import make_ecm_instance
 from airsurv_opt.instances.orienteering import make_op_instance
 from airsurv_opt.instances.placement import make_placement_instance
+from airsurv_opt.instances.sat import make_sat_instance
+from airsurv_opt.instances.validation import read_json_file
 
-_BUILDERS = {"op": make_op_instance, "coverage": make_coverage_instance, "placement": make_placement_instance}
-_BUILDERS["ecm"] = __import__("airsurv_opt.instances.ecm", fromlist=["make_ecm_instance"]).make_ecm_instance
-_BUILDERS["sat"] = __import__("airsurv_opt.instances.sat", fromlist=["make_sat_instance"]).make_sat_instance
+_BUILDERS = {"op": make_op_instance, "coverage": make_coverage_instance, "placement": make_placement_instance,
+             "ecm": make_ecm_instance, "sat": make_sat_instance}
 
 
 def _root():
@@ -45,3 +48,23 @@ def load(name: str):
     data = json.loads(f.read_text())
     data.setdefault("name", name)
     return _BUILDERS[family](source=f"library:{name}", **data)
+
+
+def family_names(family: str) -> list[str]:
+    """Names of the embedded instances of one family (``sat/fixed-target``, ...)."""
+    return [n for n in available() if n.startswith(f"{family}/")]
+
+
+def open_instance(family: str, spec: str):
+    """An embedded instance of ``family`` (``family/name`` or ``name``) or a JSON file of its fields."""
+    stem = str(spec).removeprefix("library:").removeprefix(f"{family}/")
+    if f"{family}/{stem}" in available():
+        return load(f"{family}/{stem}")
+    p = Path(spec)
+    if p.is_file() or p.suffix == ".json":
+        data = read_json_file(p)
+        if not isinstance(data, dict):
+            raise InstanceError(f"{p}: expected a JSON object of instance fields")
+        data.setdefault("name", p.stem)
+        return _BUILDERS[family](source=str(p), **data)
+    raise InstanceError(f"unknown {family} instance '{spec}' (not a file); available: {', '.join(family_names(family))}")

@@ -1,10 +1,8 @@
 """The per-step decision problem of joint path planning and scanning (thesis §3.4.3, (3.38)/(3.43)).
 
-This module is the contract between the search-and-track mission simulation
-(``missions/search_track.py``), which builds one ``SatStepProblem`` per step, and
-the decision makers (``solve/sat_exact.py``, ``heuristics/ga_sat.py``, the
-baselines), which return one ``SatDecision``. Fields may be added (with defaults);
-existing ones keep their meaning.
+The contract between the search-and-track mission simulation (``missions/search_track.py``),
+which builds one ``SatStepProblem`` per step, and the decision makers (``solve/sat_exact.py``,
+``heuristics/ga_sat.py``, the baselines), which return one ``SatDecision``.
 """
 
 from __future__ import annotations
@@ -13,28 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from airsurv_opt.missions.sat_sensors import S1, S2, SensorModel
-
-
-@dataclass(frozen=True)
-class SatParams:
-    """Fixed parameters of the §3.7 scenario (values the thesis states, others chosen and said so)."""
-
-    speed: float = 50.0  # m/s, V of §3.7
-    dt: float = 1.0  # s, T (not stated in §3.7; chosen: 1 s like §4.6)
-    max_bank_deg: float = 30.0  # Θ (3.23), §3.7
-    max_fpa_deg: float = 12.0  # Ψ (3.24), §3.7
-    h_min: float = 500.0  # m, (3.15), §3.7
-    h_max: float = 5000.0  # m, (3.15), §3.7
-    d_target_min: float = 1000.0  # m, d_{s-p} of (3.17): UAV-to-centroid, §3.7
-    d_ss_min: float = 200.0  # m, (3.18), §3.7
-    d_ss_max: float = float("inf")  # m, (3.19); §3.7 enforces b4 = 1 but states no value
-    b: tuple[int, int, int, int] = (1, 1, 1, 1)  # constraint switches of (3.43), §3.7
-    penalty_u: float = 1e6  # 𝒰 of (3.39)–(3.42) (not stated; chosen)
-    scan_m: int = 6  # M of (3.30), §3.7
-    s1: SensorModel = S1  # radar on the centroid (3.25); noise / P_d not stated; chosen (sat_sensors)
-    s2: SensorModel = S2  # passive scanner (3.26)–(3.27); noise / P_d not stated; chosen (sat_sensors)
-    g: float = 9.80665  # m/s², g of (3.20)
+from airsurv_opt.instances.sat import SatParams
 
 
 @dataclass(frozen=True)

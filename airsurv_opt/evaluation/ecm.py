@@ -89,6 +89,17 @@ class StepProblem:
         return self.target_pred.shape[1]
 
 
+@dataclass
+class Decision:
+    """Controls for step k → k+1 and the common radar mode u_{k+1} (4.1)."""
+
+    bank: np.ndarray  # (S,)
+    fpa: np.ndarray  # (S,)
+    mode: bool  # u_{k+1}
+    objective: float = float("nan")
+    info: dict | None = None
+
+
 def penalties(prob: StepProblem, uav_pos):
     """P(k+h) (4.28) for candidate waypoints ``uav_pos`` (C, S, H, 3) → (C, H)."""
     w, a, lim = prob.w, prob.alpha, prob.limits

@@ -44,10 +44,10 @@ def decision_maker(method: str, inst, seed: int, ga_options: dict | None = None,
 
 def run_task(task: dict) -> dict:
     """Runner task: {"key", "instance", "method", "seed", ...} → the run's metrics (JSON-able)."""
-    from airsurv_opt.instances.sat import load
+    from airsurv_opt.instances.library import open_instance
     from airsurv_opt.missions.search_track import run_mission
 
-    inst = load(task["instance"])
+    inst = open_instance("sat", task["instance"])
     dm = decision_maker(task["method"], inst, int(task["seed"]), task.get("ga_options"), task.get("exact_options"))
     r = run_mission(inst, dm, int(task["seed"]), record=bool(task.get("record", False)))
     r.pop("problems", None)

@@ -5,7 +5,7 @@ Every decision maker (exact, GA, baselines) is scored by :func:`evaluate` /
 
 * UAV model (3.20)–(3.22) through ``estimation.kinematics.step`` (V, T, g of ``SatParams``);
 * information traces tr Φ_{i,p}(k+1) of (3.25)–(3.27) at the predicted positions:
-  Q · tr(Hᵀ Σ⁻¹ H) with the scalar IRM Q = r(P_d(d)) of ``sat_sensors`` and the closed form
+  Q · tr(Hᵀ Σ⁻¹ H) with the scalar IRM Q = r(P_d(d)) of ``instances.sat_sensors`` and the closed form
   tr(Hᵀ Σ⁻¹ H) = 1/(ρ² σ_θ²) + 1/(d² σ_φ²) [+ 1/σ_d² for the radar S1] (ρ horizontal, d 3-D
   distance; the trace of ``estimation.pcrlb.position_information``, checked in the tests);
   the expectation 𝔼 of (3.34)–(3.36) is evaluated at the predicted states (as [34]);
@@ -26,8 +26,9 @@ import numpy as np
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation import kinematics
-from airsurv_opt.missions.sat_problem import SatDecision, SatParams, SatStepProblem
-from airsurv_opt.missions.sat_sensors import SensorModel
+from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
+from airsurv_opt.instances.sat import SatParams
+from airsurv_opt.instances.sat_sensors import SensorModel
 
 _TOL = 1e-9  # rad, slack on (3.23)–(3.24) in check_decision
 
