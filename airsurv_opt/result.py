@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Any
 
@@ -152,3 +153,36 @@ def verified_result(problem: str, instance: str, sense: str, status: Status | st
     return Result(problem=problem, instance=instance, sense=sense, status=status, objective=objective, bound=bound,
                   gap=relative_gap(objective, bound), solution=solution,
                   evaluation=None if ev is None else ev.to_dict(), stats=stats or {}, message=message, **fields)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One decision of a receding-horizon family (SAT, ECM): what every decision maker returns.
+
+    ``decision`` is the family's decision type (``evaluation.sat_step.SatDecision``,
+    ``evaluation.ecm.Decision``); ``objective`` is the decision maker's claim of its value,
+    which the mission re-scores with the family's evaluator (:meth:`verified`).  ``status``
+    follows :class:`Status`: ``optimal`` only with the solver's proof (``bound`` within its
+    tolerance), ``feasible`` for heuristics and baselines, ``time_limit`` with incumbent and bound.
+    """
+
+    status: Status
+    decision: Any
+    objective: float
+    bound: float | None = None
+    time_s: float = 0.0
+    sense: str = "max"
+    nodes: int = 0
+    message: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def gap(self) -> float | None:
+        return relative_gap(self.objective, self.bound)
+
+    def verified(self, objective: float) -> "StepResult":
+        """This result as scored by the evaluator (``objective``): ``error`` when the claim disagrees."""
+        status, message = checked_status(self.status, evaluated=True, objective=objective,
+                                         claimed_objective=self.objective, bound=self.bound,
+                                         optimal_gap=math.inf, message=self.message)
+        return replace(self, status=status, objective=float(objective), message=message)
