@@ -1,4 +1,4 @@
-"""`airsurv-opt coverage ...` commands and `airsurv-opt bench coverage` (registered in cli.py)."""
+"""`airsurv-opt coverage ...`, `bench coverage`, `bench coverage-exact`, `crossval coverage` (wired by cli.py from the family registry)."""
 
 from __future__ import annotations
 
@@ -170,3 +170,10 @@ def bench(
         emit(json.dumps(res["summary"], default=str))
     else:
         out.print((Path(res["out"]) / f"{stem}.md").read_text())
+
+
+from airsurv_opt import cli_coverage_exact  # noqa: E402  (the exact MILP's commands join this group)
+
+app.command("solve")(cli_coverage_exact.solve)
+BENCHES = {"coverage": bench, "coverage-exact": cli_coverage_exact.bench}
+CROSSVAL = cli_coverage_exact.crossval

@@ -1,7 +1,6 @@
-"""`airsurv-opt coverage solve` (exact MILP) and `airsurv-opt crossval coverage` (registered in cli.py).
+"""`airsurv-opt coverage solve` (exact MILP (2.1)–(2.25)), `crossval coverage`, `bench coverage-exact`.
 
-``app`` holds the ``solve`` command (to be added to the coverage sub-app); ``crossval`` is a
-plain typer function (to be registered as ``crossval coverage``).
+Plain typer functions; ``cli_coverage`` adds them to the coverage slice.
 """
 
 from __future__ import annotations

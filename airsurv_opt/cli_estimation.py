@@ -1,4 +1,4 @@
-"""`airsurv-opt bench estimation` (registered in cli.py as ``bench_app.command("estimation")(cli_estimation.bench)``)."""
+"""`airsurv-opt bench estimation` (wired by cli.py from the family registry)."""
 
 from __future__ import annotations
 
@@ -26,3 +26,7 @@ def bench(
                       "yes" if r["pass"] else "NO")
     Console().print(table)
     Console().print(f"tables written to {res['out']}/estimation.md and estimation.json")
+
+
+app = None  # no command group: the estimation core is a library, measured by ``bench estimation``
+BENCHES = {"estimation": bench}

@@ -1,4 +1,4 @@
-"""`airsurv-opt placement ...` commands and `airsurv-opt bench placement` (registered in cli.py)."""
+"""`airsurv-opt placement ...` commands and `airsurv-opt bench placement` (wired by cli.py from the family registry)."""
 
 from __future__ import annotations
 
@@ -169,3 +169,6 @@ def bench(
 
     md = run_placement_bench(out_dir, time_limit=time_limit, time_limit_3=time_limit_3, quick=quick)
     print(md)
+
+
+BENCHES = {"placement": bench}

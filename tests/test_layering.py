@@ -26,10 +26,10 @@ LAYERS = [
     {"orienteering", "crossval", "crossval_coverage", "plots", "montecarlo"},
     {"benchmarks"},
     {"families"},
-    {"cli", "cli_common", "cli_coverage", "cli_coverage_exact", "cli_ecm", "cli_estimation", "cli_placement",
-     "cli_sat"},
+    {"cli", "cli_common"},  # and every family's slice cli_NAME
 ]
 LAYER_OF = {part: i for i, parts in enumerate(LAYERS) for part in parts}
+LAYER_OF.update({p.stem: LAYER_OF["cli"] for p in PACKAGE.glob("cli_*.py")})
 
 
 def module_name(path: Path) -> str:

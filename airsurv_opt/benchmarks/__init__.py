@@ -1,12 +1,5 @@
-"""Benchmark suites, registered by name: ``airsurv-opt bench NAME``.
+"""Benchmark suites, one module each; the family registry (``airsurv_opt.families``) names them.
 
-Each suite writes its table (markdown + JSON, with machine and date) to
-``benchmarks/results/`` and streams per-instance records to a JSON-lines file there,
-so an interrupted run resumes.
+Each suite writes its table (markdown + JSON, with machine and date) to the folder it is given
+and streams per-instance records to a JSON-lines file there, so an interrupted run resumes.
 """
-
-from __future__ import annotations
-
-from airsurv_opt.benchmarks.op import run_op_benchmark
-
-SUITES = {"op": run_op_benchmark}
