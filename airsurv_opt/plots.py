@@ -37,7 +37,7 @@ def coverage_map(inst, plan, path: Path | str) -> Path:
             poly = np.array(path_polyline(inst.node_xy, inst.legs, [b] + list(p) + [b]))
             ax.plot(poly[:, 0], poly[:, 1], "-", color=col, lw=0.6, alpha=0.5,
                     label=inst.aircraft[a].name if w == 0 else None)
-    for k, bs in enumerate(inst.bases):
+    for bs in inst.bases:
         ax.plot(bs.x_km, bs.y_km, "^", color="k", ms=9)
         ax.annotate(bs.name, (bs.x_km, bs.y_km), xytext=(4, 4), textcoords="offset points")
     ax.set_aspect("equal")

@@ -50,9 +50,16 @@ def test_every_method_returns_a_plan_that_passes_the_evaluator(s1, lib1, method)
     assert ev["ws"] == pytest.approx(r.objective)
     assert Result.from_json(r.to_json()).evaluation["f1"] == ev["f1"]
     if method == "method3" or method == "method2":
-        # no additional wait: every take-off is min downtime after the previous landing
-        for a, tk in enumerate(ev["takeoff_h"]):
-            assert tk[0] == 0.0
+        # no additional wait: the first take-off at 0, every later one min downtime after the previous landing
+        durations = iter(ev["flight_time_h"])  # flights of aircraft 0, then 1, ... in flight order
+        for a, takeoffs in enumerate(ev["takeoff_h"]):
+            landing = None
+            for takeoff in takeoffs:
+                expected = 0.0 if landing is None else landing + float(s1.ac_dmin[a])
+                assert takeoff == pytest.approx(expected, abs=1e-9)
+                landing = takeoff + next(durations)
+        assert next(durations, None) is None
+        assert max(len(t) for t in ev["takeoff_h"]) > 1  # the downtime rule was exercised
     if method != "method2":
         assert 1 <= r.stats["n_gen"] <= 3
 

@@ -115,7 +115,7 @@ def reference(inst, plan):
 
 def random_plan(inst, rng):
     takeoff, paths = [], []
-    for a in range(inst.n_aircraft):
+    for _ in range(inst.n_aircraft):
         t, tk, pa = float(rng.uniform(0, 2)), [], []
         while t < inst.horizon_h - 3:
             n = int(rng.integers(1, 8))

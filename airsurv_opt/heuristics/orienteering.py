@@ -331,7 +331,7 @@ def _ruin(ctx: _Ctx, sol: _Sol, rng, P: CGWParams) -> np.ndarray:
 def _ils(ctx: _Ctx, start: _Sol, rng, P: CGWParams, deadline: float | None, stats: dict) -> _Sol:
     best = cur = _local_search(ctx, start)
     it = 0
-    for it in range(P.ils_iters):
+    for it in range(P.ils_iters):  # noqa: B007  (the count is reported after the loop)
         if best.score >= ctx.upper - EPS or _expired(deadline):
             break
         path = _ruin(ctx, cur, rng, P)

@@ -97,7 +97,6 @@ def _run(task: dict) -> dict:
     from airsurv_opt.models.placement import build_nlp
 
     inst = example_instance(task["example"])
-    n = inst.n_sensors
     rng = np.random.default_rng([task["seed"], task["run"]])
     nlp = build_nlp(inst, step=task["speed"] * task["dt"], fix_rotation=False,
                     ipopt_options={"ipopt.tol": 1e-8, "ipopt.max_iter": 200})

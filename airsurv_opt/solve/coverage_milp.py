@@ -279,7 +279,7 @@ def nondominated(points) -> list[list[float]]:
     """Unique non-dominated points of a maximisation front."""
     P = np.unique(np.round(np.asarray(points, dtype=float).reshape(-1, 3), 9), axis=0)
     keep = []
-    for i, p in enumerate(P):
+    for p in P:
         dom = np.any(np.all(P >= p - 1e-9, axis=1) & np.any(P > p + 1e-9, axis=1))
         if not dom:
             keep.append([float(x) for x in p])
