@@ -1,4 +1,4 @@
-"""``bench estimation``: speed of the estimation core (issue 5 targets).
+"""``bench estimation``: speed of the estimation core against its targets.
 
 1. Predictive PCRLB, H = 3, 1000 candidate control sequences, 2 UAVs, 2 targets, 2 jammers
    (§4.6.1 geometry): the timed call does everything a GA fitness evaluation needs —

@@ -9,8 +9,8 @@ Noise standard deviations are not given in Chapter 4; chosen here (module consta
 range 25 m, angles 20 mrad (≈ 1.15°) for both modes.  The angle value follows from the
 12° beam of §4.6.1: monopulse accuracy ≈ θ_3dB / (k_m √(2 SNR)) with k_m ≈ 1.6 is 1.2°
 at SNR = 13 dB, the SNR at which a radar detects with P_d ≈ 0.5–0.9 (P_fa ≈ 1e-6), i.e.
-the operating range of the P_d law (4.33).  (Until 2026-12-14 it was 10 mrad, beamwidth/20,
-the accuracy of a ≈ 20 dB return, for which (4.33)'s P_d of 0.1–0.9 is not consistent.)
+the operating range of the P_d law (4.33).  (A beamwidth/20 value, 10 mrad, is the accuracy
+of a ≈ 20 dB return, for which (4.33)'s P_d of 0.1–0.9 is not consistent.)
 The false-alarm density is likewise chosen here (see ``CLUTTER_DENSITY``).
 """
 
