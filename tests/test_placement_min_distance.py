@@ -204,8 +204,15 @@ def test_unprovable_infeasibility_is_not_reported_as_a_solution():
 
 
 def test_cli_solve_min_distance_global():
+    """The CLI's certified answer on Example 9, checked from its positions alone: the
+    constraints hold, the evaluator and a direct tr(FIM^-1) agree with the reported
+    objective, bound <= objective with a consistent gap, the bound is below a dense
+    feasible grid and below IPOPT's multistart, and the objective is near the grid minimum."""
     import subprocess
     import sys
+
+    from airsurv_opt.evaluation.placement import evaluate_placement
+    from airsurv_opt.solve.placement_local import solve_local
 
     p = subprocess.run([sys.executable, "-m", "airsurv_opt.cli", "placement", "solve", "--sensors", "2", "--mode", "active",
                         "--eta-m", "5", "--h-min", "65", "--h-max", "95", "--d-target-min", "100", "--d-ss-min", "15",
@@ -213,9 +220,32 @@ def test_cli_solve_min_distance_global():
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout)
-    assert res["status"] == "optimal" and res["gap"] <= 1e-4 and res["bound"] <= res["objective"]
+    inst = make_placement_instance(name="cli", n_sensors=2, mode="active", eta=5.0, sigma_deg=1.0, gamma_deg=1.0, h_min=65.0,
+                                   h_max=95.0, d_target_min=100.0, d_ss_min=15.0)
+    P = np.asarray(res["solution"]["positions"], float)
+    assert P.shape == (2, 3)
+    # (3.15), (3.17), (3.18) checked directly (the target is at the origin)
+    assert np.all((P[:, 2] >= 65.0 - 1e-6) & (P[:, 2] <= 95.0 + 1e-6))
+    assert np.all(np.linalg.norm(P, axis=1) >= 100.0 - 1e-6)
+    assert np.linalg.norm(P[0] - P[1]) >= 15.0 - 1e-6
+    ev = evaluate_placement(inst, P)
+    assert ev.feasible, ev.violations
+    sig, gam, eta = inst.noise()
+    direct = float(trace_inv_fim(P, sig, gam, eta))
+    assert res["objective"] == pytest.approx(ev.objective, rel=1e-12)
+    assert res["objective"] == pytest.approx(direct, rel=1e-9)
+    obj, bound = res["objective"], res["bound"]
+    assert res["status"] == "optimal" and 0 < bound <= obj
+    assert res["gap"] == pytest.approx((obj - bound) / abs(obj), rel=1e-9, abs=1e-15) and res["gap"] <= 1e-4
+    vals = _grid_values(inst, 65, 95, 7, 140, 9, 0.5)
+    assert bound <= vals.min() + 1e-12
+    assert obj <= vals.min() * (1 + 1e-9)
+    assert vals.min() <= obj * (1 + 0.01)
+    loc = solve_local(inst)
+    assert bound <= loc.objective * (1 + 1e-12)
+    assert obj == pytest.approx(loc.objective, rel=1e-4)
+    # the thesis's Example 9 geometry: 95 m and 65 m, |θ1-θ2| = 105.6°
     assert res["evaluation"]["azimuth_diff_deg"][0][1] == pytest.approx(105.6, abs=0.1)
-    assert res["objective"] == pytest.approx(5.2375, rel=1e-4)
 
 
 def test_bench_section_says_where_the_optimum_leaves_d_min():

@@ -112,7 +112,7 @@ def test_global_proves_infeasibility():
 def test_global_gap_must_be_positive():
     from airsurv_opt.solve.placement_global import solve_global
 
-    # (the minimum-distance case, formerly refused here, is tested in test_placement_min_distance.py)
+    # a fixed distance (ex1) and a minimum distance (ex4)
     for ex in ("ex1", "ex4"):
         with pytest.raises(ParameterError):
             solve_global(example_instance(ex), gap=0.0)

@@ -3,14 +3,12 @@ interval branch-and-bound on the reduced angular variables.  (A minimum distance
 (3.17) instead of a fixed one: :mod:`airsurv_opt.solve.placement_global_min`, to which
 :func:`solve_global` dispatches.)
 
-Why this and not SCIP: the issue's measurement of a Cartesian lifting in pyscipopt
-(FIM entries as auxiliary variables, tr(F^-1) = tr(adj F)/det F) left the dual bound
-at 3.84 against 5.031 after 300 s on Example 1 (h_min = 30 m): the McCormick-type
-relaxations of the cubic det F are weak.  With the distances fixed the problem has
-only 2N-1 degrees of freedom, few enough for interval branch-and-bound, whose
-mean-value bounds converge quadratically in the box width; it certifies the
-two-sensor examples in about 0.3-2 s and the three-sensor ones in seconds to minutes
-(measured numbers in ``benchmarks/results/placement.md``).
+Why not SCIP: in a Cartesian lifting (FIM entries as auxiliary variables,
+tr(F^-1) = tr(adj F)/det F) the McCormick-type relaxations of the cubic det F are weak
+and the dual bound stalls far below the optimum.  With the distances fixed the problem
+has only 2N-1 degrees of freedom, few enough for interval branch-and-bound, whose
+mean-value bounds converge quadratically in the box width (measured times in
+``benchmarks/results/placement.md``).
 
 Reduced variables (all SI): the altitudes z_i in their bands (3.15) and the sensors'
 azimuths alpha_i around the target, with symmetry breaking:
@@ -36,24 +34,23 @@ coordinate of largest smear |g_k|·w_k.
 On boxes that satisfy every constraint for sure, a gradient of fixed sign collapses
 the box to the corresponding face (monotonicity test).  Boxes that violate a
 constraint for sure are discarded; the incumbent is the best of the IPOPT multistart
-and of the feasible box midpoints.  The result is ``optimal`` when every remaining
-box's bound is within ``gap`` (relative) of the incumbent; the reported bound is the
-smallest bound of any box closed by that test, so bound <= true optimum <= objective.
+and of the feasible box midpoints.  The search itself (gap test, reported bound, limits)
+is :func:`airsurv_opt.solve.interval_bnb.branch_and_bound`.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
+from airsurv_opt.evaluation.placement import placement_result
 from airsurv_opt.instances.placement import PlacementInstance
+from airsurv_opt.solve.interval_bnb import Boxes, branch_and_bound, certified_result, local_incumbent
 from airsurv_opt.solve.placement_interval import F as Fl
-from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, bisect, mean_value_lower
+from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
 
 
 class _Reduced:
@@ -276,6 +273,45 @@ def _bounds(red: _Reduced, lo, hi, cls):
     return lb, c, collapsed, sdim
 
 
+def _box_bounds(red: _Reduced, lo, hi, ordered):
+    """The ``bound`` function of the search: discard, collapse and bound boxes.
+
+    ``ordered``: per box, whether the symmetry-breaking order z_1 <= ... <= z_N applies to
+    it.  A monotonicity collapse ignores the order (the minimum over the box without it is
+    attained on the face, and is <= the ordered minimum), so a collapsed box whose order
+    was not surely satisfied continues unordered; the order only discards boxes, never
+    cuts off an incumbent (reordering labels of identical sensors keeps the objective)."""
+    dcls, ocls = _classify(red, lo, hi)
+    live = (dcls != 0) & ~(ordered & (ocls == 0))
+    lo, hi, ordered, dcls, ocls = lo[live], hi[live], ordered[live], dcls[live], ocls[live]
+    if lo.shape[0] == 0:
+        return None
+    lb, c, coll, sdim = _bounds(red, lo, hi, dcls)
+    ordered = ordered & ~(coll & (ocls != 1))
+    point = np.max((hi - lo) / np.maximum(red.hi0 - red.lo0, 1e-300), axis=1) <= 0  # bound = value
+    return Boxes(lo, hi, lb, np.where(point, -1, sdim), c, ordered)
+
+
+def _midpoint_candidate(red: _Reduced, boxes: Boxes):
+    """The best feasible box midpoint (after the collapse), with its objective value."""
+    c = boxes.centre
+    pf = _point_feasible(red, c)
+    if not np.any(pf):
+        return None
+    cv = red.objective([Fl(c[pf, k]) for k in range(red.nv)], lambda: Fl(np.zeros(int(pf.sum()))))[0].x
+    cv = np.where(np.isfinite(cv), cv, np.inf)
+    j = int(np.argmin(cv))
+    return c[pf][j].copy(), float(cv[j])
+
+
+def _start(red: _Reduced, positions):
+    """Reduced point and objective value of a configuration (inf when infeasible)."""
+    x = red.reduce(positions)
+    if not _point_feasible(red, x[None, :])[0]:
+        return x, math.inf
+    return x, float(red.objective([Fl(x[k : k + 1]) for k in range(red.nv)], lambda: Fl(np.zeros(1)))[0].x[0])
+
+
 def solve_global(
     inst: PlacementInstance,
     *,
@@ -299,114 +335,15 @@ def solve_global(
     if gap <= 0:
         raise ParameterError("gap: must be > 0 for the interval branch-and-bound")
     red = _Reduced(inst)
-    nv = red.nv
-    best_x, ub = None, math.inf
-    if warm_start:
-        from airsurv_opt.solve.placement_local import solve_local
-
-        loc = solve_local(inst, seed=seed)
-        if loc.solution is not None and loc.status.value != "error":
-            x = red.reduce(loc.solution["positions"])
-            if _point_feasible(red, x[None, :])[0]:
-                v = float(red.objective([Fl(x[k : k + 1]) for k in range(nv)], lambda: Fl(np.zeros(1)))[0].x[0])
-                if math.isfinite(v):
-                    best_x, ub = x, v
-    lo0, hi0 = red.lo0[None, :].copy(), red.hi0[None, :].copy()
-    if np.any(lo0 > hi0):
+    start = local_incumbent(inst, seed, lambda p: _start(red, p)) if warm_start else None
+    if np.any(red.lo0 > red.hi0):
         return placement_result(inst, method="global", solver="interval-bb", positions=None, status="infeasible",
                                 time_s=time.perf_counter() - t0, message="altitude band empty")
-    width0 = np.maximum(red.hi0 - red.lo0, 1e-300)
-    # A box carries a flag "ordered": whether the symmetry-breaking order z_1 <= ... <= z_N
-    # applies to it.  A monotonicity collapse ignores the order (the minimum over the
-    # box without it is attained on the face, and is <= the ordered minimum), so a
-    # collapsed box whose order was not surely satisfied continues unordered; the order
-    # only discards boxes, never cuts off an incumbent (reordering labels of identical
-    # sensors keeps the objective).
-    dcls, ocls = _classify(red, lo0, hi0)
-    heap = []  # (lb, id)
-    boxes = {}
-    closed_min = math.inf  # smallest bound of boxes closed by the gap test
-    nid = 0
-    nodes = 0
-    if dcls[0] != 0 and ocls[0] != 0:
-        lb, _, coll, sd = _bounds(red, lo0, hi0, dcls)
-        boxes[nid] = (lo0[0], hi0[0], not (coll[0] and ocls[0] != 1), int(sd[0]))
-        heapq.heappush(heap, (float(lb[0]), nid))
-        nid += 1
-    status = "optimal"
-    stop_reason = ""
-    while heap:
-        if time.perf_counter() - t0 > time_limit or nodes > max_boxes:
-            status = "time_limit"
-            stop_reason = "time limit" if nodes <= max_boxes else f"box limit ({max_boxes} boxes, memory guard)"
-            break
-        tol = gap * abs(ub) * 0.999 if math.isfinite(ub) else 0.0
-        take = []
-        while heap and len(take) < batch:
-            lbk, k = heapq.heappop(heap)
-            if lbk >= ub - tol:
-                closed_min = min(closed_min, lbk)
-                boxes.pop(k)
-                continue
-            take.append((lbk, k))
-        if not take:
-            continue
-        los = np.array([boxes[k][0] for _, k in take])
-        his = np.array([boxes[k][1] for _, k in take])
-        flags = np.array([boxes[k][2] for _, k in take], bool)
-        dim = np.array([boxes[k][3] for _, k in take], int)
-        for _, k in take:
-            boxes.pop(k)
-        w = (his - los) / width0
-        degenerate = np.max(w, axis=1) <= 0
-        if np.any(degenerate):  # point boxes: their bound is their value
-            for (lbk, _k) in [t for t, dg in zip(take, degenerate) if dg]:
-                closed_min = min(closed_min, lbk)
-        keep = ~degenerate
-        los, his, dim, flags = los[keep], his[keep], dim[keep], flags[keep]
-        if los.shape[0] == 0:
-            continue
-        clo, chi = bisect(los, his, dim)
-        cfl = np.concatenate([flags, flags])
-        nodes += clo.shape[0]
-        dcls, ocls = _classify(red, clo, chi)
-        live = (dcls != 0) & ~(cfl & (ocls == 0))
-        clo, chi, cfl, dcls, ocls = clo[live], chi[live], cfl[live], dcls[live], ocls[live]
-        if clo.shape[0] == 0:
-            continue
-        lb, c, coll, sdim = _bounds(red, clo, chi, dcls)
-        cfl = cfl & ~(coll & (ocls != 1))
-        # incumbents from feasible midpoints
-        pf = _point_feasible(red, c)
-        if np.any(pf):
-            cv = red.objective([Fl(c[pf, k]) for k in range(nv)], lambda: Fl(np.zeros(int(pf.sum()))))[0].x
-            cv = np.where(np.isfinite(cv), cv, np.inf)
-            j = int(np.argmin(cv))
-            if cv[j] < ub:
-                ub, best_x = float(cv[j]), c[pf][j].copy()
-        tol = gap * abs(ub) * 0.999 if math.isfinite(ub) else 0.0
-        for q in range(clo.shape[0]):
-            if lb[q] >= ub - tol:
-                closed_min = min(closed_min, float(lb[q]))
-                continue
-            boxes[nid] = (clo[q], chi[q], bool(cfl[q]), int(sdim[q]))
-            heapq.heappush(heap, (float(lb[q]), nid))
-            nid += 1
-    open_min = min((b for b, _ in heap), default=math.inf)
-    bound = min(closed_min, open_min, ub)
-    elapsed = time.perf_counter() - t0
-    stats = {"boxes": nodes, "open_boxes": len(heap), "variables": nv,
+    search = branch_and_bound(red.lo0, red.hi0, lambda lo, hi, ordered: _box_bounds(red, lo, hi, ordered),
+                              lambda boxes: _midpoint_candidate(red, boxes), gap=gap, time_limit=time_limit,
+                              batch=batch, max_boxes=max_boxes, t0=t0, tag=True, incumbent=start)
+    stats = {"boxes": search.boxes, "open_boxes": search.open_boxes, "variables": red.nv,
              "symmetry": {"rotation": True, "reflection": True, "order": red.order, "equal_altitude": red.equal}}
-    if best_x is None:
-        if status == "optimal":
-            return placement_result(inst, method="global", solver="interval-bb", positions=None, status="infeasible",
-                                    time_s=elapsed, stats=stats, message="every box violates a constraint for sure")
-        return placement_result(inst, method="global", solver="interval-bb", positions=None, status="time_limit",
-                                bound=None if not math.isfinite(bound) else bound, time_s=elapsed, stats=stats)
-    pos = red.positions(best_x)
-    ev = evaluate_placement(inst, pos)
-    return placement_result(
-        inst, method="global", solver="interval-bb", positions=pos, status=status,
-        bound=float(bound), time_s=elapsed, stats=stats, claimed_objective=ub if ev.feasible else None, seed=seed,
-        message=f"stopped at the {stop_reason}" if stop_reason else "",
-    )
+    positions = None if search.x is None else red.positions(search.x)
+    return certified_result(inst, search, positions, stats=stats, seed=seed, elapsed=time.perf_counter() - t0,
+                            infeasible=search.status == "optimal", message="")

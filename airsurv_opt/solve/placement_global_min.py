@@ -68,14 +68,14 @@ straight above/below the target, the thesis's phi != ±90° condition); in Examp
 
 Incumbents: the IPOPT multistart's answer and, per processed box, the centre of
 (S, A) with each t_i at the largest altitude-feasible value in the box, if it passes
-every constraint.  ``optimal`` when every remaining box's bound is within ``gap``
-(relative) of the incumbent; the reported bound is the smallest bound of any box
-closed by that test, so bound <= optimum <= objective.
+every constraint.  The search itself (gap test, reported bound, limits) is
+:func:`airsurv_opt.solve.interval_bnb.branch_and_bound`; a box that shrinks to zero
+width without being closed by the gap test leaves a search without incumbent
+undecided (``time_limit``) rather than ``infeasible``.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 
@@ -83,10 +83,9 @@ import numpy as np
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation.fim import trace_inv_fim
-from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
 from airsurv_opt.instances.placement import PlacementInstance
-from airsurv_opt.solve.placement_interval import F as Fl
-from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, bisect, mean_value_lower
+from airsurv_opt.solve.interval_bnb import Boxes, branch_and_bound, certified_result, local_incumbent
+from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
 
 #: |sin(elevation)| bound (pole excluded), as the fixed-distance solver's 1 - 1e-6
 POLE = 1.0 - 1e-6
@@ -401,131 +400,64 @@ def _bounds(mod: MinDistanceModel, lo, hi, pcls):
     return lb, cb, sdim
 
 
-def _candidates(mod: MinDistanceModel, lo, hi, cb):
-    """Incumbent candidates at the box centres (s, alpha) with the best feasible t."""
+def _box_bounds(mod: MinDistanceModel, lo, hi):
+    """The ``bound`` function of the search: propagate (3.15) and the order, discard boxes
+    that violate (3.18)/(3.19) for sure, bound the rest."""
+    live = mod.propagate(lo, hi)
+    lo, hi = lo[live], hi[live]
+    if lo.shape[0] == 0:
+        return None
+    pc = mod.pair_class(lo, hi)
+    live = pc != 0
+    lo, hi, pc = lo[live], hi[live], pc[live]
+    if lo.shape[0] == 0:
+        return None
+    lb, cb, sdim = _bounds(mod, lo, hi, pc)
+    r = np.arange(lo.shape[0])
+    return Boxes(lo, hi, lb, np.where(hi[r, sdim] - lo[r, sdim] <= 0, -1, sdim), cb)  # -1: zero width
+
+
+def _candidate(mod: MinDistanceModel, boxes: Boxes):
+    """Incumbent candidate: the best box centre (s, alpha) with the largest feasible t."""
     n = mod.n
+    cb, lo, hi = boxes.centre, boxes.lo, boxes.hi
     s = cb[:, :n]
     al = np.concatenate([np.zeros((cb.shape[0], 1)), cb[:, n:]], axis=1)
     t, ok = mod.best_t(s, lo[:, mod.ti], hi[:, mod.ti])
     if not np.any(ok):
-        return None, None
+        return None
     P = mod.positions(s[ok], al[ok], t[ok])
     f = mod.feasible_points(P)
     if not np.any(f):
-        return None, None
+        return None
     P = P[f]
     v = mod.values(P)
     j = int(np.argmin(v))
-    return (P[j], float(v[j])) if math.isfinite(v[j]) else (None, None)
+    return (P[j], float(v[j])) if math.isfinite(v[j]) else None
 
 
-def solve_global_min_distance(
-    inst: PlacementInstance,
-    *,
-    gap: float = 1e-4,
-    time_limit: float = 60.0,
-    batch: int = 2048,
-    warm_start: bool = True,
-    seed: int = 0,
-    max_boxes: int = 30_000_000,
-):
-    """Verified interval branch-and-bound for d_i >= d_min; Result with incumbent, bound and gap."""
+def _start(mod: MinDistanceModel, P):
+    """A configuration and its objective value (inf when infeasible)."""
+    return P, (float(mod.values(P[None])[0]) if mod.feasible_points(P[None])[0] else math.inf)
+
+
+def solve_global_min_distance(inst: PlacementInstance, *, gap: float, time_limit: float, batch: int, warm_start: bool,
+                              seed: int, max_boxes: int):
+    """Verified interval branch-and-bound for d_i >= d_min; Result with incumbent, bound and gap.
+
+    Called by :func:`airsurv_opt.solve.placement_global.solve_global`, whose options (and
+    their defaults) these are."""
     t0 = time.perf_counter()
     if gap <= 0:
         raise ParameterError("gap: must be > 0 for the interval branch-and-bound")
     mod = MinDistanceModel(inst)
-    best_p, ub = None, math.inf
-    if warm_start:
-        from airsurv_opt.solve.placement_local import solve_local
-
-        loc = solve_local(inst, seed=seed)
-        if loc.solution is not None and loc.status.value != "error":
-            P = np.asarray(loc.solution["positions"], float)
-            if mod.feasible_points(P[None])[0]:
-                v = float(mod.values(P[None])[0])
-                if math.isfinite(v):
-                    best_p, ub = P, v
-    lo0, hi0 = mod.lo0[None, :].copy(), mod.hi0[None, :].copy()
+    start = local_incumbent(inst, seed, lambda p: _start(mod, p)) if warm_start else None
+    search = branch_and_bound(mod.lo0, mod.hi0, lambda lo, hi, _: _box_bounds(mod, lo, hi),
+                              lambda boxes: _candidate(mod, boxes), gap=gap, time_limit=time_limit, batch=batch,
+                              max_boxes=max_boxes, t0=t0, incumbent=start)
     stats = {"variables": mod.nv, "bounding_variables": mod.nb,
-             "symmetry": {"rotation": True, "reflection": True, "order": mod.order}}
-    heap = []  # (lb, id, lo, hi, sdim)
-    nid = 0
-    if mod.propagate(lo0, hi0)[0]:
-        pc = mod.pair_class(lo0, hi0)
-        if pc[0] != 0:
-            lb, cb, sd = _bounds(mod, lo0, hi0, pc)
-            heapq.heappush(heap, (float(lb[0]), nid, lo0[0], hi0[0], int(sd[0])))
-            nid += 1
-    closed_min = math.inf
-    unresolved = False  # a box shrank to a point without being closed by the bound
-    nodes = 0
-    status, stop_reason = "optimal", ""
-    while heap:
-        if time.perf_counter() - t0 > time_limit or nodes > max_boxes:
-            status = "time_limit"
-            stop_reason = "time limit" if nodes <= max_boxes else f"box limit ({max_boxes} boxes, memory guard)"
-            break
-        tol = gap * abs(ub) * 0.999 if math.isfinite(ub) else 0.0
-        take = []
-        while heap and len(take) < batch:
-            item = heapq.heappop(heap)
-            if item[0] >= ub - tol:
-                closed_min = min(closed_min, item[0])
-                continue
-            take.append(item)
-        if not take:
-            continue
-        los = np.array([it[2] for it in take])
-        his = np.array([it[3] for it in take])
-        dim = np.array([it[4] for it in take], int)
-        r = np.arange(los.shape[0])
-        wid = his[r, dim] - los[r, dim]
-        degenerate = wid <= 0
-        if np.any(degenerate):
-            for it, dg in zip(take, degenerate):
-                if dg:
-                    closed_min = min(closed_min, it[0])
-                    unresolved = True
-            keep = ~degenerate
-            los, his, dim = los[keep], his[keep], dim[keep]
-            if los.shape[0] == 0:
-                continue
-        clo, chi = bisect(los, his, dim)
-        nodes += clo.shape[0]
-        live = mod.propagate(clo, chi)
-        clo, chi = clo[live], chi[live]
-        if clo.shape[0] == 0:
-            continue
-        pc = mod.pair_class(clo, chi)
-        live = pc != 0
-        clo, chi, pc = clo[live], chi[live], pc[live]
-        if clo.shape[0] == 0:
-            continue
-        lb, cb, sdim = _bounds(mod, clo, chi, pc)
-        P, v = _candidates(mod, clo, chi, cb)
-        if P is not None and v < ub:
-            best_p, ub = P, v
-        tol = gap * abs(ub) * 0.999 if math.isfinite(ub) else 0.0
-        for q in range(clo.shape[0]):
-            if lb[q] >= ub - tol:
-                closed_min = min(closed_min, float(lb[q]))
-                continue
-            heapq.heappush(heap, (float(lb[q]), nid, clo[q], chi[q], int(sdim[q])))
-            nid += 1
-    open_min = min((it[0] for it in heap), default=math.inf)
-    bound = min(closed_min, open_min, ub)
-    elapsed = time.perf_counter() - t0
-    stats.update({"boxes": nodes, "open_boxes": len(heap)})
-    if best_p is None:
-        if status == "optimal" and not unresolved:
-            return placement_result(inst, method="global", solver="interval-bb", positions=None, status="infeasible",
-                                    time_s=elapsed, stats=stats, message="every box violates a constraint for sure")
-        return placement_result(inst, method="global", solver="interval-bb", positions=None, status="time_limit",
-                                bound=None if not math.isfinite(bound) else bound, time_s=elapsed, stats=stats,
-                                message=f"stopped at the {stop_reason}" if stop_reason else "no feasible point found")
-    ev = evaluate_placement(inst, best_p)
-    return placement_result(
-        inst, method="global", solver="interval-bb", positions=best_p, status=status,
-        bound=float(bound), time_s=elapsed, stats=stats, claimed_objective=ub if ev.feasible else None, seed=seed,
-        message=f"stopped at the {stop_reason}" if stop_reason else "",
-    )
+             "symmetry": {"rotation": True, "reflection": True, "order": mod.order},
+             "boxes": search.boxes, "open_boxes": search.open_boxes}
+    return certified_result(inst, search, search.x, stats=stats, seed=seed, elapsed=time.perf_counter() - t0,
+                            infeasible=search.status == "optimal" and not search.unresolved,
+                            message=None if search.stop_reason else "no feasible point found")

@@ -1,6 +1,6 @@
 """Outward-rounded interval arithmetic and forward-mode interval gradients, vectorised
 over many boxes (numpy arrays of lower/upper ends), for the verified branch-and-bound
-of :mod:`airsurv_opt.solve.placement_global`.
+of the certified placement solvers (:mod:`airsurv_opt.solve.interval_bnb`).
 
 Every elementary result is widened outward by one ulp per end (``nextafter``), two for
 sin/cos/sqrt, which covers the rounding error of IEEE arithmetic and of the libm
