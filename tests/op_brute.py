@@ -5,19 +5,25 @@ from __future__ import annotations
 from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE
 
 
-def brute_force_optimum(inst) -> float:
-    """Best score over all elementary paths start→…→end within the budget (DFS, n ≤ 10)."""
+def brute_force_route(inst) -> tuple[float, list[int]]:
+    """Best (score, route) over all elementary paths start→…→end within the budget (DFS, n ≤ 10)."""
     D, s, B = inst.dist, inst.score_array, inst.budget + LENGTH_TOLERANCE
     base = float(s[inst.start] + (0.0 if inst.closed else s[inst.end]))
-    best = base
+    best = (base, [inst.start, inst.end])
 
-    def dfs(last: int, length: float, score: float, left: tuple[int, ...]):
+    def dfs(path: list[int], length: float, score: float, left: tuple[int, ...]):
         nonlocal best
-        best = max(best, score)
+        if score > best[0]:
+            best = (score, path + [inst.end])
         for k in left:
-            ln = length + D[last, k]
+            ln = length + D[path[-1], k]
             if ln + D[k, inst.end] <= B:
-                dfs(k, ln, score + s[k], tuple(v for v in left if v != k))
+                dfs(path + [k], ln, score + s[k], tuple(v for v in left if v != k))
 
-    dfs(inst.start, 0.0, base, tuple(inst.customers))
+    dfs([inst.start], 0.0, base, tuple(inst.customers))
     return best
+
+
+def brute_force_optimum(inst) -> float:
+    """Best score over all elementary paths start→…→end within the budget."""
+    return brute_force_route(inst)[0]

@@ -1,10 +1,9 @@
-"""MTZ formulation (2.27)–(2.33), undirected GSEC loop and brute force agree on small OPs.
+"""MTZ formulation (2.27)–(2.33), the undirected backends and brute force agree on small OPs.
 
 Known optimum: ``op/tiny-6`` = 16 (hand-derived, see the instance's description).
 """
 
 from __future__ import annotations
-
 
 import pyomo.environ as pyo
 import pytest
@@ -13,27 +12,29 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation.orienteering import evaluate_op
 from airsurv_opt.instances import load, make_op_instance, read_op_file
 from airsurv_opt.instances.generators import random_op_instance
-from airsurv_opt.models.orienteering import (
-    SubtourError,
-    add_gsec,
-    build_op_mtz_model,
-    build_op_undirected_model,
-    decode_directed_route,
-    decode_undirected_route,
-)
+from airsurv_opt.models.orienteering import SubtourError, build_op_mtz_model, decode_directed_route
 from airsurv_opt.result import Status
+from airsurv_opt.solve.pyomo_backend import solve_op_mtz, solve_pyomo, solver_available
 from op_brute import brute_force_optimum
-from airsurv_opt.solve.pyomo_backend import (
-    solve_op_mtz,
-    solve_op_undirected_loop,
-    solve_pyomo,
-    solver_available,
-)
 
 HAS_HIGHS = solver_available("highs")
 HAS_SCIP = solver_available("scip")
 needs_highs = pytest.mark.skipif(not HAS_HIGHS, reason="HiGHS (highspy) not available")
 needs_scip = pytest.mark.skipif(not HAS_SCIP, reason="SCIP (pyscipopt) not available")
+
+
+def undirected_highs(inst, **kw):
+    """The undirected model (models/op_undirected.py) in HiGHS, without warm start."""
+    from airsurv_opt.solve.highs_op import solve_op_highs
+
+    return solve_op_highs(inst, **kw)
+
+
+def undirected_scip(inst, **kw):
+    """The undirected model (models/op_undirected.py) in SCIP branch-and-cut, without warm start."""
+    from airsurv_opt.solve.scip_op import solve_op_scip
+
+    return solve_op_scip(inst, **kw)
 
 
 def check_optimal(res, expected=None):
@@ -51,8 +52,8 @@ SOLVES = [
     pytest.param(lambda i: solve_op_mtz(i, solver="scip", time_limit=20), id="mtz-scip", marks=needs_scip),
     pytest.param(lambda i: solve_op_mtz(i, solver="scip", bilinear=True, time_limit=20), id="mtz-bilinear-scip",
                  marks=needs_scip),
-    pytest.param(lambda i: solve_op_undirected_loop(i, "highs", time_limit=20), id="loop-highs", marks=needs_highs),
-    pytest.param(lambda i: solve_op_undirected_loop(i, "scip", time_limit=20), id="loop-scip", marks=needs_scip),
+    pytest.param(lambda i: undirected_highs(i, time_limit=20), id="undirected-highs", marks=needs_highs),
+    pytest.param(lambda i: undirected_scip(i, time_limit=20), id="undirected-scip", marks=needs_scip),
 ]
 
 
@@ -67,12 +68,12 @@ def test_tiny6_hand_derived_optimum(solve):
 
 @needs_highs
 @pytest.mark.parametrize("name", ["op/base-loop-20", "op/random-25"])
-def test_embedded_instances_mtz_equals_gsec_loop(name):
+def test_embedded_instances_mtz_equals_undirected(name):
     inst = load(name)
     mtz = solve_op_mtz(inst, solver="highs", time_limit=120)  # ~1 s; the limit only guards a loaded machine
-    loop = solve_op_undirected_loop(inst, "highs", time_limit=120)
+    undirected = undirected_highs(inst, time_limit=120)
     check_optimal(mtz)
-    check_optimal(loop, mtz.objective)
+    check_optimal(undirected, mtz.objective)
     route = mtz.solution["route"]
     assert route[0] == inst.start and route[-1] == inst.end
 
@@ -89,8 +90,9 @@ def test_random_tiny_all_methods_agree_with_brute_force(n, seed, closed):
     results = {}
     if HAS_HIGHS:
         results["mtz-highs"] = solve_op_mtz(inst, solver="highs", time_limit=20)
-        results["loop-highs"] = solve_op_undirected_loop(inst, "highs", time_limit=20)
+        results["undirected-highs"] = undirected_highs(inst, time_limit=20)
     if HAS_SCIP:
+        results["undirected-scip"] = undirected_scip(inst, time_limit=20)
         results["mtz-scip"] = solve_op_mtz(inst, solver="scip", time_limit=20)
         results["mtz-bilinear-scip"] = solve_op_mtz(inst, solver="scip", bilinear=True, time_limit=20)
     if not results:
@@ -133,9 +135,10 @@ def test_closed_flight_from_base():
 def test_closed_flight_with_single_poi_uses_edge_twice():
     inst = make_op_instance(name="one-poi", points=((0, 0), (1, 0), (50, 50)), scores=(0, 4, 9),
                             start=0, end=0, budget=2.5)
-    res = solve_op_undirected_loop(inst, "highs", time_limit=10)
-    check_optimal(res, 4.0)
-    assert res.solution["route"] == [0, 1, 0]
+    solves = [undirected_highs] + ([undirected_scip] if HAS_SCIP else [])
+    for res in [solve(inst, time_limit=10) for solve in solves]:
+        check_optimal(res, 4.0)
+        assert res.solution["route"] == [0, 1, 0]
     check_optimal(solve_op_mtz(inst, solver="highs", time_limit=10), 4.0)
 
 
@@ -145,8 +148,7 @@ def test_closed_flight_with_single_poi_uses_edge_twice():
 def test_no_poi_within_reach_gives_trivial_route(closed, prune):
     inst = make_op_instance(name="far", points=((0, 0), (1, 0), (50, 50), (60, 40)), scores=(1, 2, 9, 9),
                             start=0, end=0 if closed else 1, budget=1.5)
-    for res in (solve_op_mtz(inst, solver="highs", time_limit=10, prune=prune),
-                solve_op_undirected_loop(inst, "highs", time_limit=10, prune=prune)):
+    for res in (solve_op_mtz(inst, solver="highs", time_limit=10, prune=prune), undirected_highs(inst, time_limit=10)):
         check_optimal(res, 1.0 if closed else 3.0)
         assert res.solution["route"] == ([0, 0] if closed else [0, 1])
 
@@ -179,16 +181,6 @@ def test_decode_directed_route_and_subtours():
         decode_directed_route(inst, [(0, 2), (2, 3)])  # never reaches the end
 
 
-def test_decode_undirected_route_and_subtours():
-    inst = load("op/tiny-6")
-    assert decode_undirected_route(inst, [(2, 0), (3, 2), (3, 4), (1, 4)]) == [0, 2, 3, 4, 1]
-    with pytest.raises(SubtourError, match="subtour"):
-        decode_undirected_route(inst, [(0, 1), (2, 3), (3, 4), (2, 4)])
-    closed = random_op_instance(6, 0, closed=True)
-    assert decode_undirected_route(closed, [(0, 3), (0, 3)]) == [0, 3, 0]
-    assert decode_undirected_route(closed, [(0, 3), (3, 2), (2, 0)]) in ([0, 3, 2, 0], [0, 2, 3, 0])
-
-
 def test_mtz_model_structure():
     inst = load("op/tiny-6")
     lin = build_op_mtz_model(inst)
@@ -201,17 +193,6 @@ def test_mtz_model_structure():
         assert len(m.S) == 4 and all(m.u[k].lb == 2 for k in m.S)  # point 5 is reachable (score 3)
     assert lin.mtz[2, 3].body.polynomial_degree() == 1
     assert bil.mtz[2, 3].body.polynomial_degree() == 2
-
-
-def test_undirected_model_gsec_list_is_extendable():
-    inst = random_op_instance(8, 2)
-    m = build_op_undirected_model(inst, gsecs=[frozenset({2, 3, 4})], prune=False)
-    assert len(m.gsec) == 3  # one per k in S
-    assert add_gsec(m, {5, 6}) == 2 and len(m.gsec) == 5
-    with pytest.raises(ValueError, match="start/end"):
-        add_gsec(m, {0, 2})
-    closed = build_op_undirected_model(random_op_instance(6, 0, closed=True))
-    assert all(closed.x[e].ub == (2 if 0 in e else 1) for e in closed.E)
 
 
 @needs_highs

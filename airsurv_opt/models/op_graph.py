@@ -1,22 +1,10 @@
-"""Reduced graph of the undirected OP formulation, shared by the exact backends.
+"""Reach-based preprocessing of an OP instance: the reduced graph of the exact models.
 
-The stronger formulation used by the branch-and-cut (Fischetti, Salazar-González &
-Toth 1998, undirected form):
-
-    max   Σ_i s_i y_i                                    objective, cf. (2.27)
-    s.t.  x(δ(i)) = 2 y_i            for customers i      degree, cf. (2.29)
-          x(δ(start)) = x(δ(end)) = 1 (start ≠ end);  x(δ(start)) = 2 (closed)
-          Σ_e d_e x_e ≤ Tmax                              budget (2.30)
-          x(δ(S)) ≥ 2 y_k   S ⊆ customers, k ∈ S          GSEC, replaces MTZ (2.31)–(2.32)
-          y_i + y_j ≤ 1     if no path start→i→j→end fits the budget   conflict
-          x_e ∈ {0,1} ({0,1,2} for start edges of a closed tour), y ∈ {0,1}
-
-The logical rows x_e ≤ y_i of FST98 are not added: the degree rows already imply
-x_e ≤ 2 y_i, and the 2|E| extra rows made SCIP's node LPs several times slower.
-
-Reach-based preprocessing drops every point i with d(start,i) + d(i,end) > Tmax and
-every edge {i,j} that lies on no start→…→end path within the budget (triangle
-inequality: the shortest such path is start→i→j→end or start→j→i→end).
+Every point i with d(start,i) + d(i,end) > Tmax is dropped, and every edge {i,j}
+that lies on no start→…→end path within the budget (triangle inequality: the
+shortest such path is start→i→j→end or start→j→i→end). A pair of customers
+without such an edge cannot both be visited: a conflict. The model over this
+graph is described in :mod:`op_undirected`.
 """
 
 from __future__ import annotations
@@ -66,11 +54,6 @@ class OPGraph:
             out[int(b)].append(k)
         return {v: np.asarray(ks, dtype=np.int64) for v, ks in out.items()}
 
-    def edge_upper(self, k: int) -> int:
-        """2 for an edge between the base and a customer of a closed tour (out and back)."""
-        a, b = self.edges[k]
-        return 2 if self.inst.closed and self.inst.start in (a, b) else 1
-
     def inner_edges(self, subset) -> np.ndarray:
         """Edge ids with both ends in ``subset``."""
         mask = np.zeros(self.inst.n, dtype=bool)
@@ -101,10 +84,7 @@ class OPGraph:
 
 
 def build_op_graph(inst: OPInstance) -> OPGraph:
-    """The logical rows x_e ≤ y_i of FST98 are not added: the degree rows already imply
-x_e ≤ 2 y_i, and the 2|E| extra rows made SCIP's node LPs several times slower.
-
-Reach-based preprocessing of ``inst`` (see module docstring)."""
+    """Reach-based preprocessing of ``inst`` (see module docstring)."""
     d, s, e, tmax = inst.dist, inst.start, inst.end, inst.budget + LENGTH_TOLERANCE
     nodes = np.nonzero(inst.reachable)[0]
     customers = np.array([v for v in nodes if v not in (s, e)], dtype=np.int64)

@@ -1,14 +1,11 @@
 """Orienteering problem (OP) formulations, thesis §2.3.2 (2.26)–(2.33).
 
-Two Pyomo models of the same problem (see :class:`~airsurv_opt.instances.OPInstance`):
-
-* :func:`build_op_mtz_model` — the thesis's directed formulation with
-  Miller–Tucker–Zemlin position variables, (2.27)–(2.33), one ``add_*`` function per
-  constraint family. (2.32) is bilinear as printed; it is linearised exactly by
-  default (``bilinear=False``) and kept as the product with ``bilinear=True``.
-* :func:`build_op_undirected_model` — the stronger undirected formulation with edge
-  variables, visit variables ``y_i`` and generalized subtour elimination constraints
-  (GSECs) held in a ConstraintList the caller extends (:func:`add_gsec`).
+:func:`build_op_mtz_model` is the thesis's directed formulation with
+Miller–Tucker–Zemlin position variables, (2.27)–(2.33), as a Pyomo model (see
+:class:`~airsurv_opt.instances.OPInstance`), one ``add_*`` function per constraint
+family. (2.32) is bilinear as printed; it is linearised exactly by default
+(``bilinear=False``) and kept as the product with ``bilinear=True``. The stronger
+undirected formulation of the branch-and-cut backends is :mod:`op_undirected`.
 
 Generalisation to an open path (``start != end``; the classic benchmark sets run
 from point 0 to point 1): the thesis's base ``b_a`` is split into ``start`` (out-degree
@@ -17,26 +14,24 @@ is exactly the thesis's closed flight from the base. ``S`` below is the set of P
 (points other than start and end), ``V`` all points kept in the model.
 
 Pruning (``prune=True``, the default): a point ``i`` is dropped unless it is
-``inst.reachable`` (``d(start,i) + d(i,end) <= budget``), and an arc/edge ``{i,j}``
-is dropped unless ``d(start,i) + d(i,j) + d(j,end) <= budget`` for some orientation
-(triangle inequality: no feasible path can use it otherwise). Both use the
-evaluator's :data:`LENGTH_TOLERANCE`, so they never remove a path the evaluator
-accepts. ``prune=False`` builds the formulation over the complete graph, as stated.
+``inst.reachable`` (``d(start,i) + d(i,end) <= budget``), and an arc ``(i,j)`` is
+dropped unless ``d(start,i) + d(i,j) + d(j,end) <= budget`` (triangle inequality: no
+feasible path can use it otherwise). Both use the evaluator's :data:`LENGTH_TOLERANCE`,
+so they never remove a path the evaluator accepts. ``prune=False`` builds the formulation over the complete graph, as stated.
 Points with score 0 are kept (they may be visited).
 
-The budget constraints use ``inst.budget`` exactly (no tolerance), so a solver's
+The budget constraint uses ``inst.budget`` exactly (no tolerance), so a solver's
 small feasibility slack stays inside the evaluator's tolerance.
 
 Edge case: the thesis's closed-flight model must visit at least one POI ((2.28)
 sums over S), and (2.31) needs ``Σx >= 2``, i.e. also an open path must visit a POI
-when S is non-empty. When no POI route exists the models are infeasible while the
+when S is non-empty. When no POI route exists the model is infeasible while the
 trivial route ``[start, end]`` is feasible (and then optimal, scores being >= 0);
-the solver wrappers in :mod:`airsurv_opt.solve.pyomo_backend` handle that case.
+the solver wrapper in :mod:`airsurv_opt.solve.pyomo_backend` handles that case.
 """
 
 from __future__ import annotations
 
-from collections import Counter, defaultdict
 from collections.abc import Iterable
 
 import pyomo.environ as pyo
@@ -47,24 +42,18 @@ __all__ = [
     "SubtourError",
     "add_budget_constraint",
     "add_connectivity_constraints",
-    "add_gsec",
     "add_mtz_constraints",
     "add_position_bounds",
     "add_start_end_constraints",
     "build_op_mtz_model",
-    "build_op_undirected_model",
     "chosen_arcs",
-    "chosen_edges",
     "decode_directed_route",
-    "decode_undirected_route",
-    "edge_components",
     "model_points",
-    "walk_undirected",
 ]
 
 
 class SubtourError(ValueError):
-    """Chosen arcs/edges do not form one start→end path (a subtour or a broken path)."""
+    """Chosen arcs do not form one start→end path (a subtour or a broken path)."""
 
 
 # ----------------------------------------------------------------------------- graph
@@ -271,176 +260,3 @@ def decode_directed_route(inst: OPInstance, arcs: Iterable[tuple[int, int]]) -> 
         rest = [a for a in arcs if a not in used]
         raise SubtourError(f"{inst.name}: arcs not on the start-end path (subtour): {rest}")
     return route
-
-
-# ------------------------------------------------------------------- undirected + GSEC
-
-
-def build_op_undirected_model(
-    inst: OPInstance, gsecs: Iterable[Iterable[int]] = (), *, prune: bool = True
-) -> pyo.ConcreteModel:
-    """Undirected OP formulation with generalized subtour elimination constraints.
-
-    Variables: ``x[e]`` for edges e = (i, j), i < j, over ``m.E`` — binary, except in
-    a closed instance the edges at the base are integer in {0, 1, 2} (the flight
-    base→i→base uses edge {base, i} twice); ``y[i]`` binary for the POIs ``m.S``
-    (start and end are always visited).
-
-    * objective: max Σ_{i∈S} s_i y_i (+ scores of start and end);
-    * degrees: open path deg(start) = deg(end) = 1; closed deg(base) = 2 (as in the
-      thesis's (2.28), at least one POI); deg(i) = 2 y_i for every POI;
-    * budget: Σ_e d_e x_e ≤ Tmax;
-    * logical: x_e ≤ ub(x_e)·y_i for every POI i on e;
-    * GSEC: x(E(T)) ≤ Σ_{i∈T∖{k}} y_i for every k ∈ T, for each given POI set T, in
-      the ConstraintList ``m.gsec`` (extend it with :func:`add_gsec`).
-
-    Without GSECs the model admits subtours among POIs; with the GSECs of all POI
-    sets it is exact (``solve_op_undirected_loop`` adds them lazily).
-    """
-    V, S = model_points(inst, prune)
-    if inst.closed and not S:
-        raise ValueError(
-            f"{inst.name}: no POI within reach of the base: the closed-flight model "
-            "needs at least one POI (the only feasible route is [start, start])"
-        )
-    d = inst.dist
-    edges = []
-    for a, i in enumerate(V):
-        for j in V[a + 1:]:
-            if prune and not (_arc_can_lie_on_path(inst, i, j) or _arc_can_lie_on_path(inst, j, i)):
-                continue
-            edges.append((i, j))
-
-    m = pyo.ConcreteModel(name=f"op_undirected[{inst.name}]")
-    m.op_start, m.op_end, m.op_closed, m.op_pruned = inst.start, inst.end, inst.closed, prune
-    m.V = pyo.Set(initialize=V, ordered=True)
-    m.S = pyo.Set(initialize=S, ordered=True)
-    m.E = pyo.Set(initialize=edges, dimen=2, ordered=True)
-
-    def edge_ub(i, j):
-        return 2 if inst.closed and inst.start in (i, j) else 1
-
-    m.x = pyo.Var(
-        m.E,
-        domain=lambda m, i, j: pyo.Binary if edge_ub(i, j) == 1 else pyo.NonNegativeIntegers,
-        bounds=lambda m, i, j: (0, edge_ub(i, j)),
-    )
-    m.y = pyo.Var(m.S, domain=pyo.Binary)
-    m.incident = {v: [] for v in V}
-    for e in edges:
-        m.incident[e[0]].append(e)
-        m.incident[e[1]].append(e)
-
-    terminals = {inst.start, inst.end}
-    m.op_constant = float(sum(inst.scores[t] for t in terminals))
-    m.obj = pyo.Objective(expr=sum(inst.scores[i] * m.y[i] for i in m.S) + m.op_constant, sense=pyo.maximize)
-
-    def degree(m, v):
-        deg = sum(m.x[e] for e in m.incident[v])
-        if v in m.S:
-            return deg == 2 * m.y[v]
-        return deg == (2 if inst.closed else 1)
-
-    m.degree = pyo.Constraint(m.V, rule=degree)
-    m.budget = pyo.Constraint(expr=sum(float(d[i, j]) * m.x[i, j] for (i, j) in m.E) <= inst.budget)
-    logical = [(e, v) for e in edges for v in e if v in m.S]
-    m.logical_index = pyo.Set(initialize=[(i, j, v) for (i, j), v in logical], dimen=3, ordered=True)
-    m.logical = pyo.Constraint(
-        m.logical_index, rule=lambda m, i, j, v: m.x[i, j] <= edge_ub(i, j) * m.y[v]
-    )
-    m.gsec = pyo.ConstraintList()
-    for T in gsecs:
-        add_gsec(m, T)
-    return m
-
-
-def add_gsec(m: pyo.ConcreteModel, points: Iterable[int]) -> int:
-    """Add x(E(T)) ≤ Σ_{i∈T∖{k}} y_i for every k ∈ T to ``m.gsec``; returns how many were added.
-
-    T must consist of POIs (not start/end). Points pruned from the model are dropped
-    from T (their y is 0 in every feasible path, so the cut for the rest is as
-    strong); sets with fewer than two remaining points give no cut.
-    """
-    T = set(int(v) for v in points)
-    bad = T & {m.op_start, m.op_end}
-    if bad:
-        raise ValueError(f"GSEC set {sorted(T)} contains start/end point(s) {sorted(bad)}")
-    T = sorted(T & set(m.S))
-    if len(T) < 2:
-        return 0
-    Tset = set(T)
-    inside = [e for e in m.E if e[0] in Tset and e[1] in Tset]
-    lhs = sum(m.x[e] for e in inside)
-    total = sum(m.y[i] for i in T)
-    for k in T:
-        m.gsec.add(lhs <= total - m.y[k])
-    return len(T)
-
-
-def chosen_edges(m: pyo.ConcreteModel, threshold: float = 0.5) -> list[tuple[int, int]]:
-    """Edges of an undirected model with their multiplicity (an edge used twice appears twice)."""
-    out = []
-    for e in m.E:
-        v = m.x[e].value
-        if v is not None and v > threshold:
-            out.extend([e] * int(round(v)))
-    return out
-
-
-def walk_undirected(inst: OPInstance, edges: Iterable[tuple[int, int]]) -> tuple[list[int] | None, list[tuple[int, int]]]:
-    """Walk the start→end path in a multiset of edges: (route or None, edges not on it)."""
-    pool = Counter(tuple(sorted((int(i), int(j)))) for i, j in edges)
-    adj: dict[int, list[int]] = defaultdict(list)
-    for (i, j), c in pool.items():
-        adj[i].extend([j] * c)
-        adj[j].extend([i] * c)
-    route, node = [inst.start], inst.start
-    while True:
-        nxt = next((w for w in adj[node] if pool[tuple(sorted((node, w)))] > 0), None)
-        if nxt is None:
-            break
-        pool[tuple(sorted((node, nxt)))] -= 1
-        route.append(nxt)
-        node = nxt
-        if node == inst.end or node in route[:-1]:
-            break
-    rest = [e for e, c in pool.items() for _ in range(c)]
-    ok = len(route) >= 2 and route[-1] == inst.end and len(set(route[:-1] if inst.closed else route)) == len(route) - int(inst.closed)
-    return (route if ok else None), rest
-
-
-def decode_undirected_route(inst: OPInstance, edges: Iterable[tuple[int, int]]) -> list[int]:
-    """Turn chosen edges (with multiplicity) into the route [start, ..., end].
-
-    Raises :class:`SubtourError` when the edges hold a subtour or do not form a path.
-    For a closed instance the route runs in the direction given by the edge order.
-    """
-    route, rest = walk_undirected(inst, edges)
-    if route is None:
-        raise SubtourError(f"{inst.name}: the edges do not form a path from {inst.start} to {inst.end}")
-    if rest:
-        raise SubtourError(f"{inst.name}: edges not on the start-end path (subtour): {rest}")
-    return route
-
-
-def edge_components(edges: Iterable[tuple[int, int]]) -> list[set[int]]:
-    """Connected components (vertex sets) of the graph formed by the edges."""
-    adj: dict[int, set[int]] = defaultdict(set)
-    for i, j in edges:
-        adj[int(i)].add(int(j))
-        adj[int(j)].add(int(i))
-    seen: set[int] = set()
-    comps = []
-    for v in sorted(adj):
-        if v in seen:
-            continue
-        comp, stack = set(), [v]
-        while stack:
-            w = stack.pop()
-            if w in comp:
-                continue
-            comp.add(w)
-            stack.extend(adj[w] - comp)
-        seen |= comp
-        comps.append(comp)
-    return comps

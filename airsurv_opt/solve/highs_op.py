@@ -23,74 +23,46 @@ import highspy
 import numpy as np
 
 from airsurv_opt.evaluation.orienteering import op_result
-from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE, OPInstance
-from airsurv_opt.models.op_graph import OPGraph, build_op_graph
+from airsurv_opt.instances.orienteering import OPInstance
+from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
 from airsurv_opt.solve.op_separation import GSEC, separate
-
-INF = highspy.kHighsInf
 
 
 class _HighsOP:
-    """The undirected OP model (see :mod:`op_graph`) held in one ``highspy.Highs``."""
+    """The undirected OP model (:mod:`op_undirected`) held in one ``highspy.Highs``."""
 
-    def __init__(self, graph: OPGraph):
-        self.graph = graph
-        inst = graph.inst
+    def __init__(self, model: OPModel):
+        self.op = model
         h = self.h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("threads", 1)
-        m = self.m = len(graph.edges)
-        self.ycol = {int(i): m + j for j, i in enumerate(graph.customers)}
-        ncol = m + len(self.ycol)
-        upper = np.array([graph.edge_upper(k) for k in range(m)] + [1] * len(self.ycol), dtype=float)
-        cost = np.zeros(ncol)
-        cost[m:] = -inst.score_array[graph.customers]  # HiGHS minimises
-        h.addVars(ncol, np.zeros(ncol), upper)
-        h.changeColsCost(ncol, np.arange(ncol, dtype=np.int32), cost)
+        ncol = model.n_cols
+        h.addVars(ncol, model.lower, model.upper)
+        h.changeColsCost(ncol, np.arange(ncol, dtype=np.int32), -model.objective)  # HiGHS minimises
         self.integrality = np.full(ncol, highspy.HighsVarType.kInteger)
-        for v in graph.nodes:
-            inc = graph.incidence[int(v)]
-            if int(v) in self.ycol:
-                self._row(0.0, 0.0, list(inc) + [self.ycol[int(v)]], [1.0] * len(inc) + [-2.0])
-            else:
-                deg = 2.0 if inst.closed else 1.0
-                self._row(deg, deg, list(inc), [1.0] * len(inc))
-        self._row(-INF, inst.budget + LENGTH_TOLERANCE, list(range(m)), list(graph.cost))  # (2.30)
-        for a, b in graph.conflicts:
-            self._row(-INF, 1.0, [self.ycol[int(a)], self.ycol[int(b)]], [1.0, 1.0])
+        for row in model.rows:
+            self._row(row)
         self.n_cuts = 0
 
-    def _row(self, lo, hi, idx, val):
-        self.h.addRow(lo, hi, len(idx), np.asarray(idx, dtype=np.int32), np.asarray(val, dtype=float))
+    def _row(self, row: Row) -> None:
+        self.h.addRow(row.lo, row.hi, len(row.cols), row.cols.astype(np.int32), row.coefs)
 
     def add_cuts(self, cuts: list[GSEC]) -> None:
         for cut in cuts:
-            inner = self.graph.inner_edges(cut.subset)
-            ys = [self.ycol[i] for i in cut.subset if i != cut.k]
-            self._row(-INF, 0.0, list(inner) + ys, [1.0] * len(inner) + [-1.0] * len(ys))
+            self._row(self.op.gsec_row(cut.subset, cut.k))
             self.n_cuts += 1
 
-    def point(self) -> tuple[np.ndarray, np.ndarray]:
-        col = np.asarray(self.h.getSolution().col_value)
-        y = np.ones(self.graph.inst.n)
-        for i, c in self.ycol.items():
-            y[i] = col[c]
-        return col[: self.m], y
+    def values(self) -> np.ndarray:
+        return np.asarray(self.h.getSolution().col_value)
 
     def set_integer(self, integer: bool) -> None:
         kinds = self.integrality if integer else np.full(len(self.integrality), highspy.HighsVarType.kContinuous)
         self.h.changeColsIntegrality(len(kinds), np.arange(len(kinds), dtype=np.int32), kinds)
 
     def set_start(self, route: list[int]) -> None:
-        col = np.zeros(len(self.integrality))
-        for a, b in zip(route[:-1], route[1:]):
-            k = self.graph.edge_id(a, b)
-            if k is None:
-                return
-            col[k] += 1
-        for i in set(route):
-            if i in self.ycol:
-                col[self.ycol[i]] = 1
+        col = self.op.start_values(route)
+        if col is None:
+            return
         sol = highspy.HighsSolution()
         sol.col_value = list(col)
         self.h.setSolution(sol)
@@ -107,12 +79,12 @@ def solve_op_highs(
 ):
     """Solve the OP exactly with HiGHS by root cuts and MIP re-solves (module docstring)."""
     t0 = time.perf_counter()
-    graph = build_op_graph(inst)
-    base = graph.base_score
+    op = build_op_undirected(inst)
+    graph, base = op.graph, op.graph.base_score
     if graph.trivial:
         return op_result(inst, method=method, solver="highs", route=[inst.start, inst.end], status="optimal",
                          bound=base, time_s=time.perf_counter() - t0, stats={"note": "no reachable customer"})
-    model = _HighsOP(graph)
+    model = _HighsOP(op)
     h = model.h
     version = h.version()
     remaining = lambda: time_limit - (time.perf_counter() - t0)  # noqa: E731
@@ -128,8 +100,7 @@ def solve_op_highs(
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             break  # interrupted: an unfinished LP gives no bound
         root_bound = min(root_bound, base - h.getInfo().objective_function_value)
-        x, y = model.point()
-        cuts = separate(graph, x, y, fractional=True)
+        cuts = separate(graph, *op.point(model.values()), fractional=True)
         if not cuts:
             break
         model.add_cuts(cuts)
@@ -150,14 +121,13 @@ def solve_op_highs(
         if info.primal_solution_status < 2:  # no integer point yet
             best_bound = min(best_bound, base - info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else best_bound
             break
-        x, y = model.point()
+        values = model.values()
         best_bound = min(best_bound, base - info.mip_dual_bound)
-        cuts = separate(graph, x, y, fractional=False)
+        cuts = separate(graph, *op.point(values), fractional=False)
         if cuts:
             model.add_cuts(cuts)
             continue
-        chosen = {k: int(round(v)) for k, v in enumerate(x) if v > 0.5}
-        best_route = graph.route_from_edges(chosen)
+        best_route = op.route(values)
         status = "optimal" if ms == highspy.HighsModelStatus.kOptimal else "time_limit"
         if ms == highspy.HighsModelStatus.kOptimal and mip_gap > 0:
             status = "feasible"

@@ -1,4 +1,4 @@
-"""Run Pyomo models with HiGHS or SCIP, and the exact OP solvers built on them.
+"""Run Pyomo models with HiGHS or SCIP, and the thesis's MTZ OP model with them.
 
 Interfaces (Pyomo 6.11, the ``pyomo.contrib.solver`` generation, not the legacy
 shell-out plugins):
@@ -32,15 +32,10 @@ from airsurv_opt.evaluation.orienteering import evaluate_op, op_result
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.orienteering import (
     SubtourError,
-    add_gsec,
     build_op_mtz_model,
-    build_op_undirected_model,
     chosen_arcs,
-    chosen_edges,
     decode_directed_route,
-    edge_components,
     model_points,
-    walk_undirected,
 )
 from airsurv_opt.result import Result, Status, relative_gap
 
@@ -48,7 +43,6 @@ __all__ = [
     "OPTIMALITY_TOLERANCE",
     "PyomoSolveOutcome",
     "solve_op_mtz",
-    "solve_op_undirected_loop",
     "solve_pyomo",
     "solver_available",
 ]
@@ -201,7 +195,7 @@ def solve_pyomo(
     return PyomoSolveOutcome(status, objective, bound, time.perf_counter() - t0, solver, version, stats, message)
 
 
-# ------------------------------------------------------------------------ OP solvers
+# ------------------------------------------------------------------------ OP (MTZ)
 
 
 def _trivial_route(inst: OPInstance) -> list[int]:
@@ -260,84 +254,3 @@ def solve_op_mtz(
     return op_result(inst, method=method, solver=solver, route=route, status=status, bound=out.bound,
                      time_s=time.perf_counter() - t0, solver_version=out.solver_version, stats=stats,
                      claimed_objective=out.objective if route is not None else None, message=message)
-
-
-def solve_op_undirected_loop(
-    inst: OPInstance,
-    solver: str = "highs",
-    *,
-    time_limit: float = 60.0,
-    mip_gap: float = 0.0,
-    prune: bool = True,
-    threads: int = 1,
-    verbose: bool = False,
-    max_rounds: int = 10_000,
-) -> Result:
-    """Exact reference: the undirected model re-solved with GSECs until no subtour is left.
-
-    Each round solves the MIP, takes the connected components of the chosen edges
-    that contain neither start nor end, adds the GSECs of each (all k ∈ S) and
-    re-solves. Every round's model is a relaxation of the OP, so its dual bound is
-    valid (the smallest is reported); the start–end path part of every round's
-    solution is a feasible route (the best is kept as incumbent). Optimal when a
-    round ends optimal without subtours. Slow by design — a reference for tests.
-    """
-    t0 = time.perf_counter()
-    method = "undirected-gsec-loop"
-    stats: dict[str, Any] = {"formulation": "undirected-gsec", "prune": prune}
-    if not model_points(inst, prune)[1]:
-        return _trivial_result(inst, method, solver, t0, "no POI within reach", stats)
-    model = build_op_undirected_model(inst, prune=prune)
-    best_route, best_value, bound = None, -math.inf, None
-    rounds = cuts = 0
-    status, message, version, claimed, out = Status.ERROR, "", "", None, None
-    while True:
-        remaining = time_limit - (time.perf_counter() - t0)
-        if remaining <= 0 or rounds >= max_rounds:
-            status = Status.TIME_LIMIT if best_route is not None or remaining <= 0 else Status.ERROR
-            message = f"stopped after {rounds} rounds"
-            break
-        out = solve_pyomo(model, solver, remaining, mip_gap=mip_gap, threads=threads, verbose=verbose)
-        rounds += 1
-        version = out.solver_version
-        if out.status == "infeasible":
-            if best_route is None:  # only possible for a closed flight (deg(base) = 2)
-                stats.update(rounds=rounds, gsec_cuts=cuts)
-                return _trivial_result(inst, method, solver, t0, "the undirected model is infeasible", stats)
-            status, message = Status.ERROR, "model became infeasible after adding GSECs (bug)"
-            break
-        if out.status == "error":
-            status, message = Status.ERROR, out.message
-            break
-        if out.bound is not None:
-            bound = out.bound if bound is None else min(bound, out.bound)
-        if not out.has_solution:  # time limit without incumbent
-            status = Status.TIME_LIMIT
-            break
-        route, rest = walk_undirected(inst, chosen_edges(model))
-        if route is None:
-            status, message = Status.ERROR, "solution has no start-end path (bug)"
-            break
-        value = evaluate_op(inst, route).objective
-        if value > best_value or (not rest and value >= best_value):
-            best_route, best_value = route, value
-        if not rest:
-            status, message = Status(out.status), out.message
-            if best_route is route:  # the solver's objective is this route's score
-                claimed = out.objective
-            break
-        comps = edge_components(rest)
-        if any(inst.start in c or inst.end in c for c in comps):
-            status, message = Status.ERROR, f"subtour through start/end: {comps} (bug)"
-            break
-        for comp in comps:
-            cuts += add_gsec(model, comp)
-        if out.status == "time_limit":
-            status = Status.TIME_LIMIT
-            break
-    if out is not None:
-        stats.update(out.stats)
-    stats.update(rounds=rounds, gsec_cuts=cuts)
-    return op_result(inst, method=method, solver=solver, route=best_route, status=status, bound=bound,
-                     time_s=time.perf_counter() - t0, solver_version=version, stats=stats,
-                     claimed_objective=claimed, message=message)
