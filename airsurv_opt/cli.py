@@ -60,7 +60,7 @@ def demo(
     time_limit: float = typer.Option(60.0, "--time-limit"),
     seed: int = typer.Option(0),
     as_json: bool = typer.Option(False, "--json", help="Print the two Results as a JSON list."),
-):
+) -> None:
     """Main job: solve an OP instance exactly (bc) and with the heuristic; compare."""
     from airsurv_opt.orienteering import solve_op
 
@@ -78,7 +78,7 @@ def demo(
         out.print(f"heuristic gap to the exact solution: {(exact.objective - heur.objective) / exact.objective:.2%}")
 
 
-def main():
+def main() -> None:
     app()
 
 

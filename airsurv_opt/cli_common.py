@@ -6,13 +6,22 @@ import contextlib
 import functools
 import os
 import sys
+from collections.abc import Callable, Iterable, Iterator
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
 
 from airsurv_opt.errors import InstanceError, ParameterError
 
+if TYPE_CHECKING:
+    from pathlib import Path
 
-def clean_errors(fn):
+    from airsurv_opt.runner import TaskFn
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def clean_errors(fn: _F) -> _F:
     """Turn input errors into one line on stderr and exit status 2 (no traceback)."""
 
     @functools.wraps(fn)
@@ -27,7 +36,7 @@ def clean_errors(fn):
 
 
 @contextlib.contextmanager
-def json_stdout(enabled: bool = True):
+def json_stdout(enabled: bool = True) -> Iterator[Callable[[str], None]]:
     """While active (and ``enabled``), anything written to stdout, also by C libraries
     (HiGHS's banner, SCIP's log), goes to stderr, so that ``--json`` output is the JSON
     and nothing else. Yields ``emit(text)``, which prints ``text`` on the real stdout
@@ -66,7 +75,8 @@ SCHEDULER_OPTION = typer.Option(None, "--scheduler", help="Dask scheduler addres
 WORKERS_OPTION = typer.Option(None, "--workers", help="Worker processes (default: the machine's cores).")
 
 
-def run_monte_carlo(tasks, fn, *, out, executor: str, scheduler, workers, progress: bool):
+def run_monte_carlo(tasks: Iterable[dict[str, Any]], fn: TaskFn, *, out: Path | str | None, executor: str,
+                    scheduler: str | None, workers: int | None, progress: bool) -> tuple[list[Any], list[str]]:
     """The runner on Monte Carlo ``tasks`` (executor "dask" when a scheduler is given): (results, errors).
     A ParameterError when every run failed."""
     from airsurv_opt.errors import ParameterError

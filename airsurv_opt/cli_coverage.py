@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Optional
 
 import typer
-from typing import Optional
 from rich.console import Console
 from rich.table import Table
 
@@ -44,7 +44,7 @@ def plan(
     out_dir: Path | None = typer.Option(None, "--out", help="Write plan.json, result.json, pareto.json and plots here."),
     plots: bool = typer.Option(True, help="With --out: write map, Gantt, Pareto and convergence plots."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
-):
+) -> None:
     """Plan a multi-period coverage mission (Algorithm 1 + EA) and score it with the evaluator."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -98,7 +98,7 @@ def evaluate(
     plan_file: Path = typer.Argument(..., help="plan.json (or a result.json) written by `coverage plan`."),
     instance: str | None = typer.Option(None, help="Instance (default: the one named in the plan)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
-):
+) -> None:
     """Re-score a stored plan with the evaluator (feasibility, f1..f4, weighted sum)."""
     import time
 
@@ -133,7 +133,7 @@ def evaluate(
 
 
 @app.command("list")
-def list_instances():
+def list_instances() -> None:
     """List the embedded coverage instances."""
     from airsurv_opt.instances import available, load
 
@@ -157,7 +157,7 @@ def bench(
     methods: Optional[str] = typer.Option(None, help="Comma list: only these methods' rows (e.g. nsga2,method3)."),
     stem: str = typer.Option("coverage", help="File stem of the outputs (<stem>.md/.json/.jsonl)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
-):
+) -> None:
     """Tables 2.2-2.4 (mean ± sd over seeds, next to the thesis) and the pop-1024 speed run."""
     from airsurv_opt.benchmarks.coverage import run_coverage_benchmark
 

@@ -54,7 +54,7 @@ def solve(
     first_wait: str = FIRST_WAIT_OPTION,
     out_file: Path | None = typer.Option(None, "--out", help="Also write the Result JSON here."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
-):
+) -> None:
     """Solve the exact MILP; the plan is decoded and scored by the coverage evaluator.
 
     Exit status: 0 with a solution (optimal, feasible or time limit with incumbent), 1 without."""
@@ -106,7 +106,7 @@ def crossval(
     out_file: Path = typer.Option(Path("benchmarks/results/crossval_coverage.jsonl"), "--out",
                                   help="JSON-lines file (resumed when rerun)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the rows and summary as JSON."),
-):
+) -> None:
     """Exact MILP vs EA on a suite of small coverage instances, through the one evaluator."""
     from airsurv_opt.crossval_coverage import run_crossval_coverage, summarise
 
@@ -152,7 +152,7 @@ def bench(
     out_dir: Path = typer.Option(Path("benchmarks/results"), "--out"),
     resume: bool = typer.Option(True, help="Skip runs already in coverage_exact.jsonl."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
-):
+) -> None:
     """Scenario bounds vs the EA and the largest ladder size proven optimal per budget."""
     from airsurv_opt.benchmarks.coverage_exact import run_coverage_exact_benchmark
 

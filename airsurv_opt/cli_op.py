@@ -19,7 +19,7 @@ out = Console()
 err = Console(stderr=True)
 
 
-def print_result_table(rows: list[tuple], title: str):
+def print_result_table(rows: list[tuple], title: str) -> None:
     table = Table(title=title)
     for col in ("method", "status", "objective", "bound", "gap", "time s"):
         table.add_column(col)
@@ -37,7 +37,7 @@ def op_solve(
     seed: int = typer.Option(0, help="Seed of the heuristic (and of the exact methods' warm start)."),
     gap: float = typer.Option(0.0, help="Relative MIP gap at which exact methods stop."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
-):
+) -> None:
     """Solve one OP instance."""
     from airsurv_opt.orienteering import solve_op
 
@@ -56,7 +56,7 @@ def op_solve(
 
 
 @app.command("list")
-def op_list():
+def op_list() -> None:
     """List the embedded OP instances."""
     from airsurv_opt.instances import available, load
 
@@ -74,7 +74,7 @@ def crossval_op(
     seed: int = typer.Option(0),
     out_file: Optional[Path] = typer.Option(None, "--out", help="Stream rows to this JSON-lines file; a rerun resumes from it."),
     as_json: bool = typer.Option(False, "--json", help="Print only the rows as JSON."),
-):
+) -> None:
     """Exact solver and heuristic on each instance: objective, bound, gap, time, heuristic gap."""
     from airsurv_opt.crossval import run_crossval_op
     from airsurv_opt.instances import available
@@ -112,7 +112,7 @@ def bench_op(
     only: Optional[str] = typer.Option(None, help="Only files whose path contains this text."),
     resume: bool = typer.Option(True, help="Skip instances already in op.jsonl."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
-):
+) -> None:
     """Exact + heuristic on the whole shared OP set; writes op.md / op.json."""
     from airsurv_opt.benchmarks.op import run_op_benchmark
 

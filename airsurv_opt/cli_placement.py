@@ -60,7 +60,7 @@ def solve(
     convex: bool = typer.Option(False, "--convex-bound", help="Also compute the cvxpy lower bound (fixed distance only)."),
     instance: Optional[str] = typer.Option(None, "--instance", help="Embedded instance instead of the flags, e.g. placement/ex1."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
-):
+) -> None:
     """Optimal placement of N sensors around a target at the origin (min tr(FIM^-1), (3.14))."""
     from rich.console import Console
     from rich.table import Table
@@ -102,7 +102,7 @@ def solve(
 
 
 @app.command("list")
-def list_examples():
+def list_examples() -> None:
     """Embedded thesis examples."""
     from airsurv_opt.instances.library import available, load
 
@@ -117,7 +117,7 @@ def sweep(
     examples: Optional[list[str]] = typer.Argument(None, help="Examples (default: all with sweeps), e.g. ex1 ex3."),
     out_dir: Path = typer.Option(Path("benchmarks/results/placement_figures"), "--out", help="Folder for the PNGs."),
     step: float = typer.Option(5.0, "--step", help="Altitude step of the sweep (m); the thesis uses 5 m."),
-):
+) -> None:
     """Redraw the thesis's sweep figures (Figs. 3.5–3.10, 3.13–3.18, 3.20, 3.21) as PNGs."""
     from airsurv_opt.solve.placement_sweep import FIGURES, run_sweeps
 
@@ -139,7 +139,7 @@ def track(
     workers: Optional[int] = WORKERS_OPTION,
     out_dir: Path = typer.Option(Path("benchmarks/results/placement_tracking"), "--out"),
     as_json: bool = typer.Option(False, "--json"),
-):
+) -> None:
     """Trajectories at speed V toward the optimum with MMSE estimates, Monte Carlo through the runner."""
     import json
 
@@ -162,7 +162,7 @@ def bench(
     time_limit: float = typer.Option(60.0, "--time-limit", help="Global solver limit per two-sensor configuration (s)."),
     time_limit_3: float = typer.Option(600.0, "--time-limit-3", help="Global solver limit per three-sensor configuration (s)."),
     quick: bool = typer.Option(False, "--quick", help="Only the configurations stated in the text (no full sweeps)."),
-):
+) -> None:
     """Every §3.6 example next to the thesis's stated values; local, global (gap) and convex bound."""
     from airsurv_opt.benchmarks.placement import run_placement_bench
 

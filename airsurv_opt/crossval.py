@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
 
 from airsurv_opt.instances import open_op
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.orienteering import solve_op
 from airsurv_opt.result import Result
 from airsurv_opt.runner import run_many
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 
 def heuristic_gap(heuristic: Result, exact: Result) -> float | None:
@@ -49,8 +53,8 @@ def _crossval_task(task: dict) -> dict:
                            exact_method=task["method"])
 
 
-def run_crossval_op(specs, *, exact_method: str = "bc", time_limit: float = 60.0, seed: int = 0, out=None,
-                    progress: bool = False) -> list[dict[str, Any]]:
+def run_crossval_op(specs: Iterable[str | Path], *, exact_method: str = "bc", time_limit: float = 60.0, seed: int = 0,
+                    out: Path | str | None = None, progress: bool = False) -> list[dict[str, Any]]:
     """:func:`crossval_op_row` for each file/embedded name, one at a time (timings stay
     comparable), streamed to the JSON-lines file ``out`` when given; a rerun resumes."""
     tasks = [{"key": str(s), "method": exact_method, "time_limit": time_limit, "seed": seed} for s in specs]

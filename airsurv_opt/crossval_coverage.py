@@ -35,7 +35,8 @@ MILP and the evaluator disagree.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -47,6 +48,9 @@ from airsurv_opt.solve.coverage_milp import (
     pareto_front,
     solve_coverage_milp,
 )
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 SUITES = ("small", "fixtures")
 
@@ -162,9 +166,10 @@ def _task(task: dict) -> dict:
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
-def run_crossval_coverage(specs=None, *, suite: str = "small", seeds: int = 5, time_limit: float = 60.0,
-                          solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1, pop_size: int = 128,
-                          max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0, out=None,
+def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "small", seeds: int = 5,
+                          time_limit: float = 60.0, solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1,
+                          pop_size: int = 128, max_gen: int = 100, front: bool = False,
+                          front_time_limit: float = 20.0, out: Path | str | None = None,
                           progress: bool = False, ea_space: bool = False,
                           warm_start: bool = False, first_wait: str = "downtime") -> list[dict[str, Any]]:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with

@@ -12,6 +12,8 @@ shortest path"), so a path of cells flown along these legs never crosses a zone.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import networkx as nx
 import numpy as np
 from shapely.geometry import LineString, Polygon
@@ -21,7 +23,9 @@ from shapely.prepared import prep
 INFLATE_KM = 1e-3
 
 
-def visibility_shortest_paths(points: np.ndarray, zones: list[Polygon]):
+def visibility_shortest_paths(
+    points: np.ndarray, zones: list[Polygon]
+) -> tuple[np.ndarray, dict[tuple[int, int], list[tuple[float, float]]]]:
     """Distances and node sequences of shortest zone-avoiding legs between ``points``.
 
     Returns ``(dist, legs)``: ``dist[i, j]`` in the points' unit and ``legs[(i, j)]``
@@ -68,7 +72,7 @@ def path_polyline(coords: np.ndarray, legs: dict, nodes: list[int]) -> list[tupl
     return out
 
 
-def polyline_crosses(polyline, zones: list[Polygon]) -> bool:
+def polyline_crosses(polyline: Sequence[tuple[float, float]], zones: list[Polygon]) -> bool:
     """True when a polyline enters the interior of any zone (used by tests/evaluator)."""
     if len(polyline) < 2:
         return False

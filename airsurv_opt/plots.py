@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -10,8 +12,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+if TYPE_CHECKING:
+    from airsurv_opt.evaluation.coverage import MissionPlan
+    from airsurv_opt.instances.coverage import CoverageInstance
 
-def coverage_map(inst, plan, path: Path | str) -> Path:
+
+def coverage_map(inst: CoverageInstance, plan: MissionPlan, path: Path | str) -> Path:
     """AOIs, cells, POIs, bases, no-fly zones and every flight's path (like Figs. 2.6/2.8)."""
     from airsurv_opt.geometry import path_polyline
 
@@ -48,7 +54,7 @@ def coverage_map(inst, plan, path: Path | str) -> Path:
     return _save(fig, path)
 
 
-def coverage_gantt(inst, plan, path: Path | str) -> Path:
+def coverage_gantt(inst: CoverageInstance, plan: MissionPlan, path: Path | str) -> Path:
     """Per-aircraft Gantt chart: flights (bars) and minimum downtimes / waits (hatched)."""
     from airsurv_opt.evaluation.coverage import evaluate_plan
 
@@ -84,7 +90,7 @@ def coverage_pareto(front: np.ndarray, chosen: tuple[float, float, float] | None
     return _save(fig, path)
 
 
-def coverage_convergence(history, path: Path | str, label: str = "") -> Path:
+def coverage_convergence(history: Sequence[float], path: Path | str, label: str = "") -> Path:
     """Best weighted-sum fitness per generation (like Fig. 2.7)."""
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(np.arange(1, len(history) + 1), history, label=label or None)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Any
@@ -111,7 +112,7 @@ def checked_status(
     *,
     evaluated: bool,
     feasible: bool = True,
-    violations=(),
+    violations: Sequence[str] = (),
     objective: float | None = None,
     claimed_objective: float | None = None,
     bound: float | None = None,
@@ -139,9 +140,10 @@ def checked_status(
     return status, message
 
 
-def verified_result(problem: str, instance: str, sense: str, status: Status | str, *, evaluation, solution,
-                    objective: float | None, bound: float | None = None, claimed_objective: float | None = None,
-                    optimal_gap: float = 1e-6, message: str = "", stats: dict | None = None, **fields) -> Result:
+def verified_result(problem: str, instance: str, sense: str, status: Status | str, *, evaluation: Any,
+                    solution: dict[str, Any] | None, objective: float | None, bound: float | None = None,
+                    claimed_objective: float | None = None, optimal_gap: float = 1e-6, message: str = "",
+                    stats: dict | None = None, **fields: Any) -> Result:
     """The :class:`Result` of a solver's answer after the evaluator's verdict ``evaluation`` (an object with
     ``feasible``, ``violations``, ``to_dict()``; ``None``: no solution): the status by :func:`checked_status`,
     the gap from ``objective`` and ``bound``; ``fields``: the other Result fields (method, solver, time_s, …)."""

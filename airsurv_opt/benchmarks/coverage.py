@@ -15,6 +15,7 @@ import json
 import pstats
 import statistics
 import time
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 from airsurv_opt.benchmarks.machine import machine_info
@@ -126,9 +127,10 @@ def speed_run(pop_size: int = 1024, seed: int = 0, max_gen: int = 200, top: int 
 
 
 def run_coverage_benchmark(*, seeds: int = 10, pop_size: int = 1024, max_gen: int = 200,
-                           tables=("2.2", "2.3", "2.4", "speed"), out_dir="benchmarks/results",
-                           executor: str = "serial", scheduler: str | None = None, resume: bool = True,
-                           progress: bool = True, methods=None, stem: str = "coverage") -> dict:
+                           tables: Sequence[str] = ("2.2", "2.3", "2.4", "speed"),
+                           out_dir: Path | str = "benchmarks/results", executor: str = "serial",
+                           scheduler: str | None = None, resume: bool = True, progress: bool = True,
+                           methods: Collection[str] | None = None, stem: str = "coverage") -> dict:
     """Run the tables (tasks seed-major, so a stopped run has every method on its first
     seeds), write ``<stem>.jsonl/.json/.md`` under ``out_dir``; ``methods`` keeps only
     those rows (e.g. ``["nsga2", "method3"]``)."""
@@ -218,7 +220,7 @@ def _cmd_extra(meta: dict) -> str:
     return out
 
 
-def rewrite_markdown(out_dir="benchmarks/results", stem: str = "coverage") -> str:
+def rewrite_markdown(out_dir: Path | str = "benchmarks/results", stem: str = "coverage") -> str:
     """Re-render ``<stem>.md`` from ``<stem>.json`` (e.g. after a wording change)."""
     out_dir = Path(out_dir)
     data = json.loads((out_dir / f"{stem}.json").read_text())

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -106,11 +107,12 @@ def _ladder_task(task: dict) -> dict:
             "bound_scope": r.stats.get("bound_scope")}
 
 
-def run_coverage_exact_benchmark(*, sizes=(4, 6, 8, 10, 12), budgets=(60.0,), aircraft: int = 2, flights: int = 3,
-                                 kappa: int = 1, solver: str = "highs", ea_pop: int = 128, ea_max_gen: int = 100,
-                                 starts=("cold", "ea"),
-                                 scenarios=("coverage/scenario-1", "coverage/scenario-1-tr4"),
-                                 out_dir="benchmarks/results", resume: bool = True, progress: bool = False) -> dict:
+def run_coverage_exact_benchmark(*, sizes: Sequence[int] = (4, 6, 8, 10, 12), budgets: Sequence[float] = (60.0,),
+                                 aircraft: int = 2, flights: int = 3, kappa: int = 1, solver: str = "highs",
+                                 ea_pop: int = 128, ea_max_gen: int = 100, starts: Sequence[str] = ("cold", "ea"),
+                                 scenarios: Sequence[str] = ("coverage/scenario-1", "coverage/scenario-1-tr4"),
+                                 out_dir: Path | str = "benchmarks/results", resume: bool = True,
+                                 progress: bool = False) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = [{"key": f"scenario|{s}|ea={ea_pop}x{ea_max_gen}", "kind": "scenario", "instance": s, "seed": 0,

@@ -27,3 +27,5 @@ Modules (import them directly; this package imports nothing heavy on purpose):
 State vectors use the per-axis ordering of the thesis's jammer state (§4.3):
 ``[x, vx, ax, y, vy, ay, z, vz, az]`` (9-D) or ``[x, vx, y, vy, z, vz]`` (6-D).
 """
+
+from __future__ import annotations

@@ -28,7 +28,7 @@ from scipy.stats import chi2
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation import measurement as meas
-from airsurv_opt.estimation.filters import innovation
+from airsurv_opt.estimation.filters import IMM, innovation
 
 GATE_PROB = 0.99  # P_G of the validation gate (chosen here)
 P_SURVIVE = 0.98  # existence Markov chain: P(exists at k | exists at k−1) (chosen here)
@@ -41,7 +41,7 @@ def gate_threshold(nz: int, gate_prob: float = GATE_PROB) -> float:
     return float(chi2.ppf(gate_prob, nz))
 
 
-def predict_existence(chi, p_survive: float = P_SURVIVE):
+def predict_existence(chi: float | np.ndarray, p_survive: float = P_SURVIVE) -> float | np.ndarray:
     return p_survive * np.asarray(chi, dtype=float)
 
 
@@ -56,7 +56,8 @@ class PDAResult:
     lam_ratio: float  # Λ
 
 
-def ipda_update(x, P, Z, kind: str, sensor, R, pd: float, density: float, cbar=None, existence: float = 1.0,
+def ipda_update(x: np.ndarray, P: np.ndarray, Z: np.ndarray, kind: str, sensor: np.ndarray, R: np.ndarray, pd: float,
+                density: float, cbar: np.ndarray | None = None, existence: float = 1.0,
                 gate_prob: float = GATE_PROB) -> PDAResult:
     """IMM-IPDA update of one track: ``x`` (M, n), ``P`` (M, n, n) predicted model states
     (M = 1 for a single-model IPDA/PDA), ``cbar`` (M,) predicted mode probabilities, ``Z``
@@ -107,8 +108,8 @@ def ipda_update(x, P, Z, kind: str, sensor, R, pd: float, density: float, cbar=N
     return PDAResult(x=xn, P=Pn, mu=mu, existence=float(ex), beta=beta, validated=validated, lam_ratio=Lam)
 
 
-def imm_ipda_step(imm, t: int, Z, kind: str, sensor, R, pd: float, density: float, existence: float,
-                  gate_prob: float = GATE_PROB) -> PDAResult:
+def imm_ipda_step(imm: IMM, t: int, Z: np.ndarray, kind: str, sensor: np.ndarray, R: np.ndarray, pd: float,
+                  density: float, existence: float, gate_prob: float = GATE_PROB) -> PDAResult:
     """IMM-IPDA update of track ``t`` of a (predicted) ``filters.IMM`` batch, in place.
 
     ``existence`` is the track's existence probability *before* prediction; the existence
@@ -120,6 +121,6 @@ def imm_ipda_step(imm, t: int, Z, kind: str, sensor, R, pd: float, density: floa
     return res
 
 
-def imm_finish_scan(imm) -> None:
+def imm_finish_scan(imm: IMM) -> None:
     """Mark the scan's updates done (the next ``predict`` mixes from the updated μ)."""
     imm.cbar = None

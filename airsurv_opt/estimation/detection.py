@@ -29,7 +29,7 @@ D_FAR, D_NEAR = 2.0e4, 2.22e3  # m, breakpoints of (4.33)
 PD_JAMMED = 0.02  # total corruption (θ < ρ2) and floor of (4.34)
 
 
-def los_angle(x_q, s, x_j):
+def los_angle(x_q: np.ndarray, s: np.ndarray, x_j: np.ndarray) -> np.ndarray:
     """θ(x_q, s, x_j): angle at the UAV ``s`` between the LOS to ``x_q`` and the LOS to ``x_j``.
 
     Positions (..., 3), broadcasting; returns radians in [0, π].
@@ -42,15 +42,16 @@ def los_angle(x_q, s, x_j):
     return np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), a0 * b0 + a1 * b1 + a2 * b2)
 
 
-def pd_range(D, epsilon: float = EPSILON):
+def pd_range(D: float | np.ndarray, epsilon: float = EPSILON) -> np.ndarray:
     """f1(D) of (4.33)."""
     D = np.asarray(D, dtype=float)
     mid = np.clip(1.0 - epsilon * D, PD_FAR, PD_NEAR)  # (4.33) middle branch (clipped, see module doc)
     return np.where(D > D_FAR, PD_FAR, np.where(D < D_NEAR, PD_NEAR, mid))  # (4.33)
 
 
-def pd_model(D, theta_qj, theta_jj=None, anti_jamming=False, epsilon: float = EPSILON,
-             rho1: float = RHO1, rho2: float = RHO2, f1=None):
+def pd_model(D: float | np.ndarray, theta_qj: np.ndarray, theta_jj: np.ndarray | None = None,
+             anti_jamming: bool | np.ndarray = False, epsilon: float = EPSILON, rho1: float = RHO1,
+             rho2: float = RHO2, f1: float | np.ndarray | None = None) -> np.ndarray:
     """P_d(s, q, k) of §4.6.1, vectorized.
 
     ``D`` (...) UAV–target range (m); ``theta_qj`` (..., J) angles θ(x_q, s, x_j) between
@@ -85,7 +86,7 @@ def pd_model(D, theta_qj, theta_jj=None, anti_jamming=False, epsilon: float = EP
     return np.where(total, PD_JAMMED, pd)
 
 
-def corruption_state(theta_qj, rho1: float = RHO1, rho2: float = RHO2):
+def corruption_state(theta_qj: np.ndarray, rho1: float = RHO1, rho2: float = RHO2) -> np.ndarray:
     """0 = not corrupted, 1 = corrupted (ρ2 ≤ min θ < ρ1), 2 = totally corrupted (min θ < ρ2)."""
     th = np.asarray(theta_qj, dtype=float)
     if th.shape[-1] == 0:

@@ -23,21 +23,22 @@ from airsurv_opt.estimation import motion
 LOG2PI = np.log(2 * np.pi)
 
 
-def ekf_predict(x, P, F, Q):
+def ekf_predict(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """x⁻ = F x, P⁻ = F P Fᵀ + Q  (F, Q (n, n) or batched (..., n, n)).  # (4.13)"""
     x = np.einsum("...ij,...j->...i", F, x)
     P = F @ P @ np.swapaxes(F, -1, -2) + Q
     return x, P
 
 
-def innovation(kind: str, z, zhat):
+def innovation(kind: str, z: np.ndarray, zhat: np.ndarray) -> np.ndarray:
     y = np.asarray(z, dtype=float) - zhat
     i = 1 if kind == "radar" else 0
     y[..., i] = meas.wrap_angle(y[..., i])
     return y
 
 
-def ekf_update(x, P, z, kind: str, sensor, R):
+def ekf_update(x: np.ndarray, P: np.ndarray, z: np.ndarray, kind: str, sensor: np.ndarray,
+               R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """EKF update with measurement ``z`` (..., m) from ``sensor`` (..., 3).
 
     Returns ``(x⁺, P⁺, loglik, y, S)``; loglik is log N(y; 0, S).
@@ -48,7 +49,8 @@ def ekf_update(x, P, z, kind: str, sensor, R):
     return kf_update(x, P, y, H, R)
 
 
-def kf_update(x, P, y, H, R):
+def kf_update(x: np.ndarray, P: np.ndarray, y: np.ndarray, H: np.ndarray,
+              R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Kalman update given innovation ``y`` and (linearized) ``H``; Joseph form."""
     Ht = np.swapaxes(H, -1, -2)
     PHt = P @ Ht
@@ -66,7 +68,7 @@ def kf_update(x, P, y, H, R):
     return x, P, loglik, y, S
 
 
-def nees(x_true, x_est, P):
+def nees(x_true: np.ndarray, x_est: np.ndarray, P: np.ndarray) -> np.ndarray:
     """Normalized estimation error squared (x − x̂)ᵀ P⁻¹ (x − x̂)."""
     e = np.asarray(x_true) - np.asarray(x_est)
     return np.einsum("...i,...i->...", e, np.linalg.solve(P, e[..., None])[..., 0])
@@ -84,7 +86,7 @@ P_SWITCH = 0.01
 
 
 def default_models(dt: float = 1.0, cv_q: float = CV_Q, ca_q: float = CA_Q, ct_q: float = CT_Q,
-                   omega: float = CT_OMEGA):
+                   omega: float = CT_OMEGA) -> tuple[np.ndarray, np.ndarray]:
     """The IMM's model set on the common 9-D state: CV, CA, CT(+ω), CT(−ω) → (F (4,9,9), Q (4,9,9))."""
     mods = [motion.cv(dt, cv_q, 9), motion.ca(dt, ca_q), motion.ct(dt, ct_q, omega, 9),
             motion.ct(dt, ct_q, -omega, 9)]
@@ -119,7 +121,8 @@ class IMM:
     cbar: np.ndarray = field(default=None)
 
     @classmethod
-    def init(cls, x0, P0, F=None, Q=None, Pi=None, mu0=None, dt: float = 1.0) -> IMM:
+    def init(cls, x0: np.ndarray, P0: np.ndarray, F: np.ndarray | None = None, Q: np.ndarray | None = None,
+             Pi: np.ndarray | None = None, mu0: np.ndarray | None = None, dt: float = 1.0) -> IMM:
         """Start every model of every track at ``x0`` (T, n), ``P0`` (T, n, n) or (n, n)."""
         if F is None:
             F, Q = default_models(dt)
@@ -145,7 +148,8 @@ class IMM:
         self.x, self.P = ekf_predict(x0, P0, self.F[None], self.Q[None])
         self.cbar = cbar
 
-    def update(self, z, kind: str, sensor, R, mask=None) -> np.ndarray:
+    def update(self, z: np.ndarray, kind: str, sensor: np.ndarray, R: np.ndarray,
+               mask: np.ndarray | None = None) -> np.ndarray:
         """Model-matched EKF updates and mode-probability update; ``z`` (T, m), ``sensor`` (T, 3).
 
         ``mask`` (T,) bool selects the tracks that have a measurement (others keep the
@@ -178,7 +182,7 @@ class IMM:
             self.mu = self.cbar
             self.cbar = None
 
-    def estimate(self):
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """Moment-matched combined estimate (x (T, n), P (T, n, n))."""
         x = np.einsum("tm,tmn->tn", self.mu, self.x)
         d = self.x - x[:, None]

@@ -25,7 +25,13 @@ phi_i != ±90° condition after (3.7)).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 __all__ = [
     "angles",
@@ -38,7 +44,8 @@ __all__ = [
 ]
 
 
-def angles(positions, target=(0.0, 0.0, 0.0)):
+def angles(positions: np.ndarray,
+           target: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Azimuth theta_i (3.3), elevation phi_i (3.4) and distance d_i (3.9) of the target
     seen from each sensor.  ``positions``: (..., N, 3)."""
     s = np.asarray(positions, dtype=float)
@@ -59,7 +66,8 @@ def _per_sensor(x, n, name):
     return arr
 
 
-def fim_from_angles(theta, phi, d, sigma, gamma, eta=None):
+def fim_from_angles(theta: np.ndarray, phi: np.ndarray, d: np.ndarray, sigma: float | np.ndarray,
+                    gamma: float | np.ndarray, eta: float | np.ndarray | None = None) -> np.ndarray:
     """FIM (3.5)/(3.11) from the angles of (3.3)-(3.4) via (3.6), (3.12).  Shapes (..., N)."""
     theta = np.asarray(theta, dtype=float)
     phi = np.asarray(phi, dtype=float)
@@ -81,7 +89,8 @@ def fim_from_angles(theta, phi, d, sigma, gamma, eta=None):
     return F
 
 
-def fim(positions, sigma, gamma, eta=None, target=(0.0, 0.0, 0.0)):
+def fim(positions: np.ndarray, sigma: float | np.ndarray, gamma: float | np.ndarray,
+        eta: float | np.ndarray | None = None, target: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> np.ndarray:
     """FIM of N sensors at ``positions`` (..., N, 3) for a target at ``target``.
 
     Passive (AOA) sensors give (3.5); with ``eta`` (range noise std per sensor, m) the
@@ -112,7 +121,7 @@ def fim(positions, sigma, gamma, eta=None, target=(0.0, 0.0, 0.0)):
     return F
 
 
-def trace_inv_fim_sym3(F):
+def trace_inv_fim_sym3(F: np.ndarray) -> np.ndarray:
     """tr(F^-1) of symmetric 3x3 matrices (..., 3, 3) by tr(adj F)/det F; +inf if singular."""
     a, b, c = F[..., 0, 0], F[..., 1, 1], F[..., 2, 2]
     d, e, f = F[..., 0, 1], F[..., 0, 2], F[..., 1, 2]
@@ -127,7 +136,9 @@ def trace_inv_fim_sym3(F):
     return out
 
 
-def trace_inv_fim(positions, sigma, gamma, eta=None, target=(0.0, 0.0, 0.0)):
+def trace_inv_fim(positions: np.ndarray, sigma: float | np.ndarray, gamma: float | np.ndarray,
+                  eta: float | np.ndarray | None = None,
+                  target: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Objective (3.14): tr(Phi^-1), vectorised over leading axes; +inf if singular."""
     return trace_inv_fim_sym3(fim(positions, sigma, gamma, eta, target))  # (3.14)
 
@@ -135,7 +146,9 @@ def trace_inv_fim(positions, sigma, gamma, eta=None, target=(0.0, 0.0, 0.0)):
 # --------------------------------------------------------------------------- CasADi twin
 
 
-def fim_casadi(positions, sigma, gamma, eta=None, target=(0.0, 0.0, 0.0)):
+def fim_casadi(positions: ca.SX | ca.MX | Sequence[ca.SX | ca.MX | Sequence[ca.SX | ca.MX]],
+               sigma: float | np.ndarray, gamma: float | np.ndarray, eta: float | np.ndarray | None = None,
+               target: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> ca.SX | ca.MX:
     """Symbolic FIM (3.5)/(3.11): ``positions`` a CasADi N×3 matrix (SX/MX) or list of 3-vectors."""
     import casadi as ca
 
@@ -167,7 +180,7 @@ def fim_casadi(positions, sigma, gamma, eta=None, target=(0.0, 0.0, 0.0)):
     return F
 
 
-def trace_inv_fim_casadi(F):
+def trace_inv_fim_casadi(F: ca.SX | ca.MX) -> ca.SX | ca.MX:
     """Symbolic tr(F^-1) = tr(adj F)/det F of a symmetric 3x3 CasADi matrix, objective (3.14)."""
     a, b, c = F[0, 0], F[1, 1], F[2, 2]
     d, e, f = F[0, 1], F[0, 2], F[1, 2]

@@ -26,7 +26,7 @@ def _check(xs, Ps):
     return xs, Ps
 
 
-def fuse_information(xs, Ps):
+def fuse_information(xs: np.ndarray, Ps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Information-sum fusion of S tracks (assumes independent errors)."""
     xs, Ps = _check(xs, Ps)
     Is = np.linalg.inv(Ps)
@@ -41,7 +41,7 @@ def _ci(xs, Is, w):
     return P @ np.einsum("s,sij,sj->i", w, Is, xs), 0.5 * (P + P.T)
 
 
-def covariance_intersection(xs, Ps):
+def covariance_intersection(xs: np.ndarray, Ps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Covariance intersection of S tracks with trace-optimal weights."""
     xs, Ps = _check(xs, Ps)
     Is = np.linalg.inv(Ps)
@@ -63,7 +63,7 @@ def covariance_intersection(xs, Ps):
     return x, P
 
 
-def fuse(xs, Ps, method: str = "ci"):
+def fuse(xs: np.ndarray, Ps: np.ndarray, method: str = "ci") -> tuple[np.ndarray, np.ndarray]:
     """Fuse the UAVs' tracks of one target: ``method`` "ci" (default) or "information"."""
     if method == "ci":
         return covariance_intersection(xs, Ps)

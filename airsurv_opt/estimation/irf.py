@@ -104,13 +104,13 @@ def table(nz: int, gate_prob: float = GATE_PROB, n_qmc: int = N_QMC, seed: int =
     return r
 
 
-def whitened_density(density, R) -> np.ndarray:
+def whitened_density(density: float | np.ndarray, R: np.ndarray) -> np.ndarray:
     """λ' = λ |Σ|^{1/2}: false alarms per unit whitened measurement volume."""
     R = np.asarray(R, dtype=float)
     return np.asarray(density, dtype=float) * np.sqrt(np.linalg.det(R))
 
 
-def irf(pd, lam_w, nz: int = 3) -> np.ndarray:
+def irf(pd: float | np.ndarray, lam_w: float | np.ndarray, nz: int = 3) -> np.ndarray:
     """Interpolated r(P_d, λ') (bilinear in P_d and log10 λ'; linear in λ' below the grid)."""
     tab = table(nz)
     pd = np.clip(np.asarray(pd, dtype=float), 0.0, 1.0)

@@ -36,7 +36,7 @@ def _check_positive(name: str, value: float) -> None:
         raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
 
 
-def kappa(bank, speed: float = SPEED, dt: float = DT, g: float = G):
+def kappa(bank: float | np.ndarray, speed: float = SPEED, dt: float = DT, g: float = G) -> np.ndarray:
     """κ = g T tan(ϑ) / V.  # (4.3)"""
     return g * dt * np.tan(bank) / speed  # (4.3)
 
@@ -51,7 +51,8 @@ def _one_minus_cos_over(k):
     return 0.5 * k * np.sinc(k / (2 * np.pi)) ** 2
 
 
-def step(pos, heading, bank, fpa, speed: float = SPEED, dt: float = DT, g: float = G):
+def step(pos: np.ndarray, heading: float | np.ndarray, bank: float | np.ndarray, fpa: float | np.ndarray,
+         speed: float = SPEED, dt: float = DT, g: float = G) -> tuple[np.ndarray, np.ndarray]:
     """One step of (4.2)–(4.4) for arrays broadcasting together.
 
     ``pos`` (..., 3) m, ``heading``, ``bank``, ``fpa`` (...) rad.
@@ -73,7 +74,8 @@ def step(pos, heading, bank, fpa, speed: float = SPEED, dt: float = DT, g: float
     return new_pos, new_heading
 
 
-def check_controls(bank, fpa, max_bank: float = MAX_BANK, max_fpa: float = MAX_FPA) -> None:
+def check_controls(bank: float | np.ndarray, fpa: float | np.ndarray, max_bank: float = MAX_BANK,
+                   max_fpa: float = MAX_FPA) -> None:
     """Raise ParameterError when a control violates (4.5) or (4.6)."""
     if np.any(np.abs(bank) > max_bank + 1e-12):  # (4.5)
         raise ParameterError(f"bank: |ϑ| must be <= Θ = {max_bank:.6g} rad (4.5)")
@@ -81,8 +83,9 @@ def check_controls(bank, fpa, max_bank: float = MAX_BANK, max_fpa: float = MAX_F
         raise ParameterError(f"fpa: |ψ| must be <= Ψ = {max_fpa:.6g} rad (4.6)")
 
 
-def propagate(pos0, heading0, bank, fpa, speed: float = SPEED, dt: float = DT, g: float = G,
-              max_bank: float | None = MAX_BANK, max_fpa: float | None = MAX_FPA):
+def propagate(pos0: np.ndarray, heading0: float | np.ndarray, bank: np.ndarray, fpa: np.ndarray,
+              speed: float = SPEED, dt: float = DT, g: float = G, max_bank: float | None = MAX_BANK,
+              max_fpa: float | None = MAX_FPA) -> tuple[np.ndarray, np.ndarray]:
     """Propagate a batch of control sequences through (4.2)–(4.4) in one vectorized call.
 
     ``pos0`` (U, 3) and ``heading0`` (U,) are the current UAV states; ``bank`` and ``fpa``
@@ -113,19 +116,20 @@ def propagate(pos0, heading0, bank, fpa, speed: float = SPEED, dt: float = DT, g
     return pos, chi_after
 
 
-def turn_radius(bank, speed: float = SPEED, g: float = G):
+def turn_radius(bank: float | np.ndarray, speed: float = SPEED, g: float = G) -> float | np.ndarray:
     """Horizontal radius of the coordinated turn flown at constant bank: V²/(g tan ϑ)."""
     return speed**2 / (g * np.tan(bank))
 
 
-def pairwise_distances(a, b):
+def pairwise_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """‖a_i − b_j‖ for a (..., A, 3), b (..., B, 3) → (..., A, B)."""
     return np.linalg.norm(np.asarray(a)[..., :, None, :] - np.asarray(b)[..., None, :, :], axis=-1)
 
 
-def constraint_margins(uav_pos, targets=None, jammers=None, h_min: float = H_MIN, h_max: float = H_MAX,
-                       d_target: float = D_UAV_TARGET_MIN, d_jammer: float = D_UAV_JAMMER_MIN,
-                       d_uav_min: float = D_UAV_UAV_MIN, d_uav_max: float = D_UAV_UAV_MAX) -> dict:
+def constraint_margins(uav_pos: np.ndarray, targets: np.ndarray | None = None, jammers: np.ndarray | None = None,
+                       h_min: float = H_MIN, h_max: float = H_MAX, d_target: float = D_UAV_TARGET_MIN,
+                       d_jammer: float = D_UAV_JAMMER_MIN, d_uav_min: float = D_UAV_UAV_MIN,
+                       d_uav_max: float = D_UAV_UAV_MAX) -> dict[str, np.ndarray]:
     """Signed margins of the flyable-region constraints (≥ 0 means satisfied).
 
     ``uav_pos`` (..., U, 3); ``targets`` (..., Q, 3); ``jammers`` (..., J, 3), same leading shape.
@@ -149,7 +153,8 @@ def constraint_margins(uav_pos, targets=None, jammers=None, h_min: float = H_MIN
     return out
 
 
-def feasible(uav_pos, targets=None, jammers=None, **kw):
+def feasible(uav_pos: np.ndarray, targets: np.ndarray | None = None, jammers: np.ndarray | None = None,
+             **kw: float) -> np.ndarray:
     """True where every constraint (4.7)–(4.12) holds; reduces over the last entity axes → (...)."""
     m = constraint_margins(uav_pos, targets, jammers, **kw)
     ok = (m["alt_min"] >= 0).all(-1) & (m["alt_max"] >= 0).all(-1)

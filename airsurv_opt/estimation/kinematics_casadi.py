@@ -8,6 +8,8 @@ Imports casadi, so it is not imported by ``airsurv_opt.estimation``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import casadi as ca
 
 from airsurv_opt.estimation.kinematics import DT, SPEED, G
@@ -23,7 +25,9 @@ def _one_minus_cos_over(k):
     return ca.if_else(ca.fabs(k) < _SMALL, k / 2 - k**3 / 24, (1 - ca.cos(k)) / k)
 
 
-def step(pos, heading, bank, fpa, speed: float = SPEED, dt: float = DT, g: float = G):
+def step(pos: ca.SX | ca.MX | ca.DM, heading: ca.SX | ca.MX | ca.DM | float, bank: ca.SX | ca.MX | ca.DM | float,
+         fpa: ca.SX | ca.MX | ca.DM | float, speed: float = SPEED, dt: float = DT,
+         g: float = G) -> tuple[ca.SX | ca.MX | ca.DM, ca.SX | ca.MX | ca.DM]:
     """One step of (4.2)–(4.4): ``pos`` 3-vector, scalars ``heading``, ``bank``, ``fpa`` (SX/MX/DM)."""
     k = g * dt * ca.tan(bank) / speed  # (4.3)
     vt = speed * dt * ca.cos(fpa)
@@ -34,7 +38,9 @@ def step(pos, heading, bank, fpa, speed: float = SPEED, dt: float = DT, g: float
     return pos + d, heading + k  # (4.2)
 
 
-def propagate(pos0, heading0, bank, fpa, speed: float = SPEED, dt: float = DT, g: float = G):
+def propagate(pos0: ca.SX | ca.MX | ca.DM, heading0: ca.SX | ca.MX | ca.DM | float,
+              bank: ca.SX | ca.MX | ca.DM | Sequence[float], fpa: ca.SX | ca.MX | ca.DM | Sequence[float],
+              speed: float = SPEED, dt: float = DT, g: float = G) -> tuple[ca.SX | ca.MX | ca.DM, ca.SX | ca.MX | ca.DM]:
     """Waypoints after each of the H steps: returns (3×H positions, 1×H headings)."""
     H = bank.shape[0] if hasattr(bank, "shape") else len(bank)
     p, chi = pos0, heading0

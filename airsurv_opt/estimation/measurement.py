@@ -47,7 +47,7 @@ def fov_volume(kind: str = "radar") -> float:
 CLUTTER_DENSITY = MEAN_FALSE_ALARMS / fov_volume("radar")  # per m·rad² (chosen here)
 
 
-def wrap_angle(a):
+def wrap_angle(a: float | np.ndarray) -> np.ndarray:
     """Wrap to (−π, π]."""
     return np.pi - np.mod(np.pi - np.asarray(a), 2 * np.pi)
 
@@ -57,7 +57,7 @@ def _rel(pos, sensor):
     return d
 
 
-def radar_h(pos, sensor):
+def radar_h(pos: np.ndarray, sensor: np.ndarray) -> np.ndarray:
     """(d, θ, φ) of target positions ``pos`` (..., 3) from ``sensor`` (..., 3).  # (3.9) (3.3) (3.4)"""
     d = _rel(pos, sensor)
     rng = np.linalg.norm(d, axis=-1)  # (3.9)
@@ -66,12 +66,12 @@ def radar_h(pos, sensor):
     return np.stack([rng, az, el], axis=-1)
 
 
-def aoa_h(pos, sensor):
+def aoa_h(pos: np.ndarray, sensor: np.ndarray) -> np.ndarray:
     """(θ, φ) passive AOA.  # (3.3) (3.4)"""
     return radar_h(pos, sensor)[..., 1:]
 
 
-def radar_jacobian_pos(pos, sensor):
+def radar_jacobian_pos(pos: np.ndarray, sensor: np.ndarray) -> np.ndarray:
     """∂(d, θ, φ)/∂p, shape (..., 3, 3)."""
     d = _rel(pos, sensor)
     dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
@@ -88,7 +88,7 @@ def radar_jacobian_pos(pos, sensor):
     return J
 
 
-def jacobian(kind: str, x, sensor):
+def jacobian(kind: str, x: np.ndarray, sensor: np.ndarray) -> np.ndarray:
     """H = ∂h/∂x for a 6-D or 9-D state ``x`` (..., n): (..., m, n), m = 3 (radar) or 2 (aoa)."""
     x = np.asarray(x, dtype=float)
     n = x.shape[-1]
@@ -103,7 +103,7 @@ def jacobian(kind: str, x, sensor):
     return H
 
 
-def h(kind: str, x, sensor):
+def h(kind: str, x: np.ndarray, sensor: np.ndarray) -> np.ndarray:
     """Noise-free measurement of state(s) ``x`` (..., n)."""
     x = np.asarray(x, dtype=float)
     p = x[..., pos_index(x.shape[-1])]
@@ -130,7 +130,8 @@ def noise_cov(kind: str, sigma_range: float = SIGMA_RANGE, sigma_angle: float = 
     raise ParameterError(f"kind must be 'radar' or 'aoa', got {kind!r}")
 
 
-def measure(kind: str, x, sensor, rng: np.random.Generator, R: np.ndarray | None = None):
+def measure(kind: str, x: np.ndarray, sensor: np.ndarray, rng: np.random.Generator,
+            R: np.ndarray | None = None) -> np.ndarray:
     """Noisy measurement z = h(x) + ω, ω ~ N(0, Σ).  # (4.14) (target-originated case)"""
     R = noise_cov(kind) if R is None else R
     z0 = h(kind, x, sensor)
@@ -141,7 +142,7 @@ def measure(kind: str, x, sensor, rng: np.random.Generator, R: np.ndarray | None
     return z
 
 
-def in_fov(pos, sensor, face_azimuth):
+def in_fov(pos: np.ndarray, sensor: np.ndarray, face_azimuth: float | np.ndarray) -> np.ndarray:
     """§4.6 FOV: 0.2–120 km range, |elevation| ≤ 80°, bearing within ±60° of the face normal.
 
     ``face_azimuth`` (...) is the array-face normal azimuth (the UAV heading, chosen here).

@@ -45,7 +45,7 @@ def vel_index(n: int) -> np.ndarray:
     return pos_index(n) + 1
 
 
-def cv(dt: float, q: float, n: int = 6):
+def cv(dt: float, q: float, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """Constant velocity: (F, Q) with DWNA noise of acceleration variance ``q`` (m²/s⁴).  # (4.13)"""
     if dt <= 0:
         raise ParameterError(f"dt must be > 0, got {dt}")
@@ -65,7 +65,7 @@ def cv(dt: float, q: float, n: int = 6):
     raise ParameterError(f"n must be 6 or 9, got {n}")
 
 
-def ca(dt: float, q: float):
+def ca(dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     """Constant acceleration (9-D): (F, Q) with DWPA noise of jerk-increment variance ``q``.  # (4.13)"""
     if dt <= 0:
         raise ParameterError(f"dt must be > 0, got {dt}")
@@ -76,7 +76,7 @@ def ca(dt: float, q: float):
     return _block(f3), _block(q * np.outer(g, g))
 
 
-def ct(dt: float, q: float, omega: float, n: int = 9):
+def ct(dt: float, q: float, omega: float, n: int = 9) -> tuple[np.ndarray, np.ndarray]:
     """Horizontal coordinated turn with known turn rate ``omega`` (rad/s, >0 = counter-clockwise).
 
     x–y velocity rotates by ωT per step; z is CV.  Noise: CV (DWNA) noise on all axes.  # (4.13)
@@ -95,7 +95,8 @@ def ct(dt: float, q: float, omega: float, n: int = 9):
     return F, Q
 
 
-def propagate_linear(x, F, Q=None, rng: np.random.Generator | None = None):
+def propagate_linear(x: np.ndarray, F: np.ndarray, Q: np.ndarray | None = None,
+                     rng: np.random.Generator | None = None) -> np.ndarray:
     """x_{k+1} = F x_k + v_k  # (4.13); noise drawn from N(0, Q) when ``rng`` is given."""
     x = np.asarray(x, dtype=float)
     xn = x @ F.T
@@ -104,7 +105,8 @@ def propagate_linear(x, F, Q=None, rng: np.random.Generator | None = None):
     return xn
 
 
-def simulate(x0, F, Q, steps: int, rng: np.random.Generator, n_runs: int | None = None):
+def simulate(x0: np.ndarray, F: np.ndarray, Q: np.ndarray, steps: int, rng: np.random.Generator,
+             n_runs: int | None = None) -> np.ndarray:
     """Truth trajectories of (4.13): returns (steps+1, n) or (n_runs, steps+1, n)."""
     x0 = np.asarray(x0, dtype=float)
     shape = () if n_runs is None else (n_runs,)
@@ -117,8 +119,8 @@ def simulate(x0, F, Q, steps: int, rng: np.random.Generator, n_runs: int | None 
 
 
 # ---------------------------------------------------------------- jammer racetrack
-def racetrack(t, start, speed: float = JAMMER_SPEED, heading0: float = np.pi / 2, clockwise: bool = True,
-              leg: float = RACETRACK_LEG, radius: float = RACETRACK_RADIUS):
+def racetrack(t: float | np.ndarray, start: np.ndarray, speed: float = JAMMER_SPEED, heading0: float = np.pi / 2,
+              clockwise: bool = True, leg: float = RACETRACK_LEG, radius: float = RACETRACK_RADIUS) -> np.ndarray:
     """Jammer oval (race-course) holding pattern, constant altitude and speed.
 
     The pattern begins at ``start`` (3,) at the beginning of a straight leg flown with

@@ -18,18 +18,18 @@ from airsurv_opt.estimation import measurement as meas
 from airsurv_opt.estimation.motion import pos_index
 
 
-def inv_spd(A):
+def inv_spd(A: np.ndarray) -> np.ndarray:
     """Inverse of symmetric positive-definite matrices (..., n, n), symmetrized."""
     Ai = np.linalg.inv(A)
     return 0.5 * (Ai + np.swapaxes(Ai, -1, -2))
 
 
-def prior_information(J_prev, F, Gamma):
+def prior_information(J_prev: np.ndarray, F: np.ndarray, Gamma: np.ndarray) -> np.ndarray:
     """J_X(x_k) = [Γ_{k−1} + F J(x_{k−1})⁻¹ Fᵀ]⁻¹.  # (4.17)"""
     return inv_spd(Gamma + F @ inv_spd(J_prev) @ np.swapaxes(F, -1, -2))  # (4.17)
 
 
-def inv3(A):
+def inv3(A: np.ndarray) -> np.ndarray:
     """Closed-form inverse of 3×3 matrices (..., 3, 3) (adjugate / determinant)."""
     a, b, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
     d, e, f = A[..., 1, 0], A[..., 1, 1], A[..., 1, 2]
@@ -41,7 +41,8 @@ def inv3(A):
     return co / det[..., None, None]
 
 
-def position_information(kind: str, target_pos, sensor_pos, R, weight=None):
+def position_information(kind: str, target_pos: np.ndarray, sensor_pos: np.ndarray, R: np.ndarray,
+                         weight: float | np.ndarray | None = None) -> np.ndarray:
     """Hᵀ Σ⁻¹ H restricted to position (..., 3, 3) for one sensor per entry, times ``weight`` (...).
 
     For diagonal Σ this is the closed form (3.5b)/(3.11b): u uᵀ/(d² σ_θ² cos²φ) +
@@ -85,7 +86,8 @@ def position_information(kind: str, target_pos, sensor_pos, R, weight=None):
                      np.stack([I02, I12, I22], -1)], -2)
 
 
-def measurement_information(kind: str, x, sensors, R, pd=1.0, clutter_density=0.0):
+def measurement_information(kind: str, x: np.ndarray, sensors: np.ndarray, R: np.ndarray,
+                            pd: float | np.ndarray = 1.0, clutter_density: float = 0.0) -> np.ndarray:
     """J_Z(x_k) = Σ_s r_s Hᵀ_s Σ⁻¹ H_s (multi-UAV sum, §4.3.3).  # (4.18)
 
     ``x`` (..., n) target state, ``sensors`` (..., S, 3); ``pd`` (..., S) detection
@@ -104,13 +106,15 @@ def measurement_information(kind: str, x, sensors, R, pd=1.0, clutter_density=0.
     return J
 
 
-def pcrlb_step(J_prev, F, Gamma, Jz):
+def pcrlb_step(J_prev: np.ndarray, F: np.ndarray, Gamma: np.ndarray, Jz: np.ndarray) -> np.ndarray:
     """J(x_k) = J_X(x_k) + J_Z(x_k).  # (4.16)"""
     return prior_information(J_prev, F, Gamma) + Jz  # (4.16)
 
 
-def predictive_pcrlb(J0, F, Gamma, x_pred, uav_pos, observe, kind: str = "radar", R=None, pd=1.0,
-                     clutter_density=0.0, return_info: bool = False):
+def predictive_pcrlb(J0: np.ndarray, F: np.ndarray, Gamma: np.ndarray, x_pred: np.ndarray, uav_pos: np.ndarray,
+                     observe: bool | np.ndarray, kind: str = "radar", R: np.ndarray | None = None,
+                     pd: float | np.ndarray = 1.0, clutter_density: float = 0.0,
+                     return_info: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Predicted traces tr(J⁻¹(x_{q,k+h})) for a batch of candidate UAV paths / mode sequences.
 
     ``J0`` (Q, n, n) current FIMs of the Q objects (targets, or jammers with ``kind="aoa"``);
@@ -169,7 +173,7 @@ def mode_sequences(H: int) -> np.ndarray:
     return u
 
 
-def rhc_objective(traces, active, decay=None):
+def rhc_objective(traces: np.ndarray, active: np.ndarray, decay: np.ndarray | None = None) -> np.ndarray:
     """A_kᵀ U_k with U_{k+h} = u_{k+h} 1ᵀ G̃_{Q,k+h}.  # (4.20) (4.21)
 
     ``traces`` (C, Q, H), ``active`` (C, H), ``decay`` (H,) (default all ones).

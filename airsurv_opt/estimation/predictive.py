@@ -29,15 +29,22 @@ target q and future step h:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from airsurv_opt.estimation import detection, kinematics, measurement, pcrlb
 from airsurv_opt.estimation.motion import pos_index
 
+if TYPE_CHECKING:
+    import casadi as ca
+
 L_STEPS = 3  # L of §4.4.1, §4.6
 
 
-def anti_jamming_available(modes, L: int = L_STEPS, passive_now=False):
+def anti_jamming_available(modes: np.ndarray, L: int = L_STEPS,
+                           passive_now: bool | Sequence[bool] = False) -> np.ndarray:
     """(C, H) bool: a passive step among the previous L steps of future step k+h (§4.4.1: "once the
     radar systems start operating in passive mode, the probability of detection in IRF in the next
     L steps will increase").
@@ -69,7 +76,9 @@ def _angle_axes(e, shape):
     return np.broadcast_to(np.moveaxis(e, 1, -1)[None, :, None], shape)
 
 
-def los_sigma_points(theta, spread):
+def los_sigma_points(
+    theta: np.ndarray | ca.SX | ca.MX, spread: float | np.ndarray | ca.SX | ca.MX
+) -> tuple[tuple[np.ndarray | ca.SX | ca.MX, float], ...]:
     """Unscented points of the true θ(x_q, s, x_j) given the estimate θ̂ and the jammer LOS's rms angular
     error ``spread`` (2D, isotropic: σ = spread/√2 per axis; the 2n = 4 points at ±√2σ = ±spread): θ̂ + e,
     |θ̂ − e| (along the target–jammer direction) and √(θ̂² + e²) (across it, twice).  Weights 1/4, 1/4, 1/2."""
@@ -77,9 +86,10 @@ def los_sigma_points(theta, spread):
     return ((theta + spread, 0.25), (abs(theta - spread), 0.25), ((theta * theta + spread * spread) ** 0.5, 0.5))
 
 
-def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle_error=None,
-               L: int = L_STEPS, passive_now=False, epsilon: float = detection.EPSILON, pd_track=None,
-               jammer_los_spread=None):
+def predict_pd(uav_pos: np.ndarray, uav_heading: np.ndarray, target_pos: np.ndarray, jammer_pos: np.ndarray,
+               modes: np.ndarray, jammer_angle_error: np.ndarray | None = None, L: int = L_STEPS,
+               passive_now: bool | Sequence[bool] = False, epsilon: float = detection.EPSILON,
+               pd_track: np.ndarray | None = None, jammer_los_spread: np.ndarray | None = None) -> np.ndarray:
     """P_d (C, S, Q, H) for candidate waypoints ``uav_pos`` (C, S, H, 3), headings (C, S, H),
     predicted targets (Q, H, 3), predicted jammers (J, H, 3), modes (C, H).
 
@@ -110,9 +120,12 @@ def predict_pd(uav_pos, uav_heading, target_pos, jammer_pos, modes, jammer_angle
     return pd * fov
 
 
-def evaluate(J0, F, Gamma, target_pred, jammer_pred, uav_pos0, uav_heading0, bank, fpa, modes,
-             jammer_angle_error=None, decay=None, clutter_density: float = measurement.CLUTTER_DENSITY,
-             passive_now: bool = False, R=None, epsilon: float = detection.EPSILON, pd_track=None, **kin):
+def evaluate(J0: np.ndarray, F: np.ndarray, Gamma: np.ndarray, target_pred: np.ndarray, jammer_pred: np.ndarray,
+             uav_pos0: np.ndarray, uav_heading0: np.ndarray, bank: np.ndarray, fpa: np.ndarray, modes: np.ndarray,
+             jammer_angle_error: np.ndarray | None = None, decay: np.ndarray | None = None,
+             clutter_density: float = measurement.CLUTTER_DENSITY, passive_now: bool = False,
+             R: np.ndarray | None = None, epsilon: float = detection.EPSILON, pd_track: np.ndarray | None = None,
+             **kin: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Objective term A_kᵀ U_k (4.21) of every candidate (C,), plus traces (C, Q, H) and P_d.
 
     ``target_pred`` (Q, H, n) predicted target states (n = 6 or 9), ``jammer_pred`` (J, H, 3)

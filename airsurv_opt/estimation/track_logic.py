@@ -134,7 +134,7 @@ class LossMonitor:
     run: int = 0
     lost: bool = False
 
-    def update(self, pos_true, pos_est, P_pos, deleted: bool = False) -> bool:
+    def update(self, pos_true: np.ndarray, pos_est: np.ndarray, P_pos: np.ndarray, deleted: bool = False) -> bool:
         if self.lost:
             return True
         if deleted:
@@ -173,7 +173,7 @@ class BeamLossMonitor:
     run: int = 0
     lost: bool = False
 
-    def off_beam(self, pos_true, pos_est, sensors) -> bool:
+    def off_beam(self, pos_true: np.ndarray, pos_est: np.ndarray, sensors: np.ndarray) -> bool:
         t = np.asarray(pos_true, dtype=float)
         e = np.asarray(pos_est, dtype=float)
         S = np.atleast_2d(np.asarray(sensors, dtype=float))
@@ -183,7 +183,7 @@ class BeamLossMonitor:
         ang = np.arccos(np.clip(cosang, -1.0, 1.0))
         return bool(np.all((ang >= self.angle) | (np.abs(na - nb) > self.range_gate)))
 
-    def update(self, pos_true, pos_est, sensors, deleted: bool = False) -> bool:
+    def update(self, pos_true: np.ndarray, pos_est: np.ndarray, sensors: np.ndarray, deleted: bool = False) -> bool:
         if self.lost:
             return True
         if deleted:
@@ -194,7 +194,7 @@ class BeamLossMonitor:
         return self.lost
 
 
-def radar_to_cartesian(z, sensor, R):
+def radar_to_cartesian(z: np.ndarray, sensor: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position and its linearized covariance from a radar measurement (d, θ, φ)."""
     d, th, ph = z
     c, s, cp, sp = np.cos(th), np.sin(th), np.cos(ph), np.sin(ph)
@@ -205,7 +205,8 @@ def radar_to_cartesian(z, sensor, R):
     return p, J @ R @ J.T
 
 
-def two_point_init(z1, z2, sensor1, sensor2, R, dt: float, n: int = 9, acc_var: float = 25.0):
+def two_point_init(z1: np.ndarray, z2: np.ndarray, sensor1: np.ndarray, sensor2: np.ndarray, R: np.ndarray,
+                   dt: float, n: int = 9, acc_var: float = 25.0) -> tuple[np.ndarray, np.ndarray]:
     """Tentative-track state (n,) and covariance from two radar measurements ``dt`` apart.
 
     Position from the second measurement, velocity from the difference; acceleration (9-D)

@@ -48,7 +48,7 @@ class Track:
     def state(self) -> TrackState:
         return self.logic.state
 
-    def estimate(self):
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         x, P = self.imm.estimate()
         return x[0], P[0]
 
@@ -77,7 +77,7 @@ class TrackManager:
     def confirmed(self) -> list:
         return [t for t in self.tracks if t.state is TrackState.CONFIRMED]
 
-    def step(self, Z, sensor, heading: float, active: bool = True) -> None:
+    def step(self, Z: np.ndarray, sensor: np.ndarray, heading: float, active: bool = True) -> None:
         Z = np.asarray(Z, dtype=float).reshape(-1, 3) if active else np.zeros((0, 3))
         sensor = np.asarray(sensor, dtype=float)
         used = np.zeros(Z.shape[0], dtype=bool)

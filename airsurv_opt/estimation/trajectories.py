@@ -15,6 +15,8 @@ Each trajectory is a start state and a list of segments:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
@@ -43,7 +45,7 @@ TARGET_TRAJECTORIES: dict[str, dict] = {
 }
 
 
-def generate(name_or_spec, dt: float = 1.0) -> np.ndarray:
+def generate(name_or_spec: str | dict[str, Any], dt: float = 1.0) -> np.ndarray:
     """Sampled truth (N, 9) per-axis state [x, vx, ax, y, vy, ay, z, vz, az] every ``dt`` s.
 
     Turns and accelerations are integrated exactly (closed form) within each step.

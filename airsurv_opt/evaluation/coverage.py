@@ -34,7 +34,9 @@ feasibility condition in the EA: it is objective f3 (§2.5.4); ``revisit_ok`` re
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -86,7 +88,7 @@ class Flat:
     extra: dict = field(default_factory=dict)
 
 
-def flatten(plans) -> Flat:
+def flatten(plans: Sequence[Any]) -> Flat:
     """Lay out plans (objects with ``paths`` and either ``slots`` or ``takeoff``)."""
     f_plan, f_ac, f_w, f_len, nodes, sched = [], [], [], [], [], []
     use_slots = hasattr(plans[0], "slots") if len(plans) else False
@@ -204,14 +206,15 @@ def score(inst: CoverageInstance, fl: Flat) -> dict:
             "n_unvisited": n_unvisited, "revisit_ok": (f3 >= -1e-9), "bad": bad, "tt": tt}
 
 
-def weighted_sum(inst: CoverageInstance, f1, f2, f3, weights=None) -> np.ndarray:
+def weighted_sum(inst: CoverageInstance, f1: float | np.ndarray, f2: float | np.ndarray, f3: float | np.ndarray,
+                 weights: Sequence[float] | None = None) -> np.ndarray:
     """(2.36): omega^T f_hat with f_hat = (f1/|S|, f2/f2_norm, f3/(|S| Tr))."""
     w = np.asarray(weights if weights is not None else inst.weights, dtype=float)
     S = inst.n_pois
     return w[0] * np.asarray(f1) / S + w[1] * np.asarray(f2) / inst.f2_norm + w[2] * np.asarray(f3) / (S * inst.revisit_h)
 
 
-def evaluate_population(inst: CoverageInstance, plans) -> dict:
+def evaluate_population(inst: CoverageInstance, plans: Sequence[Any]) -> dict:
     """Score a list of plans (chromosomes or :class:`MissionPlan`) in one vectorised pass."""
     if not plans:
         return {k: np.zeros(0) for k in ("f1", "f2", "f3", "f4", "ws", "feasible")}
@@ -223,7 +226,7 @@ _BAD_NAMES = ["empty flight (2.13)", "flight time > max flight time (2.16)", "do
               "POI repeated in successive loci or leg blocked (2.1)"]
 
 
-def evaluate_plan(inst: CoverageInstance, plan) -> dict:
+def evaluate_plan(inst: CoverageInstance, plan: Any) -> dict:
     """The evaluator's verdict on one plan: feasibility with reasons, f1..f4, ws, time table."""
     if len(plan.paths) != inst.n_aircraft:
         raise InstanceError(f"plan: has {len(plan.paths)} aircraft, instance has {inst.n_aircraft}")
@@ -250,7 +253,7 @@ def evaluate_plan(inst: CoverageInstance, plan) -> dict:
     }
 
 
-def decode(inst: CoverageInstance, plan) -> MissionPlan:
+def decode(inst: CoverageInstance, plan: Any) -> MissionPlan:
     """Take-off times of a chromosome (Fig. 2.4 time table) as a :class:`MissionPlan`."""
     if not hasattr(plan, "slots"):
         return plan

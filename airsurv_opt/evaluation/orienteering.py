@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE, OPInstance
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result, Status
 
 
 class OPSolution(BaseModel):
@@ -37,7 +42,7 @@ class OPEvaluation:
         }
 
 
-def route_length(inst: OPInstance, route) -> float:
+def route_length(inst: OPInstance, route: Sequence[int] | np.ndarray) -> float:
     r = np.asarray(route, dtype=int)
     return float(inst.dist[r[:-1], r[1:]].sum()) if len(r) > 1 else 0.0
 
@@ -71,7 +76,7 @@ def evaluate_op(inst: OPInstance, solution: OPSolution | list[int] | tuple[int, 
     return OPEvaluation(not violations, objective, length, violations)
 
 
-def op_result(inst: OPInstance, *, route, status, **fields):
+def op_result(inst: OPInstance, *, route: Sequence[int] | None, status: Status | str, **fields: Any) -> Result:
     """Wrap a solver's route into a :class:`Result`, re-checked by :func:`evaluate_op`.
 
     ``fields``: ``method``, ``solver`` and optionally ``bound``, ``time_s``, ``solver_version``, ``seed``,

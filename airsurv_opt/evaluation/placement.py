@@ -5,12 +5,17 @@ elevation differences, altitudes, distances)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from airsurv_opt.estimation.fim import trace_inv_fim
 from airsurv_opt.instances.placement import TOLERANCE, PlacementInstance
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result, Status
 
 
 @dataclass
@@ -30,7 +35,7 @@ class PlacementEvaluation:
         return asdict(self)
 
 
-def evaluate_placement(inst: PlacementInstance, positions, tol: float = TOLERANCE) -> PlacementEvaluation:
+def evaluate_placement(inst: PlacementInstance, positions: np.ndarray, tol: float = TOLERANCE) -> PlacementEvaluation:
     """Check ``positions`` (N×3, metres) against the instance; objective is tr(FIM^-1) (3.14)."""
     s = np.asarray(positions, dtype=float)
     n = inst.n_sensors
@@ -87,7 +92,7 @@ def elevation_deg(z: float, d: float) -> float:
     return math.degrees(math.asin(max(-1.0, min(1.0, z / d))))
 
 
-def pair_geometry(alts, az_deg) -> list[tuple[float, float, float]]:
+def pair_geometry(alts: Sequence[float], az_deg: Sequence[float]) -> list[tuple[float, float, float]]:
     """Every sensor pair as (lower altitude, higher altitude, azimuth difference in
     degrees), in a canonical order, to compare configurations up to sensor relabelling."""
     out = []
@@ -99,7 +104,7 @@ def pair_geometry(alts, az_deg) -> list[tuple[float, float, float]]:
     return sorted(out, key=lambda t: (round(t[0]), round(t[1]), round(t[2])))
 
 
-def placement_solution(inst: PlacementInstance, positions) -> dict:
+def placement_solution(inst: PlacementInstance, positions: np.ndarray) -> dict:
     """JSON solution block: positions N×3 (m) plus azimuth/elevation (degrees)."""
     s = np.asarray(positions, dtype=float)
     rel = s - np.asarray(inst.target)
@@ -111,7 +116,8 @@ def placement_solution(inst: PlacementInstance, positions) -> dict:
     }
 
 
-def placement_result(inst: PlacementInstance, *, positions, status, **fields):
+def placement_result(inst: PlacementInstance, *, positions: np.ndarray | None, status: Status | str,
+                     **fields: Any) -> Result:
     """Wrap a solver's configuration into a :class:`Result` re-checked by :func:`evaluate_placement`.
 
     ``fields`` as for ``evaluation.orienteering.op_result``.  A configuration the evaluator rejects, or a

@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -90,6 +91,10 @@ from airsurv_opt.heuristics.op_moves import (
     two_opt,
 )
 from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE, OPInstance
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
+
 
 @dataclass(frozen=True)
 class CGWParams:
@@ -383,7 +388,7 @@ def solve_op_heuristic(
     time_limit: float | None = None,
     improve: bool = True,
     params: CGWParams | None = None,
-):
+) -> Result:
     """Run :func:`cgw_route` with ``numpy.random.default_rng(seed)`` and wrap the route
     in a :class:`~airsurv_opt.result.Result` re-checked by the evaluator (status
     ``feasible``; a heuristic never claims optimality)."""

@@ -1,5 +1,7 @@
 """Validated problem instances, readers and the embedded instance library."""
 
+from __future__ import annotations
+
 from pathlib import Path
 
 from airsurv_opt.errors import InstanceError

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -23,6 +23,9 @@ from shapely.geometry import Point, Polygon, box
 
 from airsurv_opt.errors import InstanceError, ParameterError
 from airsurv_opt.instances.validation import build_validated, read_json_file
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 TIME_TOL = 1e-9
 
@@ -301,12 +304,12 @@ def max_wait_slots(inst: CoverageInstance, a: int, first: bool, first_wait: str 
     return int(inst.ac_max_slots[a])
 
 
-def make_coverage_instance(source: str = "<data>", **fields) -> CoverageInstance:
+def make_coverage_instance(source: str = "<data>", **fields: Any) -> CoverageInstance:
     """Build a :class:`CoverageInstance`, turning validation errors into one-line InstanceErrors."""
     return build_validated(CoverageInstance, source, fields)
 
 
-def read_coverage_file(path, name: str | None = None) -> CoverageInstance:
+def read_coverage_file(path: str | Path, name: str | None = None) -> CoverageInstance:
     """Read a coverage instance from a JSON file."""
     from pathlib import Path
 

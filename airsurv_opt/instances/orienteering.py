@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -114,6 +114,6 @@ class OPInstance(BaseModel):
         return mask
 
 
-def make_op_instance(source: str = "<data>", **fields) -> OPInstance:
+def make_op_instance(source: str = "<data>", **fields: Any) -> OPInstance:
     """Build an :class:`OPInstance`, turning validation errors into one-line InstanceErrors."""
     return build_validated(OPInstance, source, fields)

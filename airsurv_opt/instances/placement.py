@@ -12,7 +12,7 @@ Sensor-to-target distance: either ``d_target`` fixes every d_i (Examples 1–3,
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -129,7 +129,7 @@ class PlacementInstance(BaseModel):
     def fixed_distance(self) -> bool:
         return self.d_target is not None
 
-    def noise(self):
+    def noise(self) -> tuple[list[float], list[float], list[float] | None]:
         """(sigma, gamma, eta) as accepted by :mod:`airsurv_opt.estimation.fim`."""
         return list(self.sigma), list(self.gamma), (list(self.eta) if self.eta is not None else None)
 
@@ -138,13 +138,13 @@ class PlacementInstance(BaseModel):
         keys = ["sigma", "gamma", "h_min", "h_max"] + (["eta"] if self.eta is not None else [])
         return all(len(set(getattr(self, k))) == 1 for k in keys)
 
-    def with_(self, **changes) -> "PlacementInstance":
+    def with_(self, **changes: Any) -> "PlacementInstance":
         data = self.model_dump()
         data.update(changes)
         return make_placement_instance(**data)
 
 
-def make_placement_instance(source: str = "<data>", **fields) -> PlacementInstance:
+def make_placement_instance(source: str = "<data>", **fields: Any) -> PlacementInstance:
     """Build a :class:`PlacementInstance`; ``sigma_deg`` / ``gamma_deg`` (degrees) are
     converted to radians here.  Validation errors become one-line InstanceErrors."""
     fields = dict(fields)
@@ -172,7 +172,7 @@ def example_data(name: str) -> dict:
     return json.loads(f.read_text())
 
 
-def example_instance(name: str, **overrides) -> PlacementInstance:
+def example_instance(name: str, **overrides: Any) -> PlacementInstance:
     """Embedded example with some fields changed (e.g. ``h_min=30``); scalars broadcast."""
     data = example_data(name)
     data.update(overrides)

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, TypeVar
+
 from pydantic import BaseModel, ValidationError
 
 from airsurv_opt.errors import InstanceError
 
+if TYPE_CHECKING:
+    from pathlib import Path
 
-def build_validated(model: type[BaseModel], source: str, fields: dict):
+_ModelT = TypeVar("_ModelT", bound=BaseModel)
+
+
+def build_validated(model: type[_ModelT], source: str, fields: dict) -> _ModelT:
     """``model(**fields)``; a validation error becomes ``InstanceError("<source>: field 'x': ...")``.
 
     Whole-model checks (no field location) start their message with ``"<field>: "``.
@@ -23,7 +30,7 @@ def build_validated(model: type[BaseModel], source: str, fields: dict):
         raise InstanceError(f"{source}: field '{loc}': {msg}") from None
 
 
-def read_json_file(path) -> object:
+def read_json_file(path: str | Path) -> object:
     """Parsed JSON of ``path``; a missing file or invalid JSON is a one-line InstanceError."""
     import json
     from pathlib import Path

@@ -29,7 +29,7 @@ from airsurv_opt.instances.placement import PlacementInstance, example_instance
 TRACK_EXAMPLES = ("ex4", "ex5", "ex9", "track3")
 
 
-def measure(inst: PlacementInstance, S, rng):
+def measure(inst: PlacementInstance, S: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Noisy measurements (theta, phi[, d]) of the true target from positions S (N×3)."""
     p = np.asarray(inst.target, float)
     diff = p - S
@@ -48,7 +48,7 @@ def _predict(x, S):
     return diff, d, np.arctan2(diff[:, 1], diff[:, 0]), np.arcsin(np.clip(diff[:, 2] / d, -1, 1))
 
 
-def bearing_intersection(S, Z):
+def bearing_intersection(S: np.ndarray, Z: np.ndarray) -> np.ndarray:
     """Linear LS point closest to the measured bearing lines (initial guess)."""
     A = np.zeros((3, 3))
     b = np.zeros(3)
@@ -61,7 +61,8 @@ def bearing_intersection(S, Z):
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-def mmse_estimate(inst: PlacementInstance, S_all, Z_all, x0, iters: int = 20):
+def mmse_estimate(inst: PlacementInstance, S_all: np.ndarray, Z_all: np.ndarray, x0: np.ndarray,
+                  iters: int = 20) -> np.ndarray:
     """Weighted Gauss-Newton least squares over all measurements (S_all, Z_all stacked)."""
     x = np.asarray(x0, float).copy()
     w = [1 / np.repeat(inst.sigma, len(S_all) // inst.n_sensors), 1 / np.repeat(inst.gamma, len(S_all) // inst.n_sensors)]

@@ -41,6 +41,7 @@ from __future__ import annotations
 import functools
 import math
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,7 +140,7 @@ def _C(inst, a, i, j):
     return float(inst.dist[i, j] / inst.ac_speed[a])
 
 
-def arc_time(inst, e) -> float:
+def arc_time(inst: CoverageInstance, e: tuple[int, int, int, int, int, int]) -> float:
     """C_ija of arc e = (a, w, i, k, j, mu) (base written as -1)."""
     b = int(inst.ac_base_node[e[0]])
     return _C(inst, e[0], b if e[2] == BASE else e[2], b if e[4] == BASE else e[4])
@@ -162,9 +163,10 @@ def identical_aircraft(inst: CoverageInstance) -> list[tuple[int, int]]:
 
 
 def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, flights: int | None = None,
-                         objective: str = "ws", weights=None, revisit: str = "soft", symmetry: bool = True,
-                         eps: dict | None = None, need: tuple[str, ...] = (), f1_form: str = "bigm",
-                         ea_schedule_space: bool = False, first_wait: str = "downtime") -> pyo.ConcreteModel:
+                         objective: str = "ws", weights: Sequence[float] | None = None, revisit: str = "soft",
+                         symmetry: bool = True, eps: dict | None = None, need: tuple[str, ...] = (),
+                         f1_form: str = "bigm", ea_schedule_space: bool = False,
+                         first_wait: str = "downtime") -> pyo.ConcreteModel:
     """The visit-indexed MILP (2.1)-(2.25) with objective ``objective`` (ws (2.36) | f1 |
     f2 | f3, maximised) and optional epsilon constraints ``eps = {"f1": lo, "f2": lo,
     "f3": lo}`` (f_k >= lo). ``need`` forces building f1/f3 machinery (for reporting).
@@ -267,7 +269,7 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     return m
 
 
-def add_ea_schedule_space(m, inst, first_wait: str = "downtime"):
+def add_ea_schedule_space(m: pyo.ConcreteModel, inst: CoverageInstance, first_wait: str = "downtime") -> None:
     """The chromosome's schedule (Fig. 2.4, §2.5.3): the first take-off is l_a1 T_h and each
     later one l_aw T_h after the minimum downtime (2.25), with integer wait slots
     0 <= l_aw <= l_max = (T^dmax - T^dmin)/T_h (l_a1 <= Tm/T_h with ``first_wait="horizon"``).
@@ -286,7 +288,7 @@ def add_ea_schedule_space(m, inst, first_wait: str = "downtime"):
     m.c_ea_slots_hi = pyo.Constraint(m.AW, rule=lambda m, a, w: gap(m, a, w) <= M * (1 - m.z[a, w]))
 
 
-def add_base_constraints(m, inst):
+def add_base_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.13): each flown flight leaves b_a once and returns to b_a once (= z_aw);
     (2.14): no arc leaves another base (such arcs are not in m.ARC)."""
     m.c_2_13_out = pyo.Constraint(m.AW, rule=lambda m, a, w: sum(m.x[e] for e in m.out_arcs[a, w, BASE, 1]) == m.z[a, w])
@@ -296,7 +298,7 @@ def add_base_constraints(m, inst):
     m.c_flight_order = pyo.Constraint(pairs, rule=lambda m, a, w: m.z[a, w + 1] <= m.z[a, w])
 
 
-def add_connectivity_constraints(m, inst):
+def add_connectivity_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.15): flow conservation at every visit node (in = out = v_ikaw); a visit only in a flown flight."""
     m.c_2_15_in = pyo.Constraint(m.VIS, rule=lambda m, a, w, i, k: sum(m.x[e] for e in m.in_arcs[a, w, i, k]) == m.v[a, w, i, k])
     m.c_2_15_out = pyo.Constraint(m.VIS, rule=lambda m, a, w, i, k: sum(m.x[e] for e in m.out_arcs[a, w, i, k]) == m.v[a, w, i, k])
@@ -306,12 +308,12 @@ def add_connectivity_constraints(m, inst):
     m.c_n_max = pyo.Constraint(m.AW, rule=lambda m, a, w: m.n[a, w] <= bnd.visits_per_flight[a] * m.z[a, w])
 
 
-def add_flight_time_constraints(m, inst):
+def add_flight_time_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.16): sum C_ija x_ikjmaw <= T^f_a."""
     m.c_2_16 = pyo.Constraint(m.AW, rule=lambda m, a, w: m.dur[a, w] <= float(inst.ac_max_flight[a]) * m.z[a, w])
 
 
-def add_downtime_constraints(m, inst):
+def add_downtime_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.17)-(2.18): T^dmin <= t_b1a(w+1) - landing_aw <= T^dmax when flight w+1 is flown
     ((2.25): h_aw = that downtime - T^dmin in [0, T^dmax - T^dmin])."""
     Tm = float(inst.horizon_h)
@@ -328,12 +330,12 @@ def add_downtime_constraints(m, inst):
     m.c_2_18 = pyo.Constraint(pairs, rule=hi)
 
 
-def add_horizon_constraints(m, inst):
+def add_horizon_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.19): landing t_b1aw + flight time <= Tm (for every flight; the last one binds)."""
     m.c_2_19 = pyo.Constraint(m.AW, rule=lambda m, a, w: m.T0[a, w] + m.dur[a, w] <= float(inst.horizon_h))
 
 
-def add_visit_timing_constraints(m, inst):
+def add_visit_timing_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.24) as an equality, t_jmaw = t_ikaw + C_ija when x_ikjmaw = 1 (two big-M
     inequalities; M = Tm + C), from the take-off t_b1aw for the first visit (2.3)."""
     Tm = float(inst.horizon_h)
@@ -348,7 +350,7 @@ def add_visit_timing_constraints(m, inst):
     m.c_2_24_hi = pyo.Constraint(rows, rule=lambda m, *e: m.t[e[0], e[1], e[4], e[5]] <= start(m, e) + C(e) + Tm * (1 - m.x[e]))
 
 
-def add_mtz_constraints(m, inst):
+def add_mtz_constraints(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.21): u_law - u_kaw + 1 <= N_aw (1 - x_lkaw) between POI visits; (2.5b) u <= n_aw + 1
     for an active visit ((2.5a) u_b1aw = 1 is the constant position of the take-off)."""
     bnd = m.meta["bounds"]
@@ -359,7 +361,7 @@ def add_mtz_constraints(m, inst):
                               <= m.n[a, w] + 1 + bnd.visits_per_flight[a] * (1 - m.v[a, w, i, k]))
 
 
-def add_time_bounds(m, inst):
+def add_time_bounds(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """Valid bounds implied by (2.3), (2.16)-(2.19): an active visit of POI i in flight w
     lies in [w (2 r/v + T^dmin) + C_bia, Tm - C_iba] (:func:`_time_window`); flight w takes
     off at >= w (2 r/v + T^dmin)."""
@@ -382,7 +384,7 @@ def add_time_bounds(m, inst):
     m.c_takeoff_lo = pyo.Constraint(m.AW, rule=t0)
 
 
-def add_symmetry_breaking(m, inst):
+def add_symmetry_breaking(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """Visit indices used in order and chronologically; identical aircraft ordered by first take-off."""
     bnd = m.meta["bounds"]
     rows = [(a, w, i, k) for (a, w, i, k) in m.VIS if (a, w, i, k + 1) in m.VIS]
@@ -403,7 +405,7 @@ def _time_window(inst, a, w, i):
     return lo, hi
 
 
-def add_f1_linearisation(m, inst):
+def add_f1_linearisation(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.7)-(2.9), linearised by slots when Tc and Tm are multiples of delta
     (:func:`add_f1_slots`), else by window-membership big-M binaries (:func:`add_f1_bigm`)."""
     d, Tc, Tm = inst.window_step_h, inst.window_h, float(inst.horizon_h)
@@ -415,7 +417,7 @@ def add_f1_linearisation(m, inst):
     return add_f1_bigm(m, inst)
 
 
-def add_f1_slots(m, inst):
+def add_f1_slots(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.7)-(2.9) by time slots: an active visit lies either inside slot sigma =
     [sigma delta, (sigma+1) delta] (lam) or exactly at the point sigma delta (pi), one of
     them (sum = v). Slot sigma lies in window tau iff tau <= sigma <= tau + Tc/delta - 1,
@@ -460,7 +462,7 @@ def add_f1_slots(m, inst):
     m.c_2_9 = pyo.Constraint(range(NT), rule=lambda m, tau: m.f1 <= sum(m.y[i, tau] for i in range(inst.n_pois)))
 
 
-def add_f1_bigm(m, inst):
+def add_f1_bigm(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
     """(2.7)-(2.9): q_ikaw,tau = 1 only if visit (i,k) is active and its time lies in window
     tau = [tau delta, Tc + tau delta]; y(i, tau) <= sum q; f1 <= sum_i y(i, tau) for all tau."""
     d, Tc, NT, Tm = inst.window_step_h, inst.window_h, inst.n_windows, float(inst.horizon_h)
@@ -506,7 +508,7 @@ def _precedes(p, q, symmetry: bool) -> bool:
     return p[2] < q[2] if symmetry else True
 
 
-def add_f3_linearisation(m, inst, hard: bool = False):
+def add_f3_linearisation(m: pyo.ConcreteModel, inst: CoverageInstance, hard: bool = False) -> None:
     """(2.6), (2.34): per POI a chronological chain over its potential visits: fst_p (first
     visit), s_pq (q is the next visit after p, t_p <= t_q); violation g_q >= t_q - Tr (first,
     rvt(i,1)) or g_q >= t_q - t_p - Tr (rvt(i, eps)); unvisited POI: Tm - Tr (evaluator's rule).
@@ -557,7 +559,7 @@ def add_f3_linearisation(m, inst, hard: bool = False):
 # ----------------------------------------------------------------------------- decode
 
 
-def decode_plan(m, inst: CoverageInstance) -> MissionPlan:
+def decode_plan(m: pyo.ConcreteModel, inst: CoverageInstance) -> MissionPlan:
     """The MILP's incumbent as the evaluator's :class:`MissionPlan` (flown flights only)."""
     bnd = m.meta["bounds"]
     takeoff = [[] for _ in range(inst.n_aircraft)]
@@ -594,7 +596,7 @@ def decode_plan(m, inst: CoverageInstance) -> MissionPlan:
     return MissionPlan(takeoff, paths)
 
 
-def milp_values(m) -> dict:
+def milp_values(m: pyo.ConcreteModel) -> dict:
     """f1, f2, f3 and the objective as the MILP sees them (None when not modelled)."""
     out = {"objective": float(pyo.value(m.obj)), "f2": float(pyo.value(m.f2))}
     out["f1"] = float(pyo.value(m.f1)) if hasattr(m, "f1") else None
@@ -602,7 +604,7 @@ def milp_values(m) -> dict:
     return out
 
 
-def fix_plan(m, inst: CoverageInstance, plan: MissionPlan) -> None:
+def fix_plan(m: pyo.ConcreteModel, inst: CoverageInstance, plan: MissionPlan) -> None:
     """Fix the routing variables (x, z, v) of ``m`` to a given plan (visit index k = the
     k-th visit of the POI in the flight) and the take-off times; used to check that the
     MILP accepts or rejects a crafted plan. Raises KeyError if the plan needs an index

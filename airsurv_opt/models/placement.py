@@ -10,6 +10,7 @@ trajectory planner keeps all coordinates free.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ class PlacementNLP:
     n: int
     has_param: bool  # a parameter vector (previous positions, for the per-step move limit)
 
-    def solve(self, x0, p=None):
+    def solve(self, x0: np.ndarray, p: np.ndarray | None = None) -> tuple[np.ndarray, float, dict[str, Any]]:
         args = dict(x0=np.asarray(x0, float).ravel(), lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         if self.has_param:
             args["p"] = np.asarray(p, float).ravel()

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Sequence
 
 import numpy as np
 import pyomo.environ as pyo
@@ -90,7 +91,7 @@ def canonical_plan(inst: CoverageInstance, plan: MissionPlan) -> MissionPlan:
     return MissionPlan([takeoff[a] for a in order], [paths[a] for a in order])
 
 
-def load_mip_start(m, inst: CoverageInstance, plan: MissionPlan, time_limit: float = 30.0) -> dict:
+def load_mip_start(m: pyo.ConcreteModel, inst: CoverageInstance, plan: MissionPlan, time_limit: float = 30.0) -> dict:
     """Complete ``plan`` to a full MILP solution and leave it in ``m``'s variables (a MIP start).
 
     The routing (x, z, v) and take-offs are fixed to the plan (:func:`fix_plan`), the
@@ -129,7 +130,8 @@ def ea_plan(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 128, max_g
 def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver: str = "highs",
                         time_limit: float = 60.0, mip_gap: float = 0.0, kappa: int | None = 2,
                         flights: int | None = None, revisit: str = "soft", symmetry: bool = True,
-                        eps: dict | None = None, weights=None, threads: int = 1, f1_form: str = "bigm",
+                        eps: dict | None = None, weights: Sequence[float] | None = None, threads: int = 1,
+                        f1_form: str = "bigm",
                         warm_start: MissionPlan | str | None = None, ea_schedule_space: bool = False,
                         first_wait: str = "downtime") -> Result:
     """Build, solve, polish, decode and evaluate; one :class:`Result` (problem ``coverage``).
@@ -204,7 +206,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
 
 
 def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa: int | None = 2,
-                        flights: int | None = None, time_limit: float = 300.0, weights=None) -> dict:
+                        flights: int | None = None, time_limit: float = 300.0,
+                        weights: Sequence[float] | None = None) -> dict:
     """LP relaxation of the MILP (binaries relaxed to [0, 1]): an upper bound on ``objective``
     for the (kappa, flights)-bounded model (for the problem when the bounds are sufficient)."""
     t0 = time.perf_counter()
@@ -275,7 +278,7 @@ def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: f
     return {"points": nd, "exact": exact, "runs": runs, "time_s": time.perf_counter() - t0}
 
 
-def nondominated(points) -> list[list[float]]:
+def nondominated(points: Sequence[Sequence[float]] | np.ndarray) -> list[list[float]]:
     """Unique non-dominated points of a maximisation front."""
     P = np.unique(np.round(np.asarray(points, dtype=float).reshape(-1, 3), 9), axis=0)
     keep = []
@@ -286,7 +289,7 @@ def nondominated(points) -> list[list[float]]:
     return keep
 
 
-def hypervolume(points, ref) -> float:
+def hypervolume(points: Sequence[Sequence[float]] | np.ndarray, ref: Sequence[float] | np.ndarray) -> float:
     """Hypervolume (maximisation) of ``points`` w.r.t. the reference point ``ref`` (exact,
     by inclusion on the grid of coordinates; fine for the small fronts here)."""
     P = np.asarray(points, dtype=float).reshape(-1, len(ref))

@@ -13,12 +13,16 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.models.placement import build_nlp
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
 
 
 def _to_xyz(inst: PlacementInstance, z, az, d):
@@ -58,7 +62,8 @@ def default_starts(inst: PlacementInstance) -> int:
     return 8 if inst.n_sensors <= 2 else 24
 
 
-def solve_local(inst: PlacementInstance, *, n_starts: int | None = None, seed: int = 0, time_limit: float | None = None):
+def solve_local(inst: PlacementInstance, *, n_starts: int | None = None, seed: int = 0,
+                time_limit: float | None = None) -> Result:
     """IPOPT multistart; returns a Result (status ``feasible``: a local optimum carries no proof)."""
     import casadi
 

@@ -4,8 +4,13 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.instances.placement import PlacementInstance
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
 
 METHODS = ("local", "global", "convex")
 
@@ -19,7 +24,7 @@ def solve_placement(
     n_starts: int | None = None,
     gap: float = 1e-4,
     convex: bool = False,
-):
+) -> Result:
     """Solve; with ``convex=True`` the cvxpy lower bound is added to ``stats['convex_bound']``."""
     if method not in METHODS:
         raise ParameterError(f"method: '{method}' is not one of {', '.join(METHODS)}")

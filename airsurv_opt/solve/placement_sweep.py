@@ -9,6 +9,7 @@ multistart optimum (the benchmark certifies the stated ones with the global solv
 
 from __future__ import annotations
 
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,7 @@ FIGURES = {
 }
 
 
-def sweep_rows(example: str, param: str, fixed: dict, values) -> list[dict]:
+def sweep_rows(example: str, param: str, fixed: dict, values: Sequence[float] | np.ndarray) -> list[dict]:
     from airsurv_opt.solve.placement_local import solve_local
 
     rows = []
@@ -47,7 +48,7 @@ def sweep_rows(example: str, param: str, fixed: dict, values) -> list[dict]:
     return rows
 
 
-def run_sweeps(examples, out_dir: Path, step: float = 5.0) -> list[str]:
+def run_sweeps(examples: Collection[str], out_dir: Path, step: float = 5.0) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")

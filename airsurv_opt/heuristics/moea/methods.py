@@ -29,6 +29,7 @@ reported f1..f4 always come from the one evaluator.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -40,9 +41,8 @@ from airsurv_opt.evaluation.coverage import (
     weighted_sum,
 )
 from airsurv_opt.heuristics.moea.chromosome import Context, Plan
-from airsurv_opt.instances.coverage import max_wait_slots
 from airsurv_opt.heuristics.single_period import SPParams, path_library
-from airsurv_opt.instances.coverage import CoverageInstance
+from airsurv_opt.instances.coverage import CoverageInstance, max_wait_slots
 from airsurv_opt.result import Result, Status
 
 METHODS = ("nsga2", "weighted", "nsga3", "method1", "method2", "method3", "method4", "obj13", "obj23")
@@ -110,7 +110,7 @@ SELECTIONS = ("feasible-ws", "min-violation", "ws")
 F3_TOL = 1e-9  # f3 >= -F3_TOL counts as satisfying (2.20)
 
 
-def choose_plan(inst: CoverageInstance, obj: np.ndarray, weights, select: str = "feasible-ws",
+def choose_plan(inst: CoverageInstance, obj: np.ndarray, weights: Sequence[float] | None, select: str = "feasible-ws",
                 revisit: bool = True) -> int:
     """§2.5.6 decision making over rows (f1, f2, f3, f4, ...): the index of the chosen plan
     (see the module docstring for ``select``; ``revisit=False``: (2.20) was removed)."""
@@ -129,8 +129,9 @@ def choose_plan(inst: CoverageInstance, obj: np.ndarray, weights, select: str = 
 
 def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 0, pop_size: int = 1024,
                   max_gen: int = 200, n_last: int = 10, tol: float = 1e-5, p_c: float = 0.7,
-                  sp_params: SPParams | None = None, on_generation=None, library=None,
-                  select: str = "feasible-ws", first_wait: str = "downtime") -> Result:
+                  sp_params: SPParams | None = None, on_generation: Callable[[int, float], None] | None = None,
+                  library: list[list[list[int]]] | None = None, select: str = "feasible-ws",
+                  first_wait: str = "downtime") -> Result:
     """Plan a mission with ``method``; the returned plan is re-scored by the evaluator.
 
     ``first_wait``: bound of the wait before the first flight, "downtime" (the thesis's

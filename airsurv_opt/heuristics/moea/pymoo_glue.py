@@ -109,7 +109,7 @@ def _plan_hash(x):
     return x.X[0].key()
 
 
-def duplicate_elimination():
+def duplicate_elimination() -> HashDuplicateElimination:
     return HashDuplicateElimination(func=_plan_hash)
 
 

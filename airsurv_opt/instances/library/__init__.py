@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from airsurv_opt.errors import InstanceError
 from airsurv_opt.instances.coverage import make_coverage_instance
@@ -18,6 +19,13 @@ from airsurv_opt.instances.orienteering import make_op_instance
 from airsurv_opt.instances.placement import make_placement_instance
 from airsurv_opt.instances.sat import make_sat_instance
 from airsurv_opt.instances.validation import read_json_file
+
+if TYPE_CHECKING:
+    from airsurv_opt.instances.coverage import CoverageInstance
+    from airsurv_opt.instances.ecm import EcmScenario
+    from airsurv_opt.instances.orienteering import OPInstance
+    from airsurv_opt.instances.placement import PlacementInstance
+    from airsurv_opt.instances.sat import SatInstance
 
 _BUILDERS = {"op": make_op_instance, "coverage": make_coverage_instance, "placement": make_placement_instance,
              "ecm": make_ecm_instance, "sat": make_sat_instance}
@@ -37,7 +45,7 @@ def available() -> list[str]:
     return names
 
 
-def load(name: str):
+def load(name: str) -> OPInstance | CoverageInstance | PlacementInstance | EcmScenario | SatInstance:
     """Load an embedded instance by ``family/name``."""
     family, _, stem = name.partition("/")
     if family not in _BUILDERS or not stem:
@@ -55,7 +63,9 @@ def family_names(family: str) -> list[str]:
     return [n for n in available() if n.startswith(f"{family}/")]
 
 
-def open_instance(family: str, spec: str):
+def open_instance(
+    family: str, spec: str
+) -> OPInstance | CoverageInstance | PlacementInstance | EcmScenario | SatInstance:
     """An embedded instance of ``family`` (``family/name`` or ``name``) or a JSON file of its fields."""
     stem = str(spec).removeprefix("library:").removeprefix(f"{family}/")
     if f"{family}/{stem}" in available():
