@@ -135,13 +135,12 @@ def evaluate(
 @app.command("list")
 def list_instances() -> None:
     """List the embedded coverage instances."""
-    from airsurv_opt.instances import available, load
+    from airsurv_opt.instances.library import family_names, load
 
-    for name in available():
-        if name.startswith("coverage/"):
-            inst = load(name)
-            out.print(f"{name}: {inst.n_pois} cells, {inst.n_aircraft} aircraft, {inst.horizon_h:g} h, "
-                      f"Tr {inst.revisit_h:g} h", highlight=False)
+    for name in family_names("coverage"):
+        inst = load(name)
+        out.print(f"{name}: {inst.n_pois} cells, {inst.n_aircraft} aircraft, {inst.horizon_h:g} h, "
+                  f"Tr {inst.revisit_h:g} h", highlight=False)
 
 
 @clean_errors

@@ -58,12 +58,11 @@ def op_solve(
 @app.command("list")
 def op_list() -> None:
     """List the embedded OP instances."""
-    from airsurv_opt.instances import available, load
+    from airsurv_opt.instances.library import family_names, load
 
-    for name in available():
-        if name.startswith("op/"):
-            inst = load(name)
-            out.print(f"{name}: {inst.n} points, budget {inst.budget} — {inst.description}", highlight=False)
+    for name in family_names("op"):
+        inst = load(name)
+        out.print(f"{name}: {inst.n} points, budget {inst.budget} — {inst.description}", highlight=False)
 
 
 @clean_errors

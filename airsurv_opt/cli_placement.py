@@ -104,11 +104,10 @@ def solve(
 @app.command("list")
 def list_examples() -> None:
     """Embedded thesis examples."""
-    from airsurv_opt.instances.library import available, load
+    from airsurv_opt.instances.library import family_names, load
 
-    for name in available():
-        if name.startswith("placement/"):
-            print(f"{name:22s} {load(name).description}")
+    for name in family_names("placement"):
+        print(f"{name:22s} {load(name).description}")
 
 
 @app.command("sweep")

@@ -1,4 +1,4 @@
-"""Machine and date stamp for benchmark tables."""
+"""Machine and date stamp, and cell formatting, for benchmark tables."""
 
 from __future__ import annotations
 
@@ -34,3 +34,12 @@ def machine_info() -> dict:
         "platform": platform.platform(),
         "versions": versions,
     }
+
+
+def cell(value: object, spec: str = ".3g", missing: str = "–") -> str:
+    """A table cell: ``missing`` for None, floats by ``spec``, anything else by ``str``."""
+    if value is None:
+        return missing
+    if isinstance(value, float):
+        return format(value, spec)
+    return str(value)

@@ -13,7 +13,7 @@ import json
 import statistics
 from pathlib import Path
 
-from airsurv_opt.benchmarks.machine import machine_info
+from airsurv_opt.benchmarks.machine import cell, machine_info
 from airsurv_opt.data import op_benchmark_files, op_data_dir, op_optima
 from airsurv_opt.instances.readers import read_op_file
 from airsurv_opt.orienteering import solve_op
@@ -72,12 +72,8 @@ def _summary(rows: list[dict]) -> dict:
     return out
 
 
-def _fmt(v, spec=".3g"):
-    if v is None:
-        return "–"
-    if isinstance(v, float):
-        return format(v, spec)
-    return str(v)
+def _fmt(v: object, spec: str = ".3g") -> str:
+    return cell(v, spec)
 
 
 def _markdown(meta: dict, summary: dict, rows: list[dict]) -> str:

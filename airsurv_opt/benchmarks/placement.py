@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from airsurv_opt.benchmarks.machine import machine_info
+from airsurv_opt.benchmarks.machine import cell, machine_info
 from airsurv_opt.evaluation.placement import elevation_deg, pair_geometry
 from airsurv_opt.instances.placement import example_data, example_instance
 from airsurv_opt.runner import run_many
@@ -270,12 +270,8 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
 _SHOWN = {ex: {_label(s) for s in sets} for ex, sets in GLOBAL_SETS.items()}
 
 
-def _f(v, spec=".5g"):
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return format(v, spec)
-    return str(v)
+def _f(v: object, spec: str = ".5g") -> str:
+    return cell(v, spec, missing="-")
 
 
 def _min_distance_section(rows) -> list[str]:
