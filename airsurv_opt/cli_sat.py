@@ -89,13 +89,17 @@ def run(
             one = mc.run_task({"key": "plot", "instance": instance, "method": method, "seed": seed, "record": True})
             sat_plots.plot_trajectories(one, inst, Path(plot) / f"sat-{inst.name.split('/')[-1]}-{method}-3d.png")
             sat_plots.plot_curves({method: agg}, inst.name, Path(plot), tag=method)
+        notes = list(errors[:3])
+        if agg["error_steps"]:  # decisions whose claimed objective disagreed with the evaluator
+            notes.append(f"{agg['error_steps']} decisions' claimed objectives disagree with the evaluator")
         r = Result(problem="sat", instance=inst.name, method=method,
-                   status=Status.FEASIBLE if not errors else Status.ERROR,
+                   status=Status.FEASIBLE if not notes else Status.ERROR,
                    objective=agg["target_pcrlb_at10"], time_s=time.perf_counter() - t0, solver=method, seed=seed,
                    sense="min", solution=agg,
-                   stats={"runs": len(res), "errors": len(errors), "decision_ms_mean": agg["decision_ms_mean"],
+                   stats={"runs": len(res), "errors": len(errors), "error_steps": agg["error_steps"],
+                          "decision_ms_mean": agg["decision_ms_mean"],
                           "objective": "mean detected-target position PCRLB (m², trace) at measurement step 10"},
-                   message="; ".join(errors[:3]))
+                   message="; ".join(notes))
         if as_json:
             emit(r.to_json())
             return
@@ -128,7 +132,8 @@ def bench(
     methods: str = typer.Option("lawnmower,spiral,jpps-ga", "--methods"),
     gap_seeds: int = typer.Option(2, "--gap-seeds", min=0, help="jpps-ga missions of the per-step GA vs exact study."),
     gap_every: int = typer.Option(5, "--gap-every", min=1, help="Solve exactly every n-th step of those missions."),
-    measure_n: int = typer.Option(30, "--measure-n", min=0, help="sat_exact.measure_decisions sample problems."),
+    measure_n: int = typer.Option(30, "--measure-n", min=0,
+                                  help="Sampled step problems of benchmarks.sat.measure_decisions."),
     executor: str = EXECUTOR_OPTION,
     scheduler: str = SCHEDULER_OPTION,
     workers: int = WORKERS_OPTION,
@@ -144,3 +149,6 @@ def bench(
                     measure_n=measure_n, executor="dask" if scheduler else executor, scheduler=scheduler,
                     workers=workers, resume=not no_resume)
     Console().print(path.read_text())
+
+
+BENCHES = {"sat": bench}

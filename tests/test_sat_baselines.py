@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from airsurv_opt.evaluation import sat as so
 from airsurv_opt.instances.library import open_instance
 from airsurv_opt.missions import baselines_sat as bl
-from airsurv_opt.evaluation import sat as so
+from airsurv_opt.result import Status
 
 GRID = (7, 3, 2)
 
@@ -50,14 +51,15 @@ def test_pattern_scans_cover_every_cube_n_end_times_and_are_feasible(name):
     counts = np.zeros(42, int)
     for j in range(28):  # 42 cubes x 4 scans / M = 6
         pb = so.sample_problem(rng, n_cubes=42, n_targets=int(j % 3 == 0), params=params)
-        d = dm(pb)
+        r = dm(pb, rng)
+        d = r.decision
         so.check_decision(pb, d)  # (3.23), (3.24), (3.30), (3.31)
         assert d.scan_targets == ((),) and len(d.scan_cubes[0]) == 6
-        assert d.objective == pytest.approx(so.evaluate(pb, d))
+        assert r.status is Status.FEASIBLE and r.bound is None and r.objective == so.evaluate(pb, d)
         counts[list(d.scan_cubes[0])] += 1
     assert (counts == 4).all()
     pb = so.sample_problem(rng, n_cubes=42, scanning=False, params=params)
-    d = dm(pb)
+    d = dm(pb).decision
     so.check_decision(pb, d)
     assert d.scan_cubes == ((),)
 
@@ -66,7 +68,7 @@ def test_two_groups_scan_disjoint_consecutive_pattern_slices():
     rng = np.random.default_rng(0)
     pb = so.sample_problem(rng, n_cubes=42, n_uavs=3, groups=((0, 1), (2,)))
     dm = bl.PatternDecisionMaker("lawnmower", GRID, n_end=1, n_bank=3, n_fpa=3)
-    d = dm(pb)
+    d = dm(pb).decision
     so.check_decision(pb, d)
     o = bl.lawnmower_order(GRID)
     assert set(d.scan_cubes[0]) == set(o[:6]) and set(d.scan_cubes[1]) == set(o[6:12])
@@ -76,7 +78,7 @@ def test_path_planning_is_the_grid_argmax_and_ignores_the_scans():
     rng = np.random.default_rng(7)
     pb = so.sample_problem(rng, n_cubes=42, n_targets=1)
     dm = bl.PatternDecisionMaker("spiral", GRID, n_end=4, n_bank=5, n_fpa=3)
-    d = dm(pb)
+    d = dm(pb).decision
     bank, fpa = bl.control_grid(pb, 5, 3)
     f = bl.path_objective(pb, bank, fpa)
     assert bl.path_objective(pb, d.bank[None], d.fpa[None])[0] == pytest.approx(f.max())

@@ -59,6 +59,10 @@ def test_bad_instance_file_names_the_field(tmp_path):
     f = tmp_path / "bad.json"
     f.write_text(json.dumps(data))
     _one_line_error(run("sat", "run", str(f), "--method", "lawnmower"), "uav_heading_deg")
+    data = open_instance("sat", "sat/fixed-target").model_dump()
+    data["dt"] = data.pop("dt_s")  # a field name from before the unit suffixes
+    f.write_text(json.dumps(data))
+    _one_line_error(run("sat", "run", str(f), "--method", "lawnmower"), "field 'dt': renamed to 'dt_s'")
     f.write_text("{not json")
     _one_line_error(run("sat", "run", str(f)), "invalid JSON")
 

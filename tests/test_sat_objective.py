@@ -11,8 +11,8 @@ import pytest
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation import kinematics, pcrlb
 from airsurv_opt.evaluation import sat as so
-from airsurv_opt.instances import sat_sensors as ss
 from airsurv_opt.evaluation.sat_step import SatDecision, SatParams
+from airsurv_opt.instances import sat_sensors as ss
 
 
 def _random_decision(pb, rng):
@@ -95,7 +95,7 @@ def test_penalties_by_hand():
     s4[1] = s4[0] + [0, 150.0, 0]
     assert so.penalty_terms(pb, s4)[2] == pytest.approx(-u * 2 * 50)
     # (3.42) with a finite maximum distance
-    pb5 = dataclasses.replace(pb, params=dataclasses.replace(pb.params, d_ss_max=1500.0))
+    pb5 = dataclasses.replace(pb, params=dataclasses.replace(pb.params, d_ss_max_m=1500.0))
     assert so.penalty_terms(pb5, s)[3] == pytest.approx(-u * 2 * 500)
     # switches b
     pb6 = dataclasses.replace(pb, params=dataclasses.replace(pb.params, b=(0, 1, 1, 1)))
@@ -108,7 +108,7 @@ def test_top_m_sum_and_best_objective_is_max_over_scan_sets():
     assert np.allclose(so.top_m_sum(v, 4), np.sort(v, -1)[:, -4:].sum(-1))
     assert np.allclose(so.top_m_sum(v, 20), v.sum(-1))
     pb = so.sample_problem(rng, n_cubes=7, n_targets=2)
-    pb = dataclasses.replace(pb, params=dataclasses.replace(pb.params, scan_m=3))
+    pb = dataclasses.replace(pb, params=dataclasses.replace(pb.params, scans_per_step=3))
     bank, fpa = np.array([0.1, -0.2]), np.array([0.05, 0.0])
     best = -np.inf
     for pick in itertools.combinations(range(9), 3):

@@ -40,11 +40,10 @@ def _stats(x) -> dict:
 
 
 def _compare(pb, ga, ex) -> dict:
-    from airsurv_opt.evaluation import sat as so
-
-    fg, fe = so.evaluate(pb, ga), so.evaluate(pb, ex)
+    """GA vs exact StepResults on one step problem, both re-scored by the evaluator."""
+    fg, fe = so.evaluate(pb, ga.decision), so.evaluate(pb, ex.decision)
     scale = max(abs(fe), 1e-12)
-    return {"ga": fg, "exact": fe, "bound": float(ex.bound), "status": ex.status,
+    return {"ga": fg, "exact": fe, "bound": float(ex.bound), "status": ex.status.value,
             "gap": (fe - fg) / scale, "bound_gap": (float(ex.bound) - fe) / scale,
             "exact_ge_ga": bool(fe >= fg - 1e-9 * max(1.0, abs(fg))), "scanning": bool(pb.scanning),
             "n_targets": int(so.n_targets(pb))}
@@ -53,19 +52,18 @@ def _compare(pb, ga, ex) -> dict:
 class _GapRecorder:
     """jpps-ga decision maker that also solves every ``every``-th step exactly and records both."""
 
-    def __init__(self, seed: int, every: int, ga_options=None, exact_options=None):
-        self.rng = np.random.default_rng([seed, 4])
+    def __init__(self, every: int, ga_options=None, exact_options=None):
         self.every, self.k, self.rows = every, 0, []
         self.ga_options = ga_options or {}
         self.exact_options = {"gap_tol": 1e-3, "time_limit": 2.0, **(exact_options or {})}
         self.warm = False
 
-    def __call__(self, pb):
+    def __call__(self, pb, rng: np.random.Generator):
         from airsurv_opt.heuristics.ga_sat import solve_ga
         from airsurv_opt.solve.sat_exact import solve_exact
 
         t0 = time.perf_counter()
-        ga = solve_ga(pb, self.rng, **self.ga_options)
+        ga = solve_ga(pb, rng, **self.ga_options)
         ga_ms = 1e3 * (time.perf_counter() - t0)
         if self.k % self.every == 0:
             if not self.warm:
@@ -97,13 +95,14 @@ def _summarize_rows(rows: list[dict]) -> dict:
 
 
 def gap_study(instance: str, seeds: list[int], every: int = 5) -> dict:
+    """GA vs exact on every ``every``-th step of jpps-ga missions of ``seeds`` (module doc, item 2)."""
     from airsurv_opt.instances.library import open_instance
     from airsurv_opt.missions.search_track import run_mission
 
     inst = open_instance("sat", instance)
     rows = []
     for s in seeds:
-        rec = _GapRecorder(s, every)
+        rec = _GapRecorder(every)
         run_mission(inst, rec, s)
         rows += [dict(r, seed=s) for r in rec.rows]
     out = {"instance": inst.name, "seeds": seeds, "every": every, **_summarize_rows(rows)}
@@ -147,7 +146,7 @@ def measure_decisions(n: int, seed: int, *, gap_tol: float = 1e-3, time_limit: f
         ga = solve_ga(pb, np.random.default_rng([seed, k]), **ga_kwargs)
         t_ga = time.perf_counter() - t
         den = max(abs(ex.objective), 1e-12)
-        rows.append({"exact_time": ex.solve_time, "ga_time": t_ga, "exact_status": ex.status,
+        rows.append({"exact_time": ex.time_s, "ga_time": t_ga, "exact_status": ex.status.value,
                      "ga_gap": (ex.objective - ga.objective) / den, "bound_gap": (ex.bound - ex.objective) / den,
                      "ga_certified_gap": (ex.bound - ga.objective) / den, "exact_objective": ex.objective,
                      "ga_objective": ga.objective, "bound": ex.bound, "exact_nodes": ex.nodes,
@@ -172,10 +171,9 @@ def measure_sampled(n: int, seed: int = 0) -> dict:
 def monte_carlo(instance: str, method: str, runs: int, out_dir: Path, executor: str = "local",
                 scheduler: str | None = None, workers: int | None = None, resume: bool = True,
                 progress: bool = True) -> tuple[dict, list[dict]]:
+    """Monte Carlo of one method on one scenario (JSON lines under ``out_dir``): aggregate and run rows."""
     from airsurv_opt.montecarlo import sat as mc
-    from airsurv_opt.runner import run_many
-
-    from airsurv_opt.runner import load_records
+    from airsurv_opt.runner import load_records, run_many
 
     out = Path(out_dir) / f"sat-{instance.split('/')[-1]}-{method}.jsonl"
     tl = mc.tasks(instance, method, runs)
@@ -342,8 +340,8 @@ def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fi
         executor: str = "local", scheduler: str | None = None, workers: int | None = None,
         resume: bool = True) -> Path:
     from airsurv_opt.instances.library import open_instance
-    from airsurv_opt.montecarlo import sat as mc
     from airsurv_opt.missions import sat_plots
+    from airsurv_opt.montecarlo import sat as mc
 
     out_dir = Path(out_dir)
     plot_dir = out_dir / "sat-plots"

@@ -22,6 +22,8 @@ When ``problem.scanning`` is False only w_o G_o and the penalties count.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
@@ -30,7 +32,11 @@ from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
 from airsurv_opt.instances.sat import SatParams
 from airsurv_opt.instances.sat_sensors import SensorModel
 
+if TYPE_CHECKING:
+    import casadi
+
 _TOL = 1e-9  # rad, slack on (3.23)–(3.24) in check_decision
+ScanSets = tuple[tuple[int, ...], ...]  # per group: indices of the scanned cubes (or targets)
 
 
 # ----------------------------------------------------------------------------- basics
@@ -56,7 +62,7 @@ def scan_count(problem: SatStepProblem) -> int:
     """Items each group scans: M of (3.30), or Nc + Nd when fewer exist (0 when not scanning)."""
     if not problem.scanning:
         return 0
-    return min(int(problem.params.scan_m), n_cubes(problem) + n_targets(problem))
+    return min(int(problem.params.scans_per_step), n_cubes(problem) + n_targets(problem))
 
 
 def group_matrix(problem: SatStepProblem) -> np.ndarray:
@@ -88,11 +94,11 @@ def check_problem(problem: SatStepProblem) -> None:
         raise ParameterError(f"groups: must partition the UAVs 0..{ns - 1}, got {problem.groups}")
 
 
-def next_states(problem: SatStepProblem, bank, fpa):
+def next_states(problem: SatStepProblem, bank, fpa) -> tuple[np.ndarray, np.ndarray]:
     """Predicted UAV positions (..., Ns, 3) and headings (..., Ns) at k+1 for controls (..., Ns).  # (3.20)–(3.22)"""
     p = problem.params
     return kinematics.step(problem.uav_pos, problem.uav_heading, np.asarray(bank, dtype=float),
-                           np.asarray(fpa, dtype=float), speed=p.speed, dt=p.dt, g=p.g)
+                           np.asarray(fpa, dtype=float), speed=p.speed_m_s, dt=p.dt_s, g=p.g_m_s2)
 
 
 def next_positions(problem: SatStepProblem, bank, fpa) -> np.ndarray:
@@ -115,11 +121,11 @@ def _sensor(sensor: str | SensorModel, params: SatParams) -> SensorModel:
     raise ParameterError(f"sensor must be 's1' or 's2', got {sensor!r}")
 
 
-def trace_from_distances(rho2, d2, sm: SensorModel):
+def trace_from_distances(rho2, d2, sm: SensorModel) -> np.ndarray:
     """Q(P_d(d)) · tr(Hᵀ Σ⁻¹ H) from squared horizontal / 3-D distances.  # (3.25)–(3.27)"""
-    tr = 1.0 / (rho2 * sm.sigma_angle**2) + 1.0 / (d2 * sm.sigma_angle**2)
+    tr = 1.0 / (rho2 * sm.sigma_angle_rad**2) + 1.0 / (d2 * sm.sigma_angle_rad**2)
     if sm.kind == "radar":
-        tr = tr + 1.0 / sm.sigma_range**2
+        tr = tr + 1.0 / sm.sigma_range_m**2
     return sm.irm(sm.pd(np.sqrt(d2))) * tr
 
 
@@ -165,15 +171,15 @@ def penalty_terms(problem: SatStepProblem, uav_next) -> np.ndarray:
     u = p.penalty_u
     s = np.asarray(uav_next, dtype=float)
     z = s[..., 2]
-    p1 = -u * (np.maximum(p.h_min - z, 0.0) + np.maximum(z - p.h_max, 0.0)).sum(-1)  # (3.39)
+    p1 = -u * (np.maximum(p.h_min_m - z, 0.0) + np.maximum(z - p.h_max_m, 0.0)).sum(-1)  # (3.39)
     dc = np.linalg.norm(s - np.asarray(problem.centroid_pred, dtype=float), axis=-1)
-    p2 = -u * np.maximum(p.d_target_min - dc, 0.0).sum(-1)  # (3.40)
+    p2 = -u * np.maximum(p.d_centroid_min_m - dc, 0.0).sum(-1)  # (3.40)
     ns = s.shape[-2]
     off = ~np.eye(ns, dtype=bool)
     dss = np.linalg.norm(s[..., :, None, :] - s[..., None, :, :], axis=-1)
-    p3 = -u * np.where(off, np.maximum(p.d_ss_min - dss, 0.0), 0.0).sum((-1, -2))  # (3.41)
-    if np.isfinite(p.d_ss_max):
-        p4 = -u * np.where(off, np.maximum(dss - p.d_ss_max, 0.0), 0.0).sum((-1, -2))  # (3.42)
+    p3 = -u * np.where(off, np.maximum(p.d_ss_min_m - dss, 0.0), 0.0).sum((-1, -2))  # (3.41)
+    if np.isfinite(p.d_ss_max_m):
+        p4 = -u * np.where(off, np.maximum(dss - p.d_ss_max_m, 0.0), 0.0).sum((-1, -2))  # (3.42)
     else:
         p4 = np.zeros_like(p3)
     return np.stack([p1, p2, p3, p4], axis=-1)
@@ -208,7 +214,7 @@ def best_objective(problem: SatStepProblem, bank, fpa) -> np.ndarray:
     return f
 
 
-def best_scan_sets(problem: SatStepProblem, bank, fpa):
+def best_scan_sets(problem: SatStepProblem, bank, fpa) -> tuple[ScanSets, ScanSets]:
     """The top-M scan set per group for one control vector (Ns,): (scan_cubes, scan_targets)."""
     if not problem.scanning:
         return tuple(() for _ in problem.groups), tuple(() for _ in problem.groups)
@@ -256,7 +262,7 @@ def check_decision(problem: SatStepProblem, decision: SatDecision) -> None:
             raise ParameterError(f"group {g}: scans {len(c) + len(t)} items, (3.30) requires exactly {m}")
 
 
-def scan_arrays(problem: SatStepProblem, decision: SatDecision):
+def scan_arrays(problem: SatStepProblem, decision: SatDecision) -> tuple[np.ndarray, np.ndarray]:
     """α (n_groups, Nc) and β (n_groups, Nd) 0/1 arrays of a decision."""
     ng, nc, nd = len(problem.groups), n_cubes(problem), n_targets(problem)
     a, b = np.zeros((ng, nc)), np.zeros((ng, nd))
@@ -311,16 +317,16 @@ def casadi_expression(bank, fpa, alpha, beta, data: dict, params: SatParams, gro
     nd = data["targets"].shape[0]
     pos0, head0 = data["pos0"], data["head0"]
     s = [kc.step(ca.vertcat(pos0[i, 0], pos0[i, 1], pos0[i, 2]), head0[i], bank[i], fpa[i],
-                 p.speed, p.dt, p.g)[0] for i in range(ns)]  # (3.20)–(3.22)
+                 p.speed_m_s, p.dt_s, p.g_m_s2)[0] for i in range(ns)]  # (3.20)–(3.22)
 
     def trace(si, pt, sm: SensorModel):  # Q(P_d) tr(Hᵀ Σ⁻¹ H)  (3.25)–(3.27)
         dx, dy, dz = pt[0] - si[0], pt[1] - si[1], pt[2] - si[2]
         rho2 = dx**2 + dy**2
         d2 = rho2 + dz**2
-        tr = 1.0 / (rho2 * sm.sigma_angle**2) + 1.0 / (d2 * sm.sigma_angle**2)
+        tr = 1.0 / (rho2 * sm.sigma_angle_rad**2) + 1.0 / (d2 * sm.sigma_angle_rad**2)
         if sm.kind == "radar":
-            tr = tr + 1.0 / sm.sigma_range**2
-        pd = sm.pd_max / (1.0 + ca.exp((ca.sqrt(d2) - sm.pd_r50) / sm.pd_width))
+            tr = tr + 1.0 / sm.sigma_range_m**2
+        pd = sm.pd_max / (1.0 + ca.exp((ca.sqrt(d2) - sm.pd_r50_m) / sm.pd_width_m))
         return pd * tr
 
     w, cen = data["weights"], data["centroid"]
@@ -338,14 +344,14 @@ def casadi_expression(bank, fpa, alpha, beta, data: dict, params: SatParams, gro
     u, b = p.penalty_u, p.b
     pen = [0, 0, 0, 0]
     for i in range(ns):
-        pen[0] += -u * (ca.fmax(p.h_min - s[i][2], 0) + ca.fmax(s[i][2] - p.h_max, 0))  # (3.39)
-        pen[1] += -u * ca.fmax(p.d_target_min - ca.norm_2(s[i] - cen3), 0)  # (3.40)
+        pen[0] += -u * (ca.fmax(p.h_min_m - s[i][2], 0) + ca.fmax(s[i][2] - p.h_max_m, 0))  # (3.39)
+        pen[1] += -u * ca.fmax(p.d_centroid_min_m - ca.norm_2(s[i] - cen3), 0)  # (3.40)
         for j in range(ns):
             if i != j:
                 dij = ca.norm_2(s[i] - s[j])
-                pen[2] += -u * ca.fmax(p.d_ss_min - dij, 0)  # (3.41)
-                if np.isfinite(p.d_ss_max):
-                    pen[3] += -u * ca.fmax(dij - p.d_ss_max, 0)  # (3.42)
+                pen[2] += -u * ca.fmax(p.d_ss_min_m - dij, 0)  # (3.41)
+                if np.isfinite(p.d_ss_max_m):
+                    pen[3] += -u * ca.fmax(dij - p.d_ss_max_m, 0)  # (3.42)
     return f + sum(b[q] * pen[q] for q in range(4) if b[q])  # (3.43)
 
 
@@ -359,7 +365,7 @@ def problem_data(problem: SatStepProblem) -> dict:
             "weights": np.asarray(problem.weights, dtype=float)}
 
 
-def casadi_objective(problem: SatStepProblem):
+def casadi_objective(problem: SatStepProblem) -> casadi.Function:
     """casadi.Function F(bank (Ns), fpa (Ns), alpha (n_groups·Nc), beta (n_groups·Nd)) → 𝓕 (3.43).
 
     alpha/beta are continuous (row-major per group); the twin of :func:`evaluate_batch`
@@ -405,17 +411,17 @@ def sample_problem(rng: np.random.Generator, n_cubes: int = 42, n_targets: int =
     if not 1 <= n_cubes <= 42:
         raise ParameterError("n_cubes must be in 1..42")
     centroid = rng.uniform([-200.0, -100.0, -20.0], [200.0, 100.0, 20.0])
-    vel = np.array([36.0 * params.dt, 0.0, 0.0])  # the space moves east at 36 m/s (§3.7)
+    vel = np.array([36.0 * params.dt_s, 0.0, 0.0])  # the space moves east at 36 m/s (§3.7)
     cen_pred = centroid + vel
     pos = _STARTS[:n_uavs] + rng.normal(0.0, [200.0, 200.0, 40.0], (n_uavs, 3))
     heading = rng.uniform(-0.6, 0.6, n_uavs)
     for i in range(n_uavs):
         if rng.random() < p_near:  # just above the altitude floor (3.15)
-            pos[i, 2] = params.h_min + rng.uniform(1.0, 12.0)
+            pos[i, 2] = params.h_min_m + rng.uniform(1.0, 12.0)
         if rng.random() < p_near:  # just outside the predicted-centroid distance (3.17)
             hz = pos[i, :2] - cen_pred[:2]
             dz = pos[i, 2] - cen_pred[2]
-            rad = np.sqrt(max((params.d_target_min + rng.uniform(5.0, 150.0)) ** 2 - dz**2, 1.0))
+            rad = np.sqrt(max((params.d_centroid_min_m + rng.uniform(5.0, 150.0)) ** 2 - dz**2, 1.0))
             pos[i, :2] = cen_pred[:2] + hz / np.linalg.norm(hz) * rad
             heading[i] = np.arctan2(-hz[1], -hz[0]) + rng.choice([-1, 1]) * rng.uniform(0.6, 1.6)  # roughly tangential
     cubes = _cube_grid(cen_pred, n_cubes)
@@ -427,7 +433,7 @@ def sample_problem(rng: np.random.Generator, n_cubes: int = 42, n_targets: int =
     # Ḡ of (3.45)–(3.47) at the current positions
     g_o = information_traces(pos, centroid[None], "s1", params).sum()
     tc = information_traces(pos, _cube_grid(centroid, n_cubes), "s2", params)
-    prev = rng.choice(n_cubes, size=min(params.scan_m, n_cubes), replace=False)
+    prev = rng.choice(n_cubes, size=min(params.scans_per_step, n_cubes), replace=False)
     g_c = (delta[prev] * tc[:, prev]).sum()
     g_c = g_c if g_c > 0 else tc.sum()
     w = rng.uniform(0.2, 1.0, 3)

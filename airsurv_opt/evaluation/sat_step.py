@@ -2,7 +2,8 @@
 
 The contract between the search-and-track mission simulation (``missions/search_track.py``),
 which builds one ``SatStepProblem`` per step, and the decision makers (``solve/sat_exact.py``,
-``heuristics/ga_sat.py``, the baselines), which return one ``SatDecision``.
+``heuristics/ga_sat.py``, the baselines): ``decide(problem, rng) -> StepResult``
+(``airsurv_opt.result``) whose ``decision`` is a ``SatDecision``.
 """
 
 from __future__ import annotations
@@ -43,8 +44,3 @@ class SatDecision:
     fpa: np.ndarray  # (Ns,) ψ_i(k), rad, |ψ| ≤ Ψ
     scan_cubes: tuple[tuple[int, ...], ...]  # per group: indices of scanned cubes (α = 1)
     scan_targets: tuple[tuple[int, ...], ...]  # per group: indices of scanned detected targets (β = 1)
-    objective: float = float("nan")  # 𝓕(k) (3.43) as evaluated by the one objective function
-    bound: float = float("nan")  # certified upper bound on max 𝓕(k) (exact solver only)
-    status: str = ""  # decision maker's verdict, e.g. "optimal" (gap ≤ tol), "time_limit", "heuristic"
-    solve_time: float = float("nan")  # s, wall-clock time of the decision
-    nodes: int = 0  # boxes scored (exact solver) or fitness evaluations (GA)

@@ -35,21 +35,21 @@ class SensorModel:
     """One sensor type: measurement kind, noise, P_d(range) law, clutter density."""
 
     kind: str  # "radar" (d, θ, φ) or "aoa" (θ, φ)
-    sigma_range: float  # m (radar only; ignored for aoa)
-    sigma_angle: float  # rad, azimuth and elevation
+    sigma_range_m: float  # range noise std (radar only; ignored for aoa)
+    sigma_angle_rad: float  # azimuth and elevation noise std
     pd_max: float  # p_max of the logistic P_d law
-    pd_r50: float  # m, range where P_d = p_max / 2
-    pd_width: float  # m, logistic width
+    pd_r50_m: float  # range where P_d = p_max / 2
+    pd_width_m: float  # logistic width
     clutter_density: float = 0.0  # per unit measurement volume (not stated; chosen: 0)
 
     def __post_init__(self):
         if self.kind not in ("radar", "aoa"):
             raise ParameterError(f"kind must be 'radar' or 'aoa', got {self.kind!r}")
-        for name in ("sigma_angle", "pd_width"):
+        for name in ("sigma_angle_rad", "pd_width_m"):
             if not getattr(self, name) > 0:
                 raise ParameterError(f"{name} must be > 0")
-        if self.kind == "radar" and not self.sigma_range > 0:
-            raise ParameterError("sigma_range must be > 0 for a radar")
+        if self.kind == "radar" and not self.sigma_range_m > 0:
+            raise ParameterError("sigma_range_m must be > 0 for a radar")
         if not 0 < self.pd_max <= 1:
             raise ParameterError("pd_max must be in (0, 1]")
         if self.clutter_density < 0:
@@ -61,17 +61,17 @@ class SensorModel:
 
     def noise_cov(self) -> np.ndarray:
         """Σ_{k,1} (radar) or Σ_{k,2} (aoa) of (3.25)–(3.27)."""
-        a2 = self.sigma_angle**2
+        a2 = self.sigma_angle_rad**2
         if self.kind == "radar":
-            return np.diag([self.sigma_range**2, a2, a2])
+            return np.diag([self.sigma_range_m**2, a2, a2])
         return np.diag([a2, a2])
 
-    def pd(self, range_m):
+    def pd(self, range_m) -> np.ndarray:
         """P_d(r): Fig. 3.23 not reproduced in the text; chosen logistic law (module doc)."""
         r = np.asarray(range_m, dtype=float)
-        return self.pd_max / (1.0 + np.exp((r - self.pd_r50) / self.pd_width))
+        return self.pd_max / (1.0 + np.exp((r - self.pd_r50_m) / self.pd_width_m))
 
-    def irm(self, pd):
+    def irm(self, pd) -> np.ndarray:
         """Scalar information reduction factor Q of (3.25)–(3.27) for detection probability ``pd``."""
         pd = np.asarray(pd, dtype=float)
         if self.clutter_density == 0.0:
@@ -81,25 +81,27 @@ class SensorModel:
 
 
 # §3.7: S1 radar, S2 passive (noise and P_d not stated; chosen, see module doc)
-S1 = SensorModel(kind="radar", sigma_range=10.0, sigma_angle=float(np.deg2rad(1.0)),
-                 pd_max=0.99, pd_r50=5000.0, pd_width=800.0)
-S2 = SensorModel(kind="aoa", sigma_range=float("nan"), sigma_angle=float(np.deg2rad(0.5)),
-                 pd_max=0.95, pd_r50=3000.0, pd_width=500.0)
+S1 = SensorModel(kind="radar", sigma_range_m=10.0, sigma_angle_rad=float(np.deg2rad(1.0)),
+                 pd_max=0.99, pd_r50_m=5000.0, pd_width_m=800.0)
+S2 = SensorModel(kind="aoa", sigma_range_m=float("nan"), sigma_angle_rad=float(np.deg2rad(0.5)),
+                 pd_max=0.95, pd_r50_m=3000.0, pd_width_m=500.0)
 
 
-def pd_s1(range_m, sensor: SensorModel = S1):
+def pd_s1(range_m, sensor: SensorModel = S1) -> np.ndarray:
     """Detection probability of S1 vs range (Fig. 3.23 not reproduced in the text; chosen)."""
     return sensor.pd(range_m)
 
 
-def pd_s2(range_m, sensor: SensorModel = S2):
+def pd_s2(range_m, sensor: SensorModel = S2) -> np.ndarray:
     """Detection probability of S2 vs range (Fig. 3.23 not reproduced in the text; chosen)."""
     return sensor.pd(range_m)
 
 
 def noise_cov_s1(sensor: SensorModel = S1) -> np.ndarray:
+    """Σ_{k,1} of (3.25): S1's (range, azimuth, elevation) noise covariance."""
     return sensor.noise_cov()
 
 
 def noise_cov_s2(sensor: SensorModel = S2) -> np.ndarray:
+    """Σ_{k,2} of (3.26)–(3.27): S2's (azimuth, elevation) noise covariance."""
     return sensor.noise_cov()

@@ -19,8 +19,8 @@ term w_o G_o (3.34), the detected-target information Σ_t w_d ρ_t Σ_i tr Φ_{i
 β = 1 for every detected target, i.e. as if they were observed) and the penalties
 bᵀP (3.39)–(3.43) — no cube term — over a grid of n_bank × n_fpa evenly spaced angles per UAV
 (all combinations over the UAVs, 7 × 5 by default; chosen), with the decision helper's
-``evaluation.sat`` functions.  The recorded decision (pattern scans + these controls) is
-scored by ``evaluation.sat.evaluate`` like every other method.
+``evaluation.sat`` functions.  The decision (pattern scans + these controls) is returned as a
+``StepResult`` (status ``FEASIBLE``, objective = ``evaluation.sat.evaluate``) like every other method.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ import numpy as np
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation import sat as so
 from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
+from airsurv_opt.result import Status, StepResult
 
 PATTERNS = ("lawnmower", "spiral")
 
@@ -65,6 +66,7 @@ def spiral_order(grid: tuple[int, int, int]) -> list[int]:
 
 
 def pattern_order(name: str, grid: tuple[int, int, int]) -> list[int]:
+    """Cube indices in the order of pattern ``name`` (one of :data:`PATTERNS`)."""
     if name == "lawnmower":
         return lawnmower_order(grid)
     if name == "spiral":
@@ -72,7 +74,7 @@ def pattern_order(name: str, grid: tuple[int, int, int]) -> list[int]:
     raise ParameterError(f"pattern must be one of {', '.join(PATTERNS)}, got {name!r}")
 
 
-def control_grid(problem: SatStepProblem, n_bank: int = 7, n_fpa: int = 5):
+def control_grid(problem: SatStepProblem, n_bank: int = 7, n_fpa: int = 5) -> tuple[np.ndarray, np.ndarray]:
     """(B, Ns) bank and fpa arrays of every combination of the evenly spaced levels (3.49)–(3.50)."""
     th, ps = so.max_angles(problem.params)
     ns = so.n_uavs(problem)
@@ -93,7 +95,10 @@ def path_objective(problem: SatStepProblem, bank, fpa) -> np.ndarray:
 
 
 class PatternDecisionMaker:
-    """Pre-defined scan order + independent grid path planning; one instance per mission."""
+    """Pre-defined scan order + independent grid path planning; one instance per mission.
+
+    A decision maker of the protocol ``decide(problem, rng) -> StepResult`` (``rng`` unused).
+    """
 
     def __init__(self, pattern: str, grid: tuple[int, int, int], n_end: int, n_bank: int = 7, n_fpa: int = 5):
         self.pattern = pattern
@@ -110,7 +115,7 @@ class PatternDecisionMaker:
         self.cursor += m
         return out
 
-    def __call__(self, problem: SatStepProblem) -> SatDecision:
+    def __call__(self, problem: SatStepProblem, rng: np.random.Generator | None = None) -> StepResult:
         t0 = time.perf_counter()
         if self._grid is None:
             self._grid = control_grid(problem, self.n_bank, self.n_fpa)
@@ -126,7 +131,6 @@ class PatternDecisionMaker:
         else:
             cubes = tuple(() for _ in problem.groups)
         dec = SatDecision(bank=bank[j].copy(), fpa=fpa[j].copy(), scan_cubes=cubes,
-                          scan_targets=tuple(() for _ in problem.groups), status="heuristic")
-        obj = so.evaluate(problem, dec)
-        return SatDecision(bank=dec.bank, fpa=dec.fpa, scan_cubes=dec.scan_cubes, scan_targets=dec.scan_targets,
-                           objective=obj, status="heuristic", solve_time=time.perf_counter() - t0)
+                          scan_targets=tuple(() for _ in problem.groups))
+        return StepResult(status=Status.FEASIBLE, decision=dec, objective=so.evaluate(problem, dec),
+                          time_s=time.perf_counter() - t0, nodes=int(bank.shape[0]))

@@ -1,6 +1,6 @@
 """Closed-loop §3.4–3.5 / §3.7 search-and-track mission: one group of UAVs, a mobile search space.
 
-One cycle per step k (T = dt, the cooperative control of §3.5 / Fig. 3.4):
+One cycle per step k (T = dt_s, the cooperative control of §3.5 / Fig. 3.4):
 
 1. **Truth.**  The search-space centroid follows a CV model driven by zero-mean white
    acceleration noise of PSD diag[S_x, S_y, S_z] (continuous white-noise acceleration,
@@ -9,8 +9,9 @@ One cycle per step k (T = dt, the cooperative control of §3.5 / Fig. 3.4):
    The UAVs fly the controls decided at k−1 through (3.20)–(3.22).
 2. **S1 (radar) on the centroid.**  Every UAV detects the centroid with P_d(range) of the
    chosen Fig. 3.23 law and measures (d, θ, φ); every UAV runs its own EKF + IPDA track
-   (``estimation.association.ipda_update``), and the UAVs' tracks are fused by covariance
-   intersection (``estimation.fusion``, track-to-track fusion [21]).  The centroid's position
+   (``estimation.association.ipda_update``), and the UAVs' tracks are fused by the instance's
+   ``centroid_fusion`` (information sum or covariance intersection, ``estimation.fusion``,
+   track-to-track fusion [21]).  The centroid's position
    PCRLB is the information recursion J_k = [Q + F J_{k−1}⁻¹ Fᵀ]⁻¹ + Σ_i P_d,i Hᵢᵀ Σ⁻¹ Hᵢ
    (``estimation.pcrlb.pcrlb_step`` / ``measurement_information``, IRM Q = P_d) along the truth.
 3. **Cube layout.**  The 7×3×2 cubes of the *estimated* space are laid out around the fused
@@ -41,9 +42,9 @@ One cycle per step k (T = dt, the cooperative control of §3.5 / Fig. 3.4):
 8. **Decision.**  A ``SatStepProblem`` (predicted centroid, cubes, targets for k+1, δ, ρ and the
    weights w(k) of (3.44) divided by Ḡ_o, Ḡ_c, Ḡ_d (3.45)–(3.47), computed with
    ``evaluation.sat.information_traces`` at the current UAV positions, the scan set of k−1 and
-   δ(k−1), ρ(k−1)) is handed to ``decide(problem) -> SatDecision``; every decision is checked
-   (``evaluation.sat.check_decision``: (3.23), (3.24), (3.30), (3.31)) and scored by
-   ``evaluation.sat.evaluate``.
+   δ(k−1), ρ(k−1)) is handed to ``decide(problem, rng) -> StepResult``; every decision is checked
+   (``evaluation.sat.check_decision``: (3.23), (3.24), (3.30), (3.31)) and re-scored by
+   ``evaluation.sat.evaluate`` (``StepResult.verified``: a wrong claimed objective is an ``error`` step).
 
 Weight policy w = [w_o, w_c, w_d] (chosen here, following the thesis's examples after (3.47)):
 [1, 0, 0] before the start rule; ``w_search`` while no target is detected (w_d = 0, as the
@@ -57,22 +58,23 @@ target), the normalizer is the value the best scan would gather now: per group, 
 Random numbers: the centroid truth, the random target, the initial track error and every
 step's detection draws / measurement noises come from separate streams of the run's seed,
 drawn whether or not they are used, so that different decision methods see the same world
-(common random numbers).  The decision maker gets its own stream.
+(common random numbers).  The decision maker gets its own stream, [seed, 4], created once per mission.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation import association as asc
 from airsurv_opt.estimation import fusion, kinematics, measurement, motion, pcrlb
-from airsurv_opt.instances.sat import SatInstance
 from airsurv_opt.evaluation import sat as so
 from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
+from airsurv_opt.instances.sat import SatInstance
+from airsurv_opt.result import Status, StepResult
 
 POS = motion.pos_index(6)  # [x, vx, y, vy, z, vz]
 VEL = motion.vel_index(6)
@@ -134,6 +136,26 @@ class _Tracks:
         self.fx, self.fP = fusion.fuse(self.x, self.P, self.method) if len(self.x) > 1 else (self.x[0], self.P[0])
 
 
+@dataclass(frozen=True)
+class _StepNoise:
+    """One step's detection draws and measurement noises (stream [seed, 3, k], drawn in this order)."""
+
+    u1: np.ndarray  # (S,) S1 detection draws
+    n1: np.ndarray  # (S, 3) S1 measurement noise (whitened)
+    u2: np.ndarray  # (S, Q) S2 detection draws
+    n2: np.ndarray  # (S, Q, 2) S2 measurement noise (whitened)
+
+
+@dataclass(frozen=True)
+class _PreviousStep:
+    """What the last step executed, for the normalizers Ḡ_c, Ḡ_d (3.46)–(3.47): its scan sets
+    (None when it carried none) and δ, ρ before it."""
+
+    scans: tuple | None  # (scan_cubes, scan_targets) per group
+    delta: np.ndarray
+    rho: np.ndarray
+
+
 class SatMission:
     """World, sensors and trackers of one run; :func:`run_mission` drives it."""
 
@@ -146,45 +168,25 @@ class SatMission:
         self.group_of = np.empty(self.S, dtype=int)
         for g, members in enumerate(self.groups):
             self.group_of[list(members)] = g
-        dt = inst.dt
+        dt = inst.dt_s
         self.F = motion.cv(dt, 0.0, 6)[0]  # (4.13) / §3.7 CV transition
-        self.Qc = cwna_q(dt, inst.psd)
-        self.Qt = cwna_q(dt, inst.target_psd)
+        self.Qc = cwna_q(dt, inst.psd_m2_s3)
+        self.Qt = cwna_q(dt, inst.target_psd_m2_s3)
         self.R1 = self.params.s1.noise_cov()
         self.R2 = self.params.s2.noise_cov()
         self.offsets = inst.cube_offsets()
         self.Nc = len(self.offsets)
-        # truth (common random numbers: streams by purpose)
-        n = inst.max_steps + 1
-        x0 = np.zeros(6)
-        x0[POS], x0[VEL] = inst.centroid0, inst.centroid_velocity
-        self.centroid_truth = motion.simulate(x0, self.F, self.Qc, n - 1, np.random.default_rng([self.seed, 0]))
-        if inst.target_mode == "fixed":
-            off = np.array([inst.target_offset], dtype=float)
-        else:
-            half = np.asarray(inst.space_size) / 2
-            off = np.random.default_rng([self.seed, 1]).uniform(-half, half, (1, 3))
-        self.target_offsets = off  # (Q, 3) w.r.t. the true centroid, constant (§3.7)
-        self.Qn = len(off)
-        # UAVs
-        self.pos = np.array(inst.uav_start, dtype=float)
+        self._init_truth()
+        self.pos = np.array(inst.uav_start_m, dtype=float)
         self.heading = np.deg2rad(np.array(inst.uav_heading_deg, dtype=float))
-        # centroid tracks: every UAV starts from its own hand-off estimate (independent errors),
-        # P0 = diag(σp², σv²) per axis; the PCRLB starts from the information of all these priors
-        r0 = np.random.default_rng([self.seed, 2])
-        P0 = np.diag(np.tile([inst.init_pos_sigma**2, inst.init_vel_sigma**2], 3))
-        xe = np.tile(x0, (self.S, 1))
-        xe[:, POS] += r0.normal(0, inst.init_pos_sigma, (self.S, 3))
-        xe[:, VEL] += r0.normal(0, inst.init_vel_sigma, (self.S, 3))
-        self.cen = _Tracks(xe, np.tile(P0, (self.S, 1, 1)), np.ones(self.S), method=inst.centroid_fusion)
-        self.cen.fuse()
-        self.J_cen = self.S * np.linalg.inv(P0)
+        self._init_centroid_tracks()
         # targets: index of the track (None until detected), tracks and PCRLB information
         self.tracks: list[_Tracks] = []
         self.track_of: list[int | None] = [None] * self.Qn
         self.target_of_track: list[int] = []
         self.J_t: list[np.ndarray] = []
         self.detect_step: list[int | None] = [None] * self.Qn
+        self.looked = np.zeros((self.S, self.Qn), dtype=bool)  # (S, Q): UAV i looked at target q this step
         # cubes (3.33)
         self.n_scans = np.zeros(self.Nc, dtype=int)
         self.k_last = np.zeros(self.Nc)
@@ -192,10 +194,41 @@ class SatMission:
         self.rho = np.zeros(0)
         self.scanning = False
         self.start_step: int | None = None
+        self.start_q = start_quantity(self.cen.fP[np.ix_(POS, POS)], inst.start_rule)
+        self.prev = _PreviousStep(scans=None, delta=self.delta.copy(), rho=self.rho.copy())
         self.k = 0
+
+    def _init_truth(self) -> None:
+        """Centroid trajectory (stream [seed, 0]) and target offsets (random variant: stream [seed, 1])."""
+        inst = self.inst
+        self.x0 = np.zeros(6)
+        self.x0[POS], self.x0[VEL] = inst.centroid0_m, inst.centroid_velocity_m_s
+        self.centroid_truth = motion.simulate(self.x0, self.F, self.Qc, inst.max_steps,
+                                              np.random.default_rng([self.seed, 0]))
+        if inst.target_mode == "fixed":
+            off = np.array([inst.target_offset_m], dtype=float)
+        else:
+            half = np.asarray(inst.space_size_m) / 2
+            off = np.random.default_rng([self.seed, 1]).uniform(-half, half, (1, 3))
+        self.target_offsets = off  # (Q, 3) w.r.t. the true centroid, constant (§3.7)
+        self.Qn = len(off)
+
+    def _init_centroid_tracks(self) -> None:
+        """Every UAV starts from its own hand-off estimate (independent errors, stream [seed, 2]),
+        P0 = diag(σp², σv²) per axis; the PCRLB starts from the information of all these priors."""
+        inst = self.inst
+        r0 = np.random.default_rng([self.seed, 2])
+        P0 = np.diag(np.tile([inst.init_pos_sigma_m**2, inst.init_vel_sigma_m_s**2], 3))
+        xe = np.tile(self.x0, (self.S, 1))
+        xe[:, POS] += r0.normal(0, inst.init_pos_sigma_m, (self.S, 3))
+        xe[:, VEL] += r0.normal(0, inst.init_vel_sigma_m_s, (self.S, 3))
+        self.cen = _Tracks(xe, np.tile(P0, (self.S, 1, 1)), np.ones(self.S), method=inst.centroid_fusion)
+        self.cen.fuse()
+        self.J_cen = self.S * np.linalg.inv(P0)
 
     # ------------------------------------------------------------------ truth
     def centroid_pos(self, k: int) -> np.ndarray:
+        """True centroid position at step k."""
         return self.centroid_truth[k, POS]
 
     def target_truth(self, k: int) -> np.ndarray:
@@ -210,43 +243,63 @@ class SatMission:
 
     # ------------------------------------------------------------------ one step
     def step(self, k: int, decision: SatDecision | None) -> None:
-        inst, p = self.inst, self.params
+        """Advance to step k executing ``decision`` (made at k−1 on :meth:`problem`; None: fly nothing)."""
         self.k = k
-        if decision is not None:  # (3.20)–(3.22)
-            self.pos, self.heading = kinematics.step(self.pos, self.heading, np.asarray(decision.bank, float),
-                                                     np.asarray(decision.fpa, float), speed=p.speed, dt=p.dt, g=p.g)
+        scans = (decision.scan_cubes, decision.scan_targets) if (decision is not None and self.scanning) else None
+        self.prev = _PreviousStep(scans=scans, delta=self.delta.copy(), rho=self.rho.copy())
+        if decision is not None:
+            self._fly(decision)
+        noise = self._draw_noise(k)
+        self._track_centroid(k, noise)
+        xt, centres, cube_of_target = self._execute_scans(k, scans)
+        self._track_targets(k, noise, xt, centres, cube_of_target, scans)
+        self._update_importance(k)
+        self._apply_start_rule(k)
+
+    def _fly(self, decision: SatDecision) -> None:
+        """UAV model (3.20)–(3.22) with the decided bank and flight-path angles."""
+        p = self.params
+        self.pos, self.heading = kinematics.step(self.pos, self.heading, np.asarray(decision.bank, float),
+                                                 np.asarray(decision.fpa, float), speed=p.speed_m_s, dt=p.dt_s,
+                                                 g=p.g_m_s2)
+
+    def _draw_noise(self, k: int) -> _StepNoise:
         rng = np.random.default_rng([self.seed, 3, k])
-        u1 = rng.random(self.S)
-        n1 = rng.standard_normal((self.S, 3))
-        u2 = rng.random((self.S, self.Qn))
-        n2 = rng.standard_normal((self.S, self.Qn, 2))
-        # --- S1 on the centroid: per-UAV EKF + IPDA, CI fusion, PCRLB
+        return _StepNoise(u1=rng.random(self.S), n1=rng.standard_normal((self.S, 3)),
+                          u2=rng.random((self.S, self.Qn)), n2=rng.standard_normal((self.S, self.Qn, 2)))
+
+    def _track_centroid(self, k: int, noise: _StepNoise) -> None:
+        """S1 on the centroid: per-UAV EKF + IPDA, track-to-track fusion, position PCRLB."""
+        p = self.params
         xc = self.centroid_truth[k]
         L1 = np.linalg.cholesky(self.R1)
         tr = self.cen
         tr.x, tr.P = (self.F @ tr.x.T).T, self.F @ tr.P @ self.F.T + self.Qc
-        rng_c = np.linalg.norm(xc[POS] - self.pos, axis=-1)
-        pd1 = p.s1.pd(rng_c)
+        pd1 = p.s1.pd(np.linalg.norm(xc[POS] - self.pos, axis=-1))
         for i in range(self.S):
             Z = np.zeros((0, 3))
-            if u1[i] < pd1[i]:
-                Z = (measurement.h("radar", xc, self.pos[i]) + L1 @ n1[i])[None]
+            if noise.u1[i] < pd1[i]:
+                Z = (measurement.h("radar", xc, self.pos[i]) + L1 @ noise.n1[i])[None]
                 Z[:, 1] = measurement.wrap_angle(Z[:, 1])
             pd_pred = float(p.s1.pd(np.linalg.norm(tr.x[i, POS] - self.pos[i])))
             res = asc.ipda_update(tr.x[i], tr.P[i], Z, "radar", self.pos[i], self.R1, pd_pred,
-                                  inst.clutter_density_s1, existence=asc.predict_existence(tr.ex[i]))
+                                  self.inst.clutter_density_s1, existence=asc.predict_existence(tr.ex[i]))
             tr.x[i], tr.P[i], tr.ex[i] = res.x[0], res.P[0], max(res.existence, 1e-3)
         tr.fuse()
         Jz = pcrlb.measurement_information("radar", xc, self.pos, self.R1, pd=pd1)  # (4.18) with IRM = P_d
         self.J_cen = pcrlb.pcrlb_step(self.J_cen, self.F, self.Qc, Jz)  # (4.16)–(4.17)
-        # --- S2: the scans decided at k-1 (3.28)–(3.31)
+
+    def _execute_scans(self, k: int, scans):
+        """S2 scans decided at k−1 (3.28)–(3.31): which UAV looked at which target; cube status (3.33).
+
+        Returns the true target states, the cube centres and the (Q, Nc) target-in-cube table.
+        """
         xt = self.target_truth(k)
         centres = self.cube_centres()
-        looked = np.zeros((self.S, self.Qn), dtype=bool)
-        cube_of_target = in_cube(xt[:, POS], centres, inst.cube_size)  # (Q, Nc)
-        scan_cubes = scan_targets = None
-        if decision is not None and self.scanning_prev:
-            scan_cubes, scan_targets = decision.scan_cubes, decision.scan_targets
+        cube_of_target = in_cube(xt[:, POS], centres, self.inst.cube_size_m)  # (Q, Nc)
+        self.looked = np.zeros((self.S, self.Qn), dtype=bool)
+        if scans is not None:
+            scan_cubes, scan_targets = scans
             for g, members in enumerate(self.groups):
                 cubes = list(scan_cubes[g])
                 for q in range(self.Qn):
@@ -255,32 +308,24 @@ class SatMission:
                     if t is not None and t in scan_targets[g]:
                         hit = True
                     if hit:
-                        looked[list(members), q] = True
-                self.n_scans[cubes] += 1  # cube status (3.33)
+                        self.looked[list(members), q] = True
+                self.n_scans[cubes] += 1
                 self.k_last[cubes] = k
-        rng_t = np.linalg.norm(xt[None, :, POS] - self.pos[:, None, :], axis=-1)  # (S, Q)
-        pd2 = p.s2.pd(rng_t)
-        det = looked & (u2 < pd2)
+        return xt, centres, cube_of_target
+
+    def _track_targets(self, k: int, noise: _StepNoise, xt, centres, cube_of_target, scans) -> None:
+        """Detections of the looked-at targets; new tracks at the first detection; EKF + IPDA; PCRLB."""
+        p = self.params
+        looked = self.looked
+        pd2 = p.s2.pd(np.linalg.norm(xt[None, :, POS] - self.pos[:, None, :], axis=-1))  # (S, Q)
+        det = looked & (noise.u2 < pd2)
         L2 = np.linalg.cholesky(self.R2)
         for q in range(self.Qn):
             t = self.track_of[q]
             if t is None:
                 if not det[:, q].any():
                     continue
-                # new track: prior at the centre of the scanned cube that contains the target
-                g0 = int(self.group_of[np.flatnonzero(det[:, q])[0]])
-                cubes = [c for c in scan_cubes[g0] if cube_of_target[q, c]]
-                c0 = centres[cubes[0]] if cubes else self.cen.fx[POS]
-                x0 = np.zeros(6)
-                x0[POS], x0[VEL] = c0, self.cen.fx[VEL]
-                pv = np.diag(self.cen.fP)[VEL] + inst.target_init_vel_sigma**2
-                P0 = np.diag(np.ravel(np.column_stack([np.full(3, inst.cube_size**2 / 12), pv])))
-                t = len(self.tracks)
-                self.tracks.append(_Tracks(np.tile(x0, (self.S, 1)), np.tile(P0, (self.S, 1, 1)), np.ones(self.S)))
-                self.track_of[q] = t
-                self.target_of_track.append(q)
-                self.detect_step[q] = k
-                J = np.linalg.inv(P0)
+                t, J = self._open_track(k, q, det, scans[0], centres, cube_of_target)
             else:
                 trk = self.tracks[t]
                 trk.x, trk.P = (self.F @ trk.x.T).T, self.F @ trk.P @ self.F.T + self.Qt
@@ -289,11 +334,11 @@ class SatMission:
             for i in range(self.S):
                 Z = np.zeros((0, 2))
                 if det[i, q]:
-                    Z = (measurement.h("aoa", xt[q], self.pos[i]) + L2 @ n2[i, q])[None]
+                    Z = (measurement.h("aoa", xt[q], self.pos[i]) + L2 @ noise.n2[i, q])[None]
                     Z[:, 0] = measurement.wrap_angle(Z[:, 0])
                 pd_pred = float(p.s2.pd(np.linalg.norm(trk.x[i, POS] - self.pos[i]))) if looked[i, q] else 0.0
                 res = asc.ipda_update(trk.x[i], trk.P[i], Z, "aoa", self.pos[i], self.R2, pd_pred,
-                                      inst.clutter_density_s2, existence=asc.predict_existence(trk.ex[i]))
+                                      self.inst.clutter_density_s2, existence=asc.predict_existence(trk.ex[i]))
                 trk.x[i], trk.P[i], trk.ex[i] = res.x[0], res.P[0], max(res.existence, 1e-3)
             trk.fuse()
             Jz = pcrlb.measurement_information("aoa", xt[q], self.pos, self.R2, pd=pd2[:, q] * looked[:, q])
@@ -302,22 +347,42 @@ class SatMission:
                 self.J_t.append(J)
             else:
                 self.J_t[t] = J
-        self.looked = looked
-        # --- importance factors for k+1 (3.33)
+
+    def _open_track(self, k: int, q: int, det, scan_cubes, centres, cube_of_target) -> tuple[int, np.ndarray]:
+        """A new track of target q on every UAV: prior at the centre of the scanned cube that contains it
+        (uniform-cube covariance c²/12 per axis), the fused centroid velocity; returns (track, prior J)."""
+        inst = self.inst
+        g0 = int(self.group_of[np.flatnonzero(det[:, q])[0]])
+        cubes = [c for c in scan_cubes[g0] if cube_of_target[q, c]]
+        c0 = centres[cubes[0]] if cubes else self.cen.fx[POS]
+        x0 = np.zeros(6)
+        x0[POS], x0[VEL] = c0, self.cen.fx[VEL]
+        pv = np.diag(self.cen.fP)[VEL] + inst.target_init_vel_sigma_m_s**2
+        P0 = np.diag(np.ravel(np.column_stack([np.full(3, inst.cube_size_m**2 / 12), pv])))
+        t = len(self.tracks)
+        self.tracks.append(_Tracks(np.tile(x0, (self.S, 1)), np.tile(P0, (self.S, 1, 1)), np.ones(self.S)))
+        self.track_of[q] = t
+        self.target_of_track.append(q)
+        self.detect_step[q] = k
+        return t, np.linalg.inv(P0)
+
+    def _update_importance(self, k: int) -> None:
+        """δ_τ (3.33) and ρ_t for the decision at k."""
+        inst = self.inst
         self.delta = importance_delta(k, self.n_scans, self.k_last, inst.n_end, inst.delta_recovery_steps)
         self.rho = importance_rho(np.array([t.fP[np.ix_(POS, POS)] for t in self.tracks]).reshape(-1, 3, 3),
-                                  inst.rho_ref)
-        # --- start rule
-        self.start_q = start_quantity(self.cen.fP[np.ix_(POS, POS)], inst.start_rule)
-        if not self.scanning and self.start_q <= inst.start_threshold:
+                                  inst.rho_ref_m)
+
+    def _apply_start_rule(self, k: int) -> None:
+        self.start_q = start_quantity(self.cen.fP[np.ix_(POS, POS)], self.inst.start_rule)
+        if not self.scanning and self.start_q <= self.inst.start_threshold:
             self.scanning = True
             self.start_step = k
 
-    scanning_prev = False  # whether the decision executed at this step carried scans
-
     # ------------------------------------------------------------------ decision problem
-    def _weights(self, prev: SatDecision | None) -> np.ndarray:
-        inst, p = self.inst, self.params
+    def _weight_policy(self) -> np.ndarray:
+        """w = [w_o, w_c, w_d] of (3.44) before normalization (module doc)."""
+        inst = self.inst
         if not self.scanning:
             w = np.array([1.0, 0.0, 0.0])
         elif not self.tracks:
@@ -329,34 +394,41 @@ class SatMission:
         if self.scanning and self.start_q > inst.start_threshold and w[0] < inst.w_o_uncertain:
             rest = w[1:].sum()
             w = np.concatenate([[inst.w_o_uncertain], w[1:] * (1 - inst.w_o_uncertain) / rest if rest > 0 else w[1:]])
-        # Ḡ of (3.45)–(3.47) at the current UAV positions
+        return w
+
+    def _normalizer(self, traces: np.ndarray, importance_prev: np.ndarray, importance_now: np.ndarray,
+                    prev_sets) -> float:
+        """Ḡ_c (3.46) / Ḡ_d (3.47): the previous scan's value at the current positions, or when that is 0
+        the best scan's value now (per group, the top-M of importance · Σ_{i∈g} tr Φ)."""
+        g_bar = 0.0
+        if prev_sets is not None:
+            for g, members in enumerate(self.groups):
+                idx = [i for i in prev_sets[g] if i < len(importance_prev)]
+                g_bar += float((importance_prev[idx] * traces[list(members)][:, idx]).sum())
+        if not g_bar > 0:
+            g_bar = sum(so.top_m_sum(importance_now * traces[list(m)].sum(0), self.inst.scans_per_step)
+                        for m in self.groups)
+        return g_bar
+
+    def _weights(self) -> np.ndarray:
+        """w(k) of (3.44) divided by Ḡ_o, Ḡ_c, Ḡ_d (3.45)–(3.47) at the current UAV positions."""
+        p, prev = self.params, self.prev
+        w = self._weight_policy()
         g_o = so.information_traces(self.pos, self.cen.fx[POS][None], "s1", p).sum()  # (3.45)
         out = np.zeros(3)
         out[0] = w[0] / g_o
         if w[1] > 0:
             tc = so.information_traces(self.pos, self.cube_centres(), "s2", p)  # (Ns, Nc)
-            g_c = 0.0
-            if prev is not None and self.scanning_prev:
-                for g, members in enumerate(self.groups):
-                    c = list(prev.scan_cubes[g])
-                    g_c += float((self.delta_prev[c] * tc[list(members)][:, c]).sum())  # (3.46)
-            if not g_c > 0:  # nothing scanned at k−1: the best scan's value now (chosen)
-                g_c = sum(so.top_m_sum(self.delta * tc[list(m)].sum(0), inst.scan_m) for m in self.groups)
+            g_c = self._normalizer(tc, prev.delta, self.delta, None if prev.scans is None else prev.scans[0])
             out[1] = w[1] / g_c if g_c > 0 else 0.0
         if w[2] > 0 and self.tracks:
-            tp = np.array([t.fx[POS] for t in self.tracks])
-            td = so.information_traces(self.pos, tp, "s2", p)  # (Ns, Nd)
-            g_d = 0.0
-            if prev is not None and self.scanning_prev:
-                for g, members in enumerate(self.groups):
-                    ts = [t for t in prev.scan_targets[g] if t < len(self.rho_prev)]
-                    g_d += float((self.rho_prev[ts] * td[list(members)][:, ts]).sum())  # (3.47)
-            if not g_d > 0:
-                g_d = sum(so.top_m_sum(self.rho * td[list(m)].sum(0), inst.scan_m) for m in self.groups)
+            td = so.information_traces(self.pos, np.array([t.fx[POS] for t in self.tracks]), "s2", p)  # (Ns, Nd)
+            g_d = self._normalizer(td, prev.rho, self.rho, None if prev.scans is None else prev.scans[1])
             out[2] = w[2] / g_d if g_d > 0 else 0.0
         return out
 
-    def problem(self, prev: SatDecision | None) -> SatStepProblem:
+    def problem(self) -> SatStepProblem:
+        """The decision problem of step k (predictions for k+1)."""
         F = self.F
         c_pred = (F @ self.cen.fx)[POS]
         Pc = self.cen.fP[np.ix_(POS, POS)]
@@ -364,7 +436,7 @@ class SatMission:
         return SatStepProblem(uav_pos=self.pos.copy(), uav_heading=self.heading.copy(), centroid_pred=c_pred,
                               centroid_info=np.linalg.inv(Pc), cube_centers_pred=c_pred + self.offsets,
                               cube_importance=self.delta.copy(), target_pred=tp,
-                              target_importance=self.rho.copy(), weights=self._weights(prev), groups=self.groups,
+                              target_importance=self.rho.copy(), weights=self._weights(), groups=self.groups,
                               params=self.params, scanning=self.scanning)
 
     def finished(self) -> str | None:
@@ -382,90 +454,122 @@ class SatMission:
             return "max_steps"
         return None
 
+    # ------------------------------------------------------------------ recording
+    def step_record(self) -> dict:
+        """The state at the current step k: UAVs, centroid truth / estimate / PCRLB trace (m²), start-rule
+        quantity, the scans executed at k, per target truth and (once detected) estimate and PCRLB trace."""
+        k, scans = self.k, self.prev.scans
+        rec = {"k": k, "uav": self.pos.tolist(), "heading": self.heading.tolist(),
+               "centroid_true": self.centroid_pos(k).tolist(), "centroid_est": self.cen.fx[POS].tolist(),
+               "centroid_pcrlb": float(np.trace(np.linalg.inv(self.J_cen)[np.ix_(POS, POS)])),
+               "centroid_err2": float(np.sum((self.cen.fx[POS] - self.centroid_pos(k)) ** 2)),
+               "start_q": self.start_q, "scanning": self.scanning,
+               "scan_cubes": [list(c) for c in scans[0]] if scans is not None else [],
+               "scan_targets": [list(t) for t in scans[1]] if scans is not None else [],
+               "targets": []}
+        truth = self.target_truth(k)
+        for q in range(self.Qn):
+            t = self.track_of[q]
+            entry = {"true": truth[q, POS].tolist(), "detected": t is not None}
+            if t is not None:
+                entry.update({"est": self.tracks[t].fx[POS].tolist(),
+                              "pcrlb": float(np.trace(np.linalg.inv(self.J_t[t])[np.ix_(POS, POS)])),
+                              "err2": float(np.sum((self.tracks[t].fx[POS] - truth[q, POS]) ** 2)),
+                              "looked": bool(self.looked[:, q].any())})
+            rec["targets"].append(entry)
+        return rec
 
-def run_mission(inst: SatInstance, decide, seed: int, record: bool = False) -> dict:
-    """One Monte Carlo run with decision maker ``decide(problem) -> SatDecision``; JSON-able metrics.
 
-    Per step k (0 = start): UAV positions, centroid truth / estimate / position PCRLB trace (m²),
-    the start-rule quantity, the scans executed at k, and per detected target the truth,
-    fused estimate and position PCRLB trace (m²).  Every decision is checked and scored by
-    ``evaluation.sat.evaluate``; ``record=True`` also keeps the step problems and decisions.
+@dataclass
+class SatRunMetrics:
+    """Metrics of one run (Figs. 3.25–3.27); :meth:`to_dict` is the JSON row of the Monte Carlo files.
+
+    PCRLB and squared errors per step (m²); ``target_*`` per target from its detection step on.
+    ``error_steps`` counts the decisions whose claimed objective disagreed with the evaluator.
+    """
+
+    end: str
+    steps: int
+    start_step: int | None
+    steps_scanning: int
+    detect_step: list[int | None]
+    centroid_pcrlb: list[float]
+    centroid_err2: list[float]
+    target_pcrlb: list[list[float]]
+    target_err2: list[list[float]]
+    target_looked: list[list[bool]]
+    target_offset: list[list[float]]
+    n_scans: list[int]
+    decision_ms_mean: float
+    decision_ms_p95: float
+    decision_ms_max: float
+    objective_mean: float
+    error_steps: int
+    record: list[dict] | None = None  # per-step records (record=True)
+    problems: list[SatStepProblem] | None = None  # per decision (record=True)
+    results: list[StepResult] | None = None  # per decision, as verified by the evaluator (record=True)
+
+    @property
+    def decisions(self) -> list[SatDecision]:
+        return [r.decision for r in self.results or []]
+
+    def to_dict(self) -> dict:
+        """JSON-able metrics (with the per-step ``record`` when it was kept)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("record", "problems", "results")}
+        if self.record is not None:
+            out["record"] = self.record
+        return out
+
+
+def _metrics(m: SatMission, end: str, records: list[dict], dec_ms: list[float], results: list[StepResult],
+             record: bool, problems: list[SatStepProblem]) -> SatRunMetrics:
+    dm = np.array(dec_ms) if dec_ms else np.zeros(1)
+    objectives = [r.objective for r in results]
+    targets = [[s["targets"][q] for s in records if s["targets"][q]["detected"]] for q in range(m.Qn)]
+    return SatRunMetrics(
+        end=end, steps=m.k, start_step=m.start_step,
+        steps_scanning=(m.k - m.start_step) if m.start_step is not None else 0,
+        detect_step=list(m.detect_step),
+        centroid_pcrlb=[s["centroid_pcrlb"] for s in records], centroid_err2=[s["centroid_err2"] for s in records],
+        target_pcrlb=[[e["pcrlb"] for e in t] for t in targets], target_err2=[[e["err2"] for e in t] for t in targets],
+        target_looked=[[e["looked"] for e in t] for t in targets], target_offset=m.target_offsets.tolist(),
+        n_scans=m.n_scans.tolist(), decision_ms_mean=float(dm.mean()),
+        decision_ms_p95=float(np.percentile(dm, 95)), decision_ms_max=float(dm.max()),
+        objective_mean=float(np.mean(objectives)) if objectives else float("nan"),
+        error_steps=int(sum(r.status is Status.ERROR for r in results)),
+        record=records if record else None, problems=problems if record else None,
+        results=results if record else None)
+
+
+def run_mission(inst: SatInstance, decide, seed: int, record: bool = False) -> SatRunMetrics:
+    """One Monte Carlo run with decision maker ``decide(problem, rng) -> StepResult``.
+
+    ``rng`` is ``np.random.default_rng([seed, 4])``, created once per mission and passed to every call.
+    Every decision is checked and re-scored by ``evaluation.sat.evaluate`` (:meth:`StepResult.verified`:
+    a claimed objective that disagrees makes the step ``error``; the decision is still flown).
+    ``record=True`` also keeps the per-step records, the step problems and the verified results.
     """
     m = SatMission(inst, seed)
-    steps = []
-    problems, decisions = [], []
-    dec: SatDecision | None = None
-    dec_ms, objectives = [], []
-    k = 0
-    end = None
+    rng = np.random.default_rng([int(seed), 4])
+    records, problems, results, dec_ms = [], [], [], []
+    decision: SatDecision | None = None
     while True:
-        if k > 0:
-            m.scanning_prev = dec is not None and prob.scanning
-            m.delta_prev, m.rho_prev = m.delta.copy(), m.rho.copy()
-            m.step(k, dec)
-        else:
-            m.start_q = start_quantity(m.cen.fP[np.ix_(POS, POS)], inst.start_rule)
-            m.delta_prev, m.rho_prev = m.delta.copy(), m.rho.copy()
-        rec = {"k": k, "uav": m.pos.tolist(), "heading": m.heading.tolist(),
-               "centroid_true": m.centroid_pos(k).tolist(), "centroid_est": m.cen.fx[POS].tolist(),
-               "centroid_pcrlb": float(np.trace(np.linalg.inv(m.J_cen)[np.ix_(POS, POS)])),
-               "centroid_err2": float(np.sum((m.cen.fx[POS] - m.centroid_pos(k)) ** 2)),
-               "start_q": m.start_q, "scanning": m.scanning,
-               "scan_cubes": [list(c) for c in dec.scan_cubes] if (dec is not None and m.scanning_prev) else [],
-               "scan_targets": [list(t) for t in dec.scan_targets] if (dec is not None and m.scanning_prev) else [],
-               "targets": []}
-        for q in range(m.Qn):
-            t = m.track_of[q]
-            entry = {"true": m.target_truth(k)[q, POS].tolist(), "detected": t is not None}
-            if t is not None:
-                entry.update({"est": m.tracks[t].fx[POS].tolist(),
-                              "pcrlb": float(np.trace(np.linalg.inv(m.J_t[t])[np.ix_(POS, POS)])),
-                              "err2": float(np.sum((m.tracks[t].fx[POS] - m.target_truth(k)[q, POS]) ** 2)),
-                              "looked": bool(m.looked[:, q].any()) if k > 0 else False})
-            rec["targets"].append(entry)
-        steps.append(rec)
+        if records:
+            m.step(m.k + 1, decision)
+        rec = m.step_record()
+        records.append(rec)
         end = m.finished()
         if end:
             break
-        prob = m.problem(dec)
+        prob = m.problem()
         t0 = time.perf_counter()
-        new = decide(prob)
+        res = decide(prob, rng)
         ms = 1e3 * (time.perf_counter() - t0)
-        new_obj = so.evaluate(prob, new)  # checks (3.23), (3.24), (3.30), (3.31); the one evaluator
-        dec = new
+        res = res.verified(so.evaluate(prob, res.decision))  # checks (3.23), (3.24), (3.30), (3.31)
+        decision = res.decision
         dec_ms.append(ms)
-        objectives.append(new_obj)
-        rec["objective"] = new_obj
-        rec["decision_ms"] = ms
-        if np.isfinite(new.objective) and abs(new.objective - new_obj) > 1e-6 * max(1.0, abs(new_obj)):
-            rec["claimed_objective"] = float(new.objective)
+        results.append(res)
+        rec.update({"objective": res.objective, "decision_ms": ms, "status": res.status.value})
         if record:
             problems.append(prob)
-            decisions.append(new)
-        k += 1
-    dm = np.array(dec_ms) if dec_ms else np.zeros(1)
-    start = m.start_step
-    out = {
-        "end": end, "steps": k, "start_step": start,
-        "steps_scanning": (k - start) if start is not None else 0,
-        "detect_step": m.detect_step,
-        "centroid_pcrlb": [s["centroid_pcrlb"] for s in steps],
-        "centroid_err2": [s["centroid_err2"] for s in steps],
-        "target_pcrlb": [[s["targets"][q]["pcrlb"] for s in steps if s["targets"][q]["detected"]]
-                         for q in range(m.Qn)],
-        "target_err2": [[s["targets"][q]["err2"] for s in steps if s["targets"][q]["detected"]]
-                        for q in range(m.Qn)],
-        "target_looked": [[s["targets"][q]["looked"] for s in steps if s["targets"][q]["detected"]]
-                          for q in range(m.Qn)],
-        "target_offset": m.target_offsets.tolist(),
-        "n_scans": m.n_scans.tolist(),
-        "decision_ms_mean": float(dm.mean()), "decision_ms_p95": float(np.percentile(dm, 95)),
-        "decision_ms_max": float(dm.max()),
-        "objective_mean": float(np.mean(objectives)) if objectives else float("nan"),
-        "claimed_mismatch": int(sum("claimed_objective" in s for s in steps)),
-    }
-    if record:
-        out["record"] = steps
-        out["problems"] = problems
-        out["decisions"] = decisions
-    return out
+    return _metrics(m, end, records, dec_ms, results, record, problems)

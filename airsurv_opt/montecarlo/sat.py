@@ -14,27 +14,33 @@ Metrics (Figs. 3.25â€“3.27), position PCRLB = trace of the position block of Jâ
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
+from airsurv_opt.instances.sat import SatInstance
 
 METHODS = ("jpps-ga", "jpps-exact", "lawnmower", "spiral")
 TARGET_STEP = 10  # measurement step of the summary (the random-target variant tracks 10 steps)
 
 
-def decision_maker(method: str, inst, seed: int, ga_options: dict | None = None, exact_options: dict | None = None):
-    """``decide(problem) -> SatDecision`` for one mission of ``method`` (fresh state per mission)."""
+def decision_maker(method: str, inst: SatInstance, ga_options: dict | None = None,
+                   exact_options: dict | None = None) -> Callable:
+    """``decide(problem, rng) -> StepResult`` for one mission of ``method`` (fresh state per mission).
+
+    The mission (``missions.search_track.run_mission``) creates ``rng`` and passes it to every call.
+    """
     if method == "jpps-ga":
         from airsurv_opt.heuristics.ga_sat import solve_ga
 
-        rng = np.random.default_rng([int(seed), 4])
-        opts = dict(ga_options or {})
-        return lambda pb: solve_ga(pb, rng, **opts)
+        ga_opts = dict(ga_options or {})
+        return lambda pb, rng: solve_ga(pb, rng, **ga_opts)
     if method == "jpps-exact":
         from airsurv_opt.solve.sat_exact import solve_exact
 
-        opts = {"gap_tol": 1e-3, "time_limit": 2.0, **(exact_options or {})}
-        return lambda pb: solve_exact(pb, **opts)
+        ex_opts = {"gap_tol": 1e-3, "time_limit": 2.0, **(exact_options or {})}
+        return lambda pb, rng: solve_exact(pb, rng, **ex_opts)
     if method in ("lawnmower", "spiral"):
         from airsurv_opt.missions.baselines_sat import PatternDecisionMaker
 
@@ -48,15 +54,14 @@ def run_task(task: dict) -> dict:
     from airsurv_opt.missions.search_track import run_mission
 
     inst = open_instance("sat", task["instance"])
-    dm = decision_maker(task["method"], inst, int(task["seed"]), task.get("ga_options"), task.get("exact_options"))
-    r = run_mission(inst, dm, int(task["seed"]), record=bool(task.get("record", False)))
-    r.pop("problems", None)
-    r.pop("decisions", None)
+    dm = decision_maker(task["method"], inst, task.get("ga_options"), task.get("exact_options"))
+    r = run_mission(inst, dm, int(task["seed"]), record=bool(task.get("record", False))).to_dict()
     r.update({"instance": inst.name, "method": task["method"], "seed": task["seed"]})
     return r
 
 
 def tasks(instance: str, method: str, runs: int, seed0: int = 0, **extra) -> list[dict]:
+    """Runner tasks of ``runs`` missions (seeds seed0..); ``extra`` (None values dropped) goes into each task."""
     if method not in METHODS:
         raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     out = []
@@ -124,7 +129,7 @@ def aggregate(results: list[dict], max_curve: int = 40) -> dict:
     out["decision_ms_mean"] = float(np.mean([r["decision_ms_mean"] for r in results]))
     out["decision_ms_p95_max"] = float(max(r["decision_ms_p95"] for r in results))
     out["decision_ms_max"] = float(max(r["decision_ms_max"] for r in results))
-    out["claimed_mismatch"] = int(sum(r.get("claimed_mismatch", 0) for r in results))
+    out["error_steps"] = int(sum(r.get("error_steps", 0) for r in results))
     return out
 
 

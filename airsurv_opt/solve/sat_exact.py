@@ -1,6 +1,8 @@
 """Certified per-step decision for JPPS (3.38)/(3.43): top-M scans + branch-and-bound over the angles.
 
-Structure (issue 7):
+Both deciders follow the decision-maker protocol ``decide(problem, rng) -> StepResult``
+(``airsurv_opt.result``; ``decision`` a ``SatDecision``, ``objective`` the evaluator's 𝓕, ``bound``
+the certified upper bound); they are deterministic and ignore ``rng``.
 
 1. **Scans for fixed controls.**  For given (ϑ, ψ) the scan terms α_{g,τ} w_c δ_τ Σ_{i∈g} tr Φ_{iτ}
    and β_{g,t} w_d ρ_t Σ_{i∈g} tr Φ_{it} are nonnegative and (3.30)–(3.31) is one cardinality
@@ -50,6 +52,7 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation import sat as so
 from airsurv_opt.evaluation.sat_step import SatDecision, SatStepProblem
 from airsurv_opt.instances.sat_sensors import SensorModel
+from airsurv_opt.result import Status, StepResult, relative_gap
 from airsurv_opt.solve.taylor import cosc_series, sinc_series
 
 _BATCH = 4096  # boxes bisected per iteration
@@ -67,9 +70,9 @@ def _trace_ub(rho_lo, rho_hi, dz_lo, dz_hi, sm: SensorModel):
     """Upper bound of Q(P_d(d)) tr(Hᵀ Σ⁻¹ H) over ρ ∈ [ρ_lo, ρ_hi], |Δz| ∈ [dz_lo, dz_hi]."""
     d2_lo = rho_lo**2 + dz_lo**2
     with np.errstate(divide="ignore"):
-        tr = 1.0 / (rho_lo**2 * sm.sigma_angle**2) + 1.0 / (d2_lo * sm.sigma_angle**2)
+        tr = 1.0 / (rho_lo**2 * sm.sigma_angle_rad**2) + 1.0 / (d2_lo * sm.sigma_angle_rad**2)
     if sm.kind == "radar":
-        tr = tr + 1.0 / sm.sigma_range**2
+        tr = tr + 1.0 / sm.sigma_range_m**2
     return sm.irm(sm.pd(np.sqrt(d2_lo))) * tr
 
 
@@ -88,8 +91,8 @@ def _cylinders(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray):
     s_c = so.next_positions(problem, c[:, :ns], c[:, ns:])  # (N, Ns, 3)
     bmax = np.maximum(np.abs(lo[:, :ns]), np.abs(hi[:, :ns]))
     fmax = np.maximum(np.abs(lo[:, ns:]), np.abs(hi[:, ns:]))
-    vt = p.speed * p.dt
-    r_h = p.g * p.dt**2 * h[:, :ns] / (2.0 * np.cos(bmax) ** 2) + vt * np.sin(fmax) * h[:, ns:]  # (N, Ns)
+    vt = p.speed_m_s * p.dt_s
+    r_h = p.g_m_s2 * p.dt_s**2 * h[:, :ns] / (2.0 * np.cos(bmax) ** 2) + vt * np.sin(fmax) * h[:, ns:]  # (N, Ns)
     z0 = np.asarray(problem.uav_pos, dtype=float)[:, 2]
     z_lo = z0 + vt * np.sin(lo[:, ns:])  # (3.22), exact
     z_hi = z0 + vt * np.sin(hi[:, ns:])
@@ -131,8 +134,8 @@ def box_upper_bounds(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray) ->
     u = p.penalty_u
     b = np.asarray(p.b, dtype=float)
     pen = np.zeros((lo.shape[0], 4))
-    pen[:, 0] = -u * (np.maximum(p.h_min - z_hi, 0.0) + np.maximum(z_lo - p.h_max, 0.0)).sum(-1)  # (3.39)
-    pen[:, 1] = -u * np.maximum(p.d_target_min - d_cen_hi, 0.0).sum(-1)  # (3.40)
+    pen[:, 0] = -u * (np.maximum(p.h_min_m - z_hi, 0.0) + np.maximum(z_lo - p.h_max_m, 0.0)).sum(-1)  # (3.39)
+    pen[:, 1] = -u * np.maximum(p.d_centroid_min_m - d_cen_hi, 0.0).sum(-1)  # (3.40)
     if ns > 1:
         rc = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)  # (N, Ns, Ns)
         rsum = r_h[:, :, None] + r_h[:, None, :]
@@ -140,9 +143,9 @@ def box_upper_bounds(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray) ->
         d_hi = np.sqrt((rc + rsum) ** 2 + dzh**2)
         d_lo = np.sqrt(np.maximum(rc - rsum, 0.0) ** 2 + dzl**2)
         off = ~np.eye(ns, dtype=bool)
-        pen[:, 2] = -u * np.where(off, np.maximum(p.d_ss_min - d_hi, 0.0), 0.0).sum((-1, -2))  # (3.41)
-        if np.isfinite(p.d_ss_max):
-            pen[:, 3] = -u * np.where(off, np.maximum(d_lo - p.d_ss_max, 0.0), 0.0).sum((-1, -2))  # (3.42)
+        pen[:, 2] = -u * np.where(off, np.maximum(p.d_ss_min_m - d_hi, 0.0), 0.0).sum((-1, -2))  # (3.41)
+        if np.isfinite(p.d_ss_max_m):
+            pen[:, 3] = -u * np.where(off, np.maximum(d_lo - p.d_ss_max_m, 0.0), 0.0).sum((-1, -2))  # (3.42)
     return ub + pen @ b
 
 
@@ -225,15 +228,16 @@ def _branch_dims(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray, vt: fl
     return np.where(flat, np.argmax(eff, axis=1), np.argmin(ubd, axis=1))
 
 
-def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: float = 2.0,
-                refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 1,
-                starts=None) -> SatDecision:
+def solve_exact(problem: SatStepProblem, rng: np.random.Generator | None = None, *, gap_tol: float = 1e-3,
+                time_limit: float = 2.0, refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 1,
+                starts=None) -> StepResult:
     """Certified decision: ``objective`` = 𝓕 of the returned decision (the evaluator), ``bound`` ≥ max 𝓕.
 
-    ``status`` is "optimal" when bound − objective ≤ gap_tol·max(|objective|, 1e-12), else "time_limit".
-    ``n_init`` = pieces per bank / fpa angle of the initial partition; ``n_refine`` = IPOPT runs at the
-    end, from the best box centres seen.  ``starts``: optional extra incumbents — SatDecisions (e.g. a
-    GA's) or control vectors (K, 2Ns) [bank..., fpa...] — scored with top-M scans before the search.
+    ``status`` is ``OPTIMAL`` when bound − objective ≤ gap_tol·max(|objective|, 1e-12), else ``TIME_LIMIT``;
+    ``nodes`` = boxes scored.  ``n_init`` = pieces per bank / fpa angle of the initial partition;
+    ``n_refine`` = IPOPT runs at the end, from the best box centres seen.  ``starts``: optional extra
+    incumbents — SatDecisions, StepResults (e.g. a GA's) or control vectors (K, 2Ns) [bank..., fpa...] —
+    scored with top-M scans before the search.  ``rng`` is unused (the search is deterministic).
     """
     t0 = time.perf_counter()
     if not gap_tol >= 0:
@@ -252,8 +256,8 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
     hi = np.concatenate([eb[cells[:, :ns] + 1], ef[cells[:, ns:] + 1]], axis=1)
     use_ipopt = refine and not (problem.params.s1.clutter_density or problem.params.s2.clutter_density)
 
-    vt = problem.params.speed * problem.params.dt
-    gt2 = problem.params.g * problem.params.dt**2
+    vt = problem.params.speed_m_s * problem.params.dt_s
+    gt2 = problem.params.g_m_s2 * problem.params.dt_s**2
     best_f, best_u = -np.inf, None
     pruned_ub = -np.inf
     open_lo, open_hi, open_ub = lo, hi, None
@@ -277,13 +281,14 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         return vals
 
     if starts is not None:
+        decs = [x.decision if isinstance(x, StepResult) else x for x in starts]
         rows = [np.concatenate([np.asarray(x.bank, float), np.asarray(x.fpa, float)]) if isinstance(x, SatDecision)
-                else np.asarray(x, float) for x in starts]
+                else np.asarray(x, float) for x in decs]
         if rows:
             us = np.clip(np.array(rows, dtype=float).reshape(-1, 2 * ns), np.concatenate([eb[:1]] * ns + [ef[:1]] * ns),
                          np.concatenate([eb[-1:]] * ns + [ef[-1:]] * ns))
             consider(us)
-    status = "optimal"
+    status = Status.OPTIMAL
     t_batch = 0.0
     while True:
         if open_ub is None:  # new boxes: score them
@@ -305,7 +310,7 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
         # stop when the next batch (as long as the last one) would not end before the limit,
         # keeping time for the final IPOPT run
         if now - t0 + t_batch > time_limit - (0.05 if use_ipopt else 0.0):
-            status = "time_limit"
+            status = Status.TIME_LIMIT
             break
         order = np.argsort(-open_ub)
         sel, rest = order[:_BATCH], order[_BATCH:]
@@ -334,19 +339,16 @@ def solve_exact(problem: SatStepProblem, *, gap_tol: float = 1e-3, time_limit: f
     cubes, targets = so.best_scan_sets(problem, bank, fpa)
     dec = SatDecision(bank=bank, fpa=fpa, scan_cubes=cubes, scan_targets=targets)
     obj = so.evaluate(problem, dec)
-    if status == "optimal" and bound - obj > tol(obj) * (1 + 1e-9):
-        status = "time_limit"
-    return SatDecision(bank=bank, fpa=fpa, scan_cubes=cubes, scan_targets=targets, objective=obj,
-                       bound=max(bound, obj), status=status, solve_time=time.perf_counter() - t0,
-                       nodes=nodes)
+    if status is Status.OPTIMAL and bound - obj > tol(obj) * (1 + 1e-9):
+        status = Status.TIME_LIMIT
+    return StepResult(status=status, decision=dec, objective=obj, bound=max(bound, obj),
+                      time_s=time.perf_counter() - t0, nodes=nodes, stats={"gap_tol": gap_tol})
 
 
 # ----------------------------------------------------------------------------- SCIP cross-check
 
-
-
-def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1e-6,
-               model_out: dict | None = None) -> SatDecision:
+def solve_scip(problem: SatStepProblem, rng: np.random.Generator | None = None, *, time_limit: float = 60.0,
+               gap: float = 1e-6, model_out: dict | None = None) -> StepResult:
     """The mixed-integer form of (3.38)/(3.43) solved by SCIP (PySCIPOpt, spatial branch-and-bound).
 
     Binary α_{g,τ}, β_{g,t} with (3.30)–(3.31) per group; continuous κ_i (3.21) (ϑ = atan(κV/(gT)))
@@ -354,12 +356,15 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
     ``solve.taylor``; error < 1e-13 on the bank range); trace variables tr ≤ Q(P_d(d)) tr(Hᵀ Σ⁻¹ H)
     (exact at an optimum: the objective increases with every trace); scan terms y ≤ w δ Σ tr and
     y ≤ ȳ α (ȳ the root bound of ``box_upper_bounds``'s cylinders); violations v ≥ 0 for (3.39)–(3.42).
-    ``bound`` = SCIP's dual bound, ``objective`` = the evaluator's 𝓕 at SCIP's incumbent.
+    ``bound`` = SCIP's dual bound, ``objective`` = the evaluator's 𝓕 at SCIP's incumbent; ``stats`` holds
+    SCIP's status and its own objective value.  Status: ``OPTIMAL`` when SCIP reports "optimal" and its
+    bound is within ``gap`` of the evaluator's 𝓕, ``TIME_LIMIT`` on SCIP's time limit, else ``FEASIBLE``.
     Numerics: SCIP's feasibility tolerance (relative, 1e-6) on the penalty couplings lets a
     position violate a constraint of (3.15)–(3.19) by ~1e-6·|rhs| m unpenalized; the evaluator
     then charges 𝒰 times that.  SCIP's numbers are therefore compared with ours on steps whose
     optimum does not sit on a penalty boundary (``sample_problem(p_near=0)``).
     ``model_out`` (a dict), if given, receives the solved SCIP model under "model" (inspection).
+    ``rng`` is unused.
     """
     import pyscipopt as scip
 
@@ -370,8 +375,8 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
         raise ParameterError("solve_scip: clutter_density must be 0 (IRM Q = P_d)")
     ns, nc, nd, ng = so.n_uavs(problem), so.n_cubes(problem), so.n_targets(problem), len(problem.groups)
     th, ps = so.max_angles(p)
-    vt = p.speed * p.dt
-    kmax = p.g * p.dt * np.tan(th) / p.speed
+    vt = p.speed_m_s * p.dt_s
+    kmax = p.g_m_s2 * p.dt_s * np.tan(th) / p.speed_m_s
     full_lo = np.concatenate([np.full(ns, -th), np.full(ns, -ps)])[None]
     cyl = _cylinders(problem, full_lo, -full_lo)
     xy, r_h, z_lo, z_hi = cyl
@@ -404,10 +409,11 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
         m.addCons(rho2 == (pt[0] - x) ** 2 + (pt[1] - y) ** 2)
         m.addCons(d2 == rho2 + (pt[2] - z) ** 2)
         tr = m.addVar(f"tr_{name}", lb=0.0, ub=ub)
-        inner = 1.0 / (sm.sigma_angle**2) * (1.0 / rho2) + 1.0 / (sm.sigma_angle**2) * (1.0 / d2)
+        inner = 1.0 / (sm.sigma_angle_rad**2) * (1.0 / rho2) + 1.0 / (sm.sigma_angle_rad**2) * (1.0 / d2)
         if sm.kind == "radar":
-            inner = inner + 1.0 / sm.sigma_range**2
-        m.addCons(tr * (1 + scip.exp((scip.sqrt(d2) - sm.pd_r50) / sm.pd_width)) <= sm.pd_max * inner)  # (3.25)–(3.27)
+            inner = inner + 1.0 / sm.sigma_range_m**2
+        pd_den = 1 + scip.exp((scip.sqrt(d2) - sm.pd_r50_m) / sm.pd_width_m)
+        m.addCons(tr * pd_den <= sm.pd_max * inner)  # (3.25)–(3.27)
         return tr
 
     cen = np.asarray(problem.centroid_pred, dtype=float).reshape(3)
@@ -442,23 +448,24 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
         x, y, z = S[i]
         if b[0]:
             w = m.addVar(f"w1_{i}", lb=0.0)
-            m.addCons(w >= u * (p.h_min - z))
-            m.addCons(w >= u * (z - p.h_max))
+            m.addCons(w >= u * (p.h_min_m - z))
+            m.addCons(w >= u * (z - p.h_max_m))
             pen = pen - w  # (3.39) (at most one side is violated)
         if b[1]:
             w = m.addVar(f"w2_{i}", lb=0.0)
-            m.addCons(w / u + scip.sqrt((x - cen[0]) ** 2 + (y - cen[1]) ** 2 + (z - cen[2]) ** 2) >= p.d_target_min)
+            dist_c = scip.sqrt((x - cen[0]) ** 2 + (y - cen[1]) ** 2 + (z - cen[2]) ** 2)
+            m.addCons(w / u + dist_c >= p.d_centroid_min_m)
             pen = pen - w  # (3.40)
         for j in range(i + 1, ns):
             xj, yj, zj = S[j]
             dist = scip.sqrt((x - xj) ** 2 + (y - yj) ** 2 + (z - zj) ** 2)
             if b[2]:
                 w = m.addVar(f"w3_{i}_{j}", lb=0.0)
-                m.addCons(w / u + dist >= p.d_ss_min)
+                m.addCons(w / u + dist >= p.d_ss_min_m)
                 pen = pen - 2 * w  # (3.41): ordered pairs i≠j
-            if b[3] and np.isfinite(p.d_ss_max):
+            if b[3] and np.isfinite(p.d_ss_max_m):
                 w = m.addVar(f"w4_{i}_{j}", lb=0.0)
-                m.addCons(w / u >= dist - p.d_ss_max)
+                m.addCons(w / u >= dist - p.d_ss_max_m)
                 pen = pen - 2 * w  # (3.42)
     tvar = m.addVar("F", lb=-1e12, ub=1e12)
     m.addCons(tvar <= obj + pen)
@@ -471,13 +478,26 @@ def solve_scip(problem: SatStepProblem, time_limit: float = 60.0, gap: float = 1
         raise ParameterError(f"solve_scip: no incumbent within {time_limit} s (status {status})")
     sol = m.getBestSol()
     kv = np.array([m.getSolVal(sol, k) for k in kap])
-    bank = np.clip(np.arctan(kv * p.speed / (p.g * p.dt)), -th, th)
+    bank = np.clip(np.arctan(kv * p.speed_m_s / (p.g_m_s2 * p.dt_s)), -th, th)
     fpa = np.clip(np.array([m.getSolVal(sol, q) for q in psi]), -ps, ps)
     cubes = tuple(tuple(q for q in range(nc) if m.getSolVal(sol, alpha[(g, q)]) > 0.5) for g in range(ng)) \
         if problem.scanning else tuple(() for _ in range(ng))
     targets = tuple(tuple(t for t in range(nd) if m.getSolVal(sol, beta[(g, t)]) > 0.5) for g in range(ng)) \
         if problem.scanning else tuple(() for _ in range(ng))
     dec = SatDecision(bank=bank, fpa=fpa, scan_cubes=cubes, scan_targets=targets)
-    return SatDecision(bank=bank, fpa=fpa, scan_cubes=cubes, scan_targets=targets, objective=so.evaluate(problem, dec),
-                       bound=float(m.getDualbound()), status=f"scip:{status}:{m.getObjVal():.12g}",
-                       solve_time=time.perf_counter() - t0, nodes=int(m.getNNodes()))
+    obj, bound = so.evaluate(problem, dec), float(m.getDualbound())
+    return StepResult(status=_scip_status(status, obj, bound, gap), decision=dec, objective=obj, bound=bound,
+                      time_s=time.perf_counter() - t0, nodes=int(m.getNNodes()), message=f"SCIP status {status}",
+                      stats={"scip_status": status, "scip_objective": float(m.getObjVal())})
+
+
+def _scip_status(scip_status: str, objective: float, bound: float, gap: float) -> Status:
+    """SCIP's verdict as a :class:`Status`; "optimal" needs its bound within ``gap`` of the evaluator's 𝓕."""
+    if scip_status == "optimal":
+        g = relative_gap(objective, bound)
+        if g is not None and g <= max(gap, 1e-9) * (1 + 1e-9):
+            return Status.OPTIMAL
+        return Status.FEASIBLE
+    if scip_status == "timelimit":
+        return Status.TIME_LIMIT
+    return Status.FEASIBLE
