@@ -12,6 +12,7 @@ from airsurv_opt.evaluation import sat as so
 from airsurv_opt.evaluation.sat_step import SatDecision
 from airsurv_opt.result import Status
 from airsurv_opt.solve import sat_exact as se
+from airsurv_opt.solve.sat_scip import solve_scip
 
 
 def _random_feasible(pb, rng, n):
@@ -158,7 +159,7 @@ def test_scip_agrees_on_small_steps(seed, limit):
     pb = so.sample_problem(rng, n_cubes=2, n_targets=1, p_near=0.0)
     pb = dataclasses.replace(pb, params=dataclasses.replace(pb.params, scans_per_step=1))
     ours = se.solve_exact(pb, gap_tol=1e-4)
-    sc = se.solve_scip(pb, time_limit=limit)
+    sc = solve_scip(pb, time_limit=limit)
     _scip_consistent(pb, ours, sc, 1e-4)
     if sc.status is Status.OPTIMAL:
         assert ours.objective == pytest.approx(sc.objective, rel=1e-4)
@@ -171,7 +172,7 @@ def test_scip_agrees_on_full_steps(seed):
     rng = np.random.default_rng(seed)
     pb = so.sample_problem(rng, n_cubes=42, n_targets=1, p_near=0.0)
     ours = se.solve_exact(pb)
-    sc = se.solve_scip(pb, time_limit=30.0)
+    sc = solve_scip(pb, time_limit=30.0)
     _scip_consistent(pb, ours, sc, 1e-3)
 
 

@@ -12,6 +12,7 @@ from airsurv_opt.evaluation import sat as so
 from airsurv_opt.instances.library import open_instance
 from airsurv_opt.missions import search_track as st
 from airsurv_opt.missions.baselines_sat import PatternDecisionMaker
+from airsurv_opt.missions.sat_run import run_mission
 from airsurv_opt.result import Status
 
 
@@ -22,7 +23,7 @@ def fixed():
 
 @pytest.fixture(scope="module")
 def lawn_run(fixed):
-    return st.run_mission(fixed, PatternDecisionMaker("lawnmower", fixed.grid, fixed.n_end), seed=3, record=True)
+    return run_mission(fixed, PatternDecisionMaker("lawnmower", fixed.grid, fixed.n_end), seed=3, record=True)
 
 
 def test_instances_carry_thesis_values(fixed):
@@ -163,9 +164,9 @@ def test_target_detected_tracked_and_pcrlb_recorded(lawn_run):
 
 def test_seeded_reproducibility_short_mission(fixed):
     inst = fixed.with_(max_steps=12, start_threshold=400.0)
-    a = st.run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=11)
-    b = st.run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=11)
-    c = st.run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=12)
+    a = run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=11)
+    b = run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=11)
+    c = run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=12)
     for key in ("centroid_pcrlb", "centroid_err2", "target_pcrlb", "detect_step", "n_scans"):
         assert getattr(a, key) == getattr(b, key)
     assert a.end == "max_steps" and a.steps == 12
@@ -174,7 +175,7 @@ def test_seeded_reproducibility_short_mission(fixed):
 
 def test_random_target_ends_ten_steps_after_detection():
     inst = open_instance("sat", "sat/random-target")
-    r = st.run_mission(inst, PatternDecisionMaker("lawnmower", inst.grid, inst.n_end), seed=2)
+    r = run_mission(inst, PatternDecisionMaker("lawnmower", inst.grid, inst.n_end), seed=2)
     off = np.array(r.target_offset[0])
     assert (np.abs(off) <= np.array(inst.space_size_m) / 2).all()
     if r.detect_step[0] is not None:
@@ -205,7 +206,7 @@ def test_decider_rng_is_one_generator_per_mission(fixed):
         rng.random()
         return dm(pb, rng)
 
-    st.run_mission(inst, decide, seed=7)
+    run_mission(inst, decide, seed=7)
     assert len(seen) == 5 and all(r is seen[0] for r in seen)
 
 
@@ -213,7 +214,7 @@ def test_a_decider_that_lies_about_its_objective_makes_error_steps(fixed):
     import dataclasses
 
     inst = fixed.with_(max_steps=6)
-    honest = st.run_mission(inst, PatternDecisionMaker("lawnmower", inst.grid, inst.n_end), seed=1)
+    honest = run_mission(inst, PatternDecisionMaker("lawnmower", inst.grid, inst.n_end), seed=1)
     dm = PatternDecisionMaker("lawnmower", inst.grid, inst.n_end)
     calls = []
 
@@ -222,7 +223,7 @@ def test_a_decider_that_lies_about_its_objective_makes_error_steps(fixed):
         r = dm(pb, rng)
         return dataclasses.replace(r, objective=r.objective + 1.0) if len(calls) % 2 == 0 else r
 
-    r = st.run_mission(inst, liar, seed=1, record=True)
+    r = run_mission(inst, liar, seed=1, record=True)
     assert r.error_steps == 3 and [x.status for x in r.results] == [Status.FEASIBLE, Status.ERROR] * 3
     assert all("disagrees with evaluator" in x.message for x in r.results if x.status is Status.ERROR)
     assert [s.get("status") for s in r.record[:-1]] == ["feasible", "error"] * 3
@@ -237,7 +238,7 @@ def test_metrics_to_dict_keys(lawn_run, fixed):
             "decision_ms_p95", "decision_ms_max", "objective_mean", "error_steps"]
     assert list(lawn_run.to_dict()) == keys + ["record"]
     inst = fixed.with_(max_steps=3)
-    d = st.run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=0).to_dict()
+    d = run_mission(inst, PatternDecisionMaker("spiral", inst.grid, inst.n_end), seed=0).to_dict()
     assert list(d) == keys
     json.dumps(d, allow_nan=False)
 

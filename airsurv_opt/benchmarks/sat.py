@@ -97,7 +97,7 @@ def _summarize_rows(rows: list[dict]) -> dict:
 def gap_study(instance: str, seeds: list[int], every: int = 5) -> dict:
     """GA vs exact on every ``every``-th step of jpps-ga missions of ``seeds`` (module doc, item 2)."""
     from airsurv_opt.instances.library import open_instance
-    from airsurv_opt.missions.search_track import run_mission
+    from airsurv_opt.missions.sat_run import run_mission
 
     inst = open_instance("sat", instance)
     rows = []

@@ -29,7 +29,7 @@ def decision_maker(method: str, inst: SatInstance, ga_options: dict | None = Non
                    exact_options: dict | None = None) -> Callable:
     """``decide(problem, rng) -> StepResult`` for one mission of ``method`` (fresh state per mission).
 
-    The mission (``missions.search_track.run_mission``) creates ``rng`` and passes it to every call.
+    The mission (``missions.sat_run.run_mission``) creates ``rng`` and passes it to every call.
     """
     if method == "jpps-ga":
         from airsurv_opt.heuristics.ga_sat import solve_ga
@@ -51,7 +51,7 @@ def decision_maker(method: str, inst: SatInstance, ga_options: dict | None = Non
 def run_task(task: dict) -> dict:
     """Runner task: {"key", "instance", "method", "seed", ...} → the run's metrics (JSON-able)."""
     from airsurv_opt.instances.library import open_instance
-    from airsurv_opt.missions.search_track import run_mission
+    from airsurv_opt.missions.sat_run import run_mission
 
     inst = open_instance("sat", task["instance"])
     dm = decision_maker(task["method"], inst, task.get("ga_options"), task.get("exact_options"))
