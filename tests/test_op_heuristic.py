@@ -9,15 +9,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from airsurv_opt.data import op_optima
 from airsurv_opt.evaluation.orienteering import evaluate_op
 from airsurv_opt.heuristics.orienteering import CGWParams, cgw_route, solve_op_heuristic
 from airsurv_opt.instances import available, load, make_op_instance, read_op_file
 from airsurv_opt.instances.generators import random_op_instance
 from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE
 from airsurv_opt.result import Status
-from airsurv_opt.data import op_optima
 from op_brute import brute_force_optimum
-
 
 
 def _check(inst, result):

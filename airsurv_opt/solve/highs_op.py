@@ -92,7 +92,7 @@ def solve_op_highs(
     # valid bound before any LP is solved: every reachable score collected
     root_bound = base + float(inst.score_array[graph.customers].sum())
     rounds = 0
-    for rounds in range(1, max_root_rounds + 1):
+    for rounds in range(1, max_root_rounds + 1):  # noqa: B007  (the count is reported after the loop)
         if remaining() <= 0:
             break
         h.setOptionValue("time_limit", max(remaining(), 0.01))
