@@ -89,3 +89,9 @@ def op_result(inst: OPInstance, *, route: Sequence[int] | None, status: Status |
     return verified_result("op", inst.name, "max", status, evaluation=ev,
                            solution={"route": [int(v) for v in route]} if ev is not None else None,
                            objective=ev.objective if ev is not None else None, **fields)
+
+
+def no_customer_result(inst: OPInstance, *, method: str, solver: str, bound: float, time_s: float) -> Result:
+    """The proven answer when preprocessing leaves no reachable customer: the direct route start → end."""
+    return op_result(inst, method=method, solver=solver, route=[inst.start, inst.end], status="optimal",
+                     bound=bound, time_s=time_s, stats={"note": "no reachable customer"})

@@ -22,7 +22,7 @@ import time
 import highspy
 import numpy as np
 
-from airsurv_opt.evaluation.orienteering import op_result
+from airsurv_opt.evaluation.orienteering import no_customer_result, op_result
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
 from airsurv_opt.solve.op_separation import GSEC, separate
@@ -82,8 +82,8 @@ def solve_op_highs(
     op = build_op_undirected(inst)
     graph, base = op.graph, op.graph.base_score
     if graph.trivial:
-        return op_result(inst, method=method, solver="highs", route=[inst.start, inst.end], status="optimal",
-                         bound=base, time_s=time.perf_counter() - t0, stats={"note": "no reachable customer"})
+        return no_customer_result(inst, method=method, solver="highs", bound=base,
+                                  time_s=time.perf_counter() - t0)
     model = _HighsOP(op)
     h = model.h
     version = h.version()

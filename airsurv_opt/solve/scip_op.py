@@ -14,7 +14,7 @@ import numpy as np
 import pyscipopt
 from pyscipopt import SCIP_PARAMSETTING, SCIP_RESULT, Conshdlr, ExprCons, quicksum
 
-from airsurv_opt.evaluation.orienteering import op_result
+from airsurv_opt.evaluation.orienteering import no_customer_result, op_result
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
 from airsurv_opt.solve.op_separation import GSEC, separate
@@ -111,8 +111,8 @@ def solve_op_scip(
     model = build_op_undirected(inst)
     graph, base = model.graph, model.graph.base_score
     if graph.trivial:
-        return op_result(inst, method=method, solver="scip", route=[inst.start, inst.end], status="optimal",
-                         bound=base, time_s=time.perf_counter() - t0, stats={"note": "no reachable customer"})
+        return no_customer_result(inst, method=method, solver="scip", bound=base,
+                                  time_s=time.perf_counter() - t0)
     m, cols = _build(model)
     hdlr = _GsecHandler(model, cols)
     m.includeConshdlr(hdlr, "gsec", "generalized subtour elimination", sepapriority=100, enfopriority=-10,
