@@ -1,7 +1,6 @@
-"""`airsurv-opt ecm run ...` and `airsurv-opt bench ecm` (thesis Chapter 4).
+"""`airsurv-opt ecm run ...`, `airsurv-opt bench ecm` and `airsurv-opt bench ecm-global` (thesis Chapter 4).
 
-Register in cli.py:  ``app.add_typer(cli_ecm.app, name="ecm")``,
-``bench_app.command("ecm")(cli_ecm.bench)`` and ``bench_app.command("ecm-global")(cli_ecm.bench_global)``.
+The family registry (``airsurv_opt.families``) adds the group ``app`` and the commands of ``BENCHES``.
 """
 
 from __future__ import annotations
@@ -67,6 +66,7 @@ def run(
         r = Result(problem="ecm", instance=sc.name, method=method, status=Status.FEASIBLE if not errors else
                    Status.ERROR, objective=None, time_s=time.perf_counter() - t0, solver=method, seed=seed,
                    sense="min", solution=agg, stats={"runs": len(res), "errors": len(errors),
+                                                     "error_steps": agg["error_steps"],
                                                      "decision_ms_mean": agg["decision_ms_mean"]},
                    message="; ".join(errors[:3]))
         if as_json:
@@ -84,7 +84,8 @@ def run(
                   f(m["rmse_not_corrupted_m"], m["rmse_not_corrupted_ci95"]),
                   f(m["track_loss_pct"], m["track_loss_ci95"]))
     Console().print(t)
-    Console().print(f"passive mode {agg['passive_pct']:.1f} %, mean decision {agg['decision_ms_mean']:.1f} ms")
+    Console().print(f"passive mode {agg['passive_pct']:.1f} %, mean decision {agg['decision_ms_mean']:.1f} ms, "
+                    f"{agg['error_steps']} decisions rejected by the evaluator")
 
 
 @clean_errors
@@ -135,6 +136,8 @@ def bench_global(
     scenario: str = typer.Option("4.6.1", "--scenario", help="4.6.1 or 4.6.2"),
     steps: int = typer.Option(12, "--steps", min=1, help="Sampled steps of GA-flown missions."),
     time_limit: float = typer.Option(90.0, "--time-limit", min=1.0, help="SCIP time per step (s), over both patterns."),
+    node_limit: int = typer.Option(None, "--node-limit", min=1,
+                                   help="SCIP branch-and-bound nodes per cut round (also bounds the work)."),
     seed: int = typer.Option(0, "--seed", help="Mission seed the steps are sampled from."),
     every: int = typer.Option(5, "--every", min=1, help="Sample every N-th step."),
     out_dir: Path = typer.Option(Path("benchmarks/results"), "--out"),
@@ -148,8 +151,11 @@ def bench_global(
 
     with json_stdout(as_json) as emit:
         res = global_check(scenario, steps, time_limit, seeds=(seed,), every=every, out_dir=out_dir, name=name,
-                           progress=not as_json)
+                           progress=not as_json, node_limit=node_limit)
     if as_json:
         emit(json.dumps(res.get("summary", res), default=str))
     else:
         typer.echo((out_dir / f"{name}.md").read_text())
+
+
+BENCHES = {"ecm": bench, "ecm-global": bench_global}

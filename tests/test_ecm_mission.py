@@ -7,10 +7,12 @@ import pytest
 from typer.testing import CliRunner
 
 from airsurv_opt.errors import InstanceError
+from airsurv_opt.evaluation.ecm import Decision
 from airsurv_opt.instances.ecm import load
-from airsurv_opt.montecarlo import ecm as mc
 from airsurv_opt.missions.baselines_ecm import BaselineDecisionMaker, scheduled_mode
-from airsurv_opt.missions.ecm_tracking import run_mission
+from airsurv_opt.missions.ecm_tracking import MissionMetrics, run_mission
+from airsurv_opt.montecarlo import ecm as mc
+from airsurv_opt.result import Status
 
 
 def test_scenarios_carry_thesis_values():
@@ -21,14 +23,80 @@ def test_scenarios_carry_thesis_values():
     np.testing.assert_allclose(a.jammer_truth[:, 0, [0, 3, 6]], [[26000, -3000, 3050], [26000, 3000, 3050]])
     speed = np.linalg.norm(a.jammer_truth[:, :, [1, 4, 7]], axis=-1)
     np.testing.assert_allclose(speed, 168.0)
-    assert a.epsilon == 4.5e-5 and a.params["H"] == 3 and a.params["L"] == 3
-    assert a.params["alpha"] == [0.8, 1.25, 1.25, 1.25, 1.25, 0.8]
+    inst = a.instance
+    assert a.epsilon == 4.5e-5 and inst.horizon_steps == 3 and inst.anti_jamming_steps == 3
+    assert inst.alpha == (0.8, 1.25, 1.25, 1.25, 1.25, 0.8)
+    assert (inst.h_min_m, inst.h_max_m, inst.d_target_m, inst.d_jammer_m) == (200, 6000, 500, 600)
+    assert a.target_truth.shape == (1, 151, 9) and a.steps == 150
     b = load("thesis/4.6.2")
-    assert b.Q == 2 and b.J == 2 and b.params["epsilon_printed"] == 3.3e-3 and b.epsilon == 3.3e-5
+    assert b.Q == 2 and b.J == 2 and b.instance.epsilon_printed_per_m == 3.3e-3 and b.epsilon == 3.3e-5
     np.testing.assert_allclose(b.uav_heading, [-np.pi / 2, -np.pi / 2])
-    assert "w" in b.params["chosen_here"]
-    with pytest.raises(InstanceError):
+    assert {"penalty_weights_per_m", "targets", "epsilon_per_m"} <= set(b.instance.chosen_here)
+    with pytest.raises(InstanceError, match="unknown ECM scenario '4.6.3'"):
         load("4.6.3")
+
+
+def _instance_json(tmp_path, **changes):
+    import copy
+    from importlib import resources
+
+    data = json.loads((resources.files("airsurv_opt.instances") / "library/data/ecm/4.6.1.json").read_text())
+    data = copy.deepcopy(data)
+    for key, value in changes.items():
+        if value is None:
+            del data[key]
+        else:
+            data[key] = value
+    f = tmp_path / "ecm.json"
+    f.write_text(json.dumps(data))
+    return f
+
+
+def test_instance_json_file_round_trip_and_steps(tmp_path):
+    """A JSON file of the instance fields builds the same truth as the embedded scenario (the library's
+    builder and ``load`` of a path); ``steps`` cuts it."""
+    from airsurv_opt.instances.library import open_instance
+
+    ref = load("4.6.1")
+    sc = open_instance("ecm", str(_instance_json(tmp_path)))
+    assert sc.name == "ecm" and sc.instance.model_dump(exclude={"name"}) == ref.instance.model_dump(exclude={"name"})
+    np.testing.assert_array_equal(sc.target_truth, ref.target_truth)
+    np.testing.assert_array_equal(sc.jammer_truth, ref.jammer_truth)
+    short = load(str(tmp_path / "ecm.json"), steps=12)
+    assert short.steps == 12 and short.target_truth.shape[1] == 13
+    np.testing.assert_array_equal(short.jammer_truth, ref.jammer_truth[:, :13])
+    # a changed field rebuilds the truth: a 30 s coordinated turn to the left after 20 s
+    turned = ref.with_(targets=[{"start": ref.instance.targets[0].start.model_dump(),
+                                 "segments": [{"kind": "cv", "duration_s": 20.0},
+                                              {"kind": "ct", "duration_s": 30.0, "load_factor_g": 2.0,
+                                               "direction": 1}]}])
+    np.testing.assert_array_equal(turned.target_truth[0, :20], ref.target_truth[0, :20])
+    assert turned.target_truth[0, 40, 3] > 1000.0  # north of the straight track
+    with pytest.raises(InstanceError, match="steps: must be in"):
+        ref.with_steps(151)
+
+
+@pytest.mark.parametrize("changes,message", [
+    ({"alpha": [0.8, 1.25]}, "field 'alpha': has 2 entries, needs 6"),
+    ({"decay": [1.0, 1.0]}, "field 'decay': has 2 entries for H = 3"),
+    ({"h_min_m": 7000.0}, "field 'h_min_m': 7000.0 >= h_max_m 6000.0"),
+    ({"uav_speed_mps": 100.0}, "field 'uav_speed_mps': the models are built for 150"),
+    ({"rho2_deg": 7.0}, "field 'rho2_deg'"),
+    ({"pd_jammer_passive": 1.5}, "field 'pd_jammer_passive'"),
+    ({"jammers": []}, "field 'jammers'"),
+    ({"steps": None}, "field 'steps': Field required"),
+    ({"targets": [{"start": {"pos_m": [0, 0, 2000], "speed_mps": 150, "heading_deg": 0},
+                   "segments": [{"kind": "ct", "duration_s": 10, "load_factor_g": 2, "direction": 3}]}]},
+     "field 'targets.0.segments.0.ct.direction'"),
+    ({"uavs": [{"pos_m": [0, 0, 9000], "heading_deg": 0}]}, "field 'uavs': UAV 0 altitude 9000.0 outside"),
+    ({"bogus_m": 1.0}, "field 'bogus_m': Extra inputs are not permitted"),
+])
+def test_instance_validation_errors_name_the_field(tmp_path, changes, message):
+    f = _instance_json(tmp_path, **changes)
+    with pytest.raises(InstanceError) as exc:
+        load(str(f))
+    text = str(exc.value)
+    assert text.startswith(f"{f}: field '") and "\n" not in text and message in text, text
 
 
 def test_scenario_4_6_2_jams_both_targets():
@@ -36,7 +104,7 @@ def test_scenario_4_6_2_jams_both_targets():
     step (target 2 from ~35 s), with the radars active and the paths planned (PPA9P1)."""
     sc = load("4.6.2", steps=50)
     r = run_mission(sc, BaselineDecisionMaker("ppa9p1"), seed=0, record=True)
-    corrupt = np.array(r["record"]["corrupt"])
+    corrupt = np.array(r.record["corrupt"])
     assert corrupt[:, 1].any() and corrupt[:, 0].any()
     assert not corrupt[:30].any()  # nothing in the first 30 s
 
@@ -52,8 +120,8 @@ def test_baseline_path_planners_fly_the_fixed_order():
     with the fixed mode sequence (its best objective is the evaluator's value at its controls with
     those modes, not with a (4.30) pattern)."""
     from airsurv_opt.errors import ParameterError
-    from airsurv_opt.heuristics import ga_ecm
     from airsurv_opt.evaluation.ecm import evaluate
+    from airsurv_opt.heuristics import ga_ecm
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
     m = EcmMission(load("4.6.1"), 1)
@@ -68,29 +136,85 @@ def test_baseline_path_planners_fly_the_fixed_order():
     assert obj == pytest.approx(float(evaluate(prob, bank, fpa, dm)[0]), rel=1e-12)
     rng = np.random.default_rng(0)
     for planner in ("ga", "grid"):
-        assert BaselineDecisionMaker("ppa1p1", planner=planner)(prob, 3, rng).mode is False
+        res = BaselineDecisionMaker("ppa1p1", planner=planner)(prob, rng)
+        assert res.status is Status.FEASIBLE and res.decision.next_mode is False
+        assert res.decision.mode.tolist() == modes.tolist() and res.decision.bank.shape == (prob.S, prob.H)
+        assert res.objective == pytest.approx(float(evaluate(prob, res.decision.bank[None], res.decision.fpa[None],
+                                                             modes[None])[0]), rel=1e-12)
+    prob.k = 4  # the schedule follows the step index of the problem: PPA1P1 is active at k + 1 = 5
+    assert BaselineDecisionMaker("ppa1p1", planner="grid")(prob, rng).decision.next_mode is True
     with pytest.raises(ParameterError, match="planner"):
         BaselineDecisionMaker("ppa4p1", planner="astar")
 
 
 def test_mission_runs_seeded_and_metrics_consistent():
+    """Same seed, same run; on this seed the target is tracked for the whole mission, so every step enters
+    one of the RMSE sums."""
     sc = load("4.6.1", steps=25)
     r1 = run_mission(sc, BaselineDecisionMaker("ppa4p1"), seed=7)
     r2 = run_mission(sc, BaselineDecisionMaker("ppa4p1"), seed=7)
-    assert r1["sse_nc"] == r2["sse_nc"] and r1["sse_c"] == r2["sse_c"]
-    assert r1["passive"] == 5  # steps 5, 10, 15, 20, 25 of the PPA4P1 order
-    if not r1["lost"][0]:
-        assert r1["n_c"][0] + r1["n_nc"][0] == 25
-    rmse = np.sqrt(r1["sse_nc"][0] / r1["n_nc"][0])
+    assert isinstance(r1, MissionMetrics)
+    d1, d2 = r1.to_dict(), r2.to_dict()
+    for key in ("sse_c", "n_c", "sse_nc", "n_nc", "lost", "lost_step", "passive"):
+        assert d1[key] == d2[key], key
+    assert r1.passive == 5  # steps 5, 10, 15, 20, 25 of the PPA4P1 order
+    assert r1.lost == [False] and r1.lost_step == [-1] and r1.error_steps == 0
+    assert r1.n_c[0] + r1.n_nc[0] == 25
+    rmse = np.sqrt(r1.sse_nc[0] / r1.n_nc[0])
     assert 1.0 < rmse < 500.0  # a tracked target: tens of metres, not kilometres
+
+
+def test_metrics_row_keys():
+    """``MissionMetrics.to_dict()`` is the Monte Carlo JSON row: the keys of the stored rows plus the error count."""
+    r = run_mission(load("4.6.1", steps=3), BaselineDecisionMaker("ppa9p1", planner="grid"), seed=0)
+    assert list(r.to_dict()) == ["sse_c", "n_c", "sse_nc", "n_nc", "lost", "lost_step", "passive", "steps",
+                                 "decision_ms_mean", "decision_ms_max", "decision_ms_p95", "error_steps"]
+    row = mc.run_task({"key": "k", "scenario": "4.6.1", "method": "ppa9p1", "seed": 0, "steps": 3})
+    assert (row["scenario"], row["method"], row["seed"], row["steps"], row["error_steps"]) == ("4.6.1", "ppa9p1", 0, 3, 0)
+
+
+class _Lying:
+    """A decision maker whose claimed objective is off by 1 % on the steps in ``lie_at`` (or without a plan)."""
+
+    def __init__(self, lie_at, drop_plan=False):
+        self.inner = BaselineDecisionMaker("ppa4p1", planner="grid")
+        self.lie_at, self.drop_plan = set(lie_at), drop_plan
+
+    def __call__(self, prob, rng):
+        from dataclasses import replace
+
+        res = self.inner(prob, rng)
+        if prob.k not in self.lie_at:
+            return res
+        if self.drop_plan:
+            d = res.decision
+            return replace(res, decision=Decision(bank=d.next_bank, fpa=d.next_fpa, mode=d.next_mode))
+        return replace(res, objective=res.objective * 1.01)
+
+
+@pytest.mark.parametrize("drop_plan", [False, True])
+def test_mission_rescores_every_decision(drop_plan):
+    """A claim the evaluator does not reproduce (or a decision without its plan) makes the step ``error``; the
+    mission counts it and still flies the decision, so the run is otherwise unchanged."""
+    sc = load("4.6.1", steps=8)
+    honest = run_mission(sc, _Lying([]), seed=3, record=True)
+    lying = run_mission(sc, _Lying([2, 5], drop_plan), seed=3, record=True)
+    assert honest.error_steps == 0 and lying.error_steps == 2
+    status = lying.record["status"]
+    assert [i + 1 for i, s in enumerate(status) if s == "error"] == [2, 5]
+    assert set(honest.record["status"]) == {"feasible"}
+    assert lying.record["uav"] == honest.record["uav"] and lying.sse_nc == honest.sse_nc
+    agg = mc.aggregate([lying.to_dict(), honest.to_dict()])
+    assert agg["error_steps"] == 2
 
 
 def test_aggregate_formulas():
     res = [{"sse_c": [400.0], "n_c": [1], "sse_nc": [100.0], "n_nc": [4], "lost": [True], "passive": 2, "steps": 10,
-            "decision_ms_mean": 1.0, "decision_ms_max": 2.0},
+            "decision_ms_mean": 1.0, "decision_ms_max": 2.0},  # a stored row without error_steps counts 0
            {"sse_c": [0.0], "n_c": [0], "sse_nc": [800.0], "n_nc": [4], "lost": [False], "passive": 3, "steps": 10,
-            "decision_ms_mean": 3.0, "decision_ms_max": 4.0}]
+            "decision_ms_mean": 3.0, "decision_ms_max": 4.0, "error_steps": 1}]
     a = mc.aggregate(res)
+    assert a["error_steps"] == 1 and a["decision_ms_max"] == 4.0
     t = a["targets"][0]
     assert t["rmse_corrupted_m"] == pytest.approx(20.0)
     assert t["rmse_not_corrupted_m"] == pytest.approx(np.sqrt(900 / 8))
@@ -108,17 +232,23 @@ def test_runner_task_and_cli_json(tmp_path, capfd):
     assert r.exit_code == 0, r.output
     data = json.loads(capfd.readouterr().out.strip().splitlines()[-1])  # json_stdout writes to fd 1
     assert data["problem"] == "ecm" and data["solution"]["runs"] == 2 and data["stats"]["errors"] == 0
+    assert data["stats"]["error_steps"] == 0
     assert len(out.read_text().splitlines()) == 2
     bad = CliRunner().invoke(cli_ecm.app, ["run", "4.6.1", "--method", "nope", "--steps", "3"])
     assert bad.exit_code == 2 and "method" in bad.output
 
 
 @pytest.mark.slow
-def test_ga_and_exact_missions_end_to_end():
+@pytest.mark.parametrize("method", ["jppaps-ga", "jppaps-exact"])
+def test_ga_and_exact_missions_end_to_end(method):
+    """Every decision of the JPPAPS decision makers passes the evaluator's re-scoring, the passive count is
+    the recorded mode sequence's, and the target stays tracked (RMSE of tens of metres)."""
     sc = load("4.6.1", steps=15)
-    for m in ("jppaps-ga", "jppaps-exact"):
-        r = run_mission(sc, mc.decision_maker(m), seed=1)
-        assert r["steps"] == 15 and 0 <= r["passive"] <= 15
+    r = run_mission(sc, mc.decision_maker(method), seed=1, record=True)
+    assert r.error_steps == 0 and set(r.record["status"]) == {"feasible"}
+    assert r.passive == sum(not m for m in r.record["modes"][1:])
+    assert r.lost == [False] and r.n_c[0] + r.n_nc[0] == 15
+    assert 1.0 < np.sqrt(r.sse_nc[0] / r.n_nc[0]) < 500.0
 
 
 def test_library_names():
@@ -131,7 +261,7 @@ def test_library_names():
 
 def test_step_problem_carries_track_pd_and_passive_jammer_update():
     """The RHC's IRF P_d is each UAV track's M_c/N_c over its last frames (§4.4.1): passive scans lower
-    it (the old problem used the range law whatever the radar had done).  The pattern u_{k+1} = 0 sees
+    it.  The pattern u_{k+1} = 0 sees
     the jammer estimates after the AOA update of that passive scan (smaller angle error)."""
     from airsurv_opt.estimation.track_logic import TrackState
     from airsurv_opt.missions.ecm_tracking import EcmMission
@@ -156,13 +286,15 @@ def test_step_problem_carries_track_pd_and_passive_jammer_update():
 
 
 def test_lost_track_stops_accumulating_error():
-    """Steps after the track is lost do not enter the RMSE sums (Tables 4.1-4.2 RMSE over tracked steps)."""
+    """Steps from the one the track is lost at do not enter the RMSE sums (Tables 4.1-4.2 RMSE over tracked
+    steps): on this seed PPA1P1 loses the track at step 51 of 55."""
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
-    sc = load("4.6.1", steps=20)
-    r = run_mission(sc, BaselineDecisionMaker("ppa9p1"), seed=0)
-    if not r["lost"][0]:
-        assert r["n_c"][0] + r["n_nc"][0] == 20
+    sc = load("4.6.1", steps=55)
+    r = run_mission(sc, BaselineDecisionMaker("ppa1p1"), seed=0)
+    assert r.lost == [True] and 1 < r.lost_step[0] < 55
+    assert r.n_c[0] + r.n_nc[0] == r.lost_step[0] - 1
+    assert r.n_c[0] > 0  # the corrupted class is exercised too
     m = EcmMission(sc, 0)
     m.fused[0] = (m.fused[0][0] + np.array([0, 0, 0, 5000.0, 0, 0, 0, 0, 0]), m.fused[0][1])
     from airsurv_opt.estimation.track_logic import BeamLossMonitor

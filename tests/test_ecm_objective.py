@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
-from ecm_geometry import jammed
 
 from airsurv_opt.estimation.predictive import anti_jamming_available
+from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, penalties
 from airsurv_opt.heuristics import ga_ecm
 from airsurv_opt.instances.ecm import load
-from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, penalties
 from airsurv_opt.missions.ecm_tracking import EcmMission
+from ecm_geometry import jammed
 
 
 def _problem(name="4.6.1", seed=3, k=3):
@@ -18,16 +18,8 @@ def _problem(name="4.6.1", seed=3, k=3):
     return m.problem(k)
 
 
-@pytest.fixture
-def load_independent_ipopt(monkeypatch):
-    """The exact RHC with IPOPT cut at 30 iterations (about what the real-time CPU cap allows on
-    an idle machine) instead of by CPU time, so that the result does not depend on the load:
-    with the CPU cap, the step below came out at 11609.90 or 11610.12 depending on the load."""
-    from airsurv_opt.solve import rhc_ecm
-
-    monkeypatch.setattr(rhc_ecm, "IPOPT_MAX_CPU_S", 10.0)
-    monkeypatch.setattr(rhc_ecm, "IPOPT_MAX_ITER", 30)
-    monkeypatch.setattr(rhc_ecm, "_SOLVERS", {})
+# the exact RHC with IPOPT cut at 30 iterations and no CPU-time cap: the result does not depend on the load
+IPOPT = {"ipopt_max_iter": 30, "ipopt_max_cpu_s": None}
 
 
 @pytest.mark.parametrize("name,jam,trace,expected", [("4.6.1", False, "position", False),
@@ -103,29 +95,44 @@ def test_ga_is_seeded_and_improves():
     assert all(x >= y - 1e-12 for x, y in zip(a[2], a[2][1:]))
 
 
-def test_exact_not_worse_than_ga_on_a_step(load_independent_ipopt):
+def test_exact_not_worse_than_ga_on_a_step():
+    from airsurv_opt.evaluation.ecm import score
+    from airsurv_opt.result import Status
     from airsurv_opt.solve import rhc_ecm
 
     prob = _problem()
     rng = np.random.default_rng(0)
-    ex = rhc_ecm.solve(prob, rng)
+    ex = rhc_ecm.solve(prob, rng, **IPOPT)
+    assert ex.status is Status.FEASIBLE and ex.bound is None  # multistart local: no proof
+    assert ex.decision.bank.shape == (prob.S, prob.H) and ex.decision.mode.shape == (prob.H,)
+    assert ex.objective == min(ex.stats["per_pattern"])
     _, ga_obj, _ = ga_ecm.solve(prob, np.random.default_rng(1))
     assert ex.objective <= ga_obj + 1e-9 * abs(ga_obj)
     # the reported objective is the evaluator's value of the returned plan
-    np.testing.assert_allclose(evaluate(prob, ex.bank[None], ex.fpa[None], ex.modes[None])[0], ex.objective)
+    np.testing.assert_allclose(score(prob, ex.decision), ex.objective, rtol=1e-12)
+    assert ex.verified(score(prob, ex.decision)).status is Status.FEASIBLE
     chk = rhc_ecm.sampled_global_check(prob, ex, rng, n_samples=4000, ga_pop=60, ga_gen=30)
-    # The exact RHC is a multistart local method: within 1e-4 of the best of 4000 samples and a GA
-    # (SCIP certifies ≤ 3.8e-4 on the 12 steps of bench ecm-global; this step's plans differ by 2e-5).
+    # a multistart local method: within 1e-4 of the best of 4000 samples and a GA
     assert chk["rel_margin"] >= -1e-4
 
 
-def test_exact_not_worse_than_ga_on_mission_steps(load_independent_ipopt):
-    """Coarse global stage + IPOPT + compass polish: ≤ the GA (three seeds) on jammed and plain steps;
-    the old 4-start IPOPT lost to the GA by 8e-6 on the first of these."""
+def test_exact_is_reproducible_without_the_cpu_cap():
+    """With only the iteration cap, the same step gives the same plan (the CPU cap makes it load-dependent)."""
+    from airsurv_opt.solve import rhc_ecm
+
+    prob = _problem()
+    a = rhc_ecm.solve(prob, None, **IPOPT)
+    b = rhc_ecm.ExactDecisionMaker(**IPOPT)(prob, np.random.default_rng(9))
+    assert a.objective == b.objective and a.stats["per_pattern"] == b.stats["per_pattern"]
+    np.testing.assert_array_equal(a.decision.bank, b.decision.bank)
+
+
+def test_exact_not_worse_than_ga_on_mission_steps():
+    """Coarse global stage + IPOPT + compass polish: ≤ the GA (three seeds) on jammed and plain steps."""
     from airsurv_opt.solve import rhc_ecm
 
     for prob in (_problem(), jammed(_problem(seed=5, k=4)), _problem("4.6.2", seed=1, k=2)):
-        ex = rhc_ecm.solve(prob)
+        ex = rhc_ecm.solve(prob, **IPOPT)
         for sd in range(3):
             _, ga_obj, _ = ga_ecm.solve(prob, np.random.default_rng(sd))
             assert ex.objective <= ga_obj + 1e-9 * abs(ga_obj)

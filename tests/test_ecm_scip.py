@@ -1,18 +1,25 @@
-"""SCIP global bound of the JPPAPS step (solve.ecm_scip): reachable sets, cut validity, P_d branch fixing,
-the SCIP model's value at fixed controls vs the numpy evaluator, dual bound ≤ exact RHC."""
+"""SCIP global bound of the JPPAPS step (solve.ecm_scip and its parts ecm_reach, ecm_trace_cuts): reachable
+sets, cut validity, P_d branch fixing, the SCIP model's value at fixed controls vs the numpy evaluator, dual
+bound ≤ exact RHC.  SCIP runs are bounded by node limits (not seconds), the exact RHC by iterations."""
 
 import numpy as np
 import pytest
+
 from ecm_geometry import jammed
 
 pytest.importorskip("pyscipopt")
 
 from airsurv_opt.estimation import kinematics
 from airsurv_opt.estimation.predictive import anti_jamming_available
+from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, position_traces, score
 from airsurv_opt.instances.ecm import load
-from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, position_traces
 from airsurv_opt.missions.ecm_tracking import EcmMission
+from airsurv_opt.result import Status
+from airsurv_opt.solve import ecm_reach as er
 from airsurv_opt.solve import ecm_scip as es
+from airsurv_opt.solve import ecm_trace_cuts as tc
+
+IPOPT = {"ipopt_max_iter": 30, "ipopt_max_cpu_s": None}  # the exact RHC, load-independent
 
 
 def _problem(name="4.6.1", seed=3, k=3, expected=False):
@@ -43,19 +50,24 @@ def _controls(prob, rng, C=None):
 
 def test_reach_sets_contain_every_trajectory():
     prob = _problem()
-    rs = es.reach_sets(prob)
+    rs = er.reach_sets(prob)
     rng = np.random.default_rng(0)
     bank, fpa = _controls(prob, rng, 4000)
-    # corners of the box too (extreme turns / climbs)
-    for sb in (-1, 1):
-        for sf in (-1, 1):
-            bank[:2] = sb * prob.max_bank
-            fpa[:2] = sf * prob.max_fpa
+    # the corners of the box too (extreme turns / climbs): constant ones, and bank reversing every step
+    corners = [(sb, sf, alt) for sb in (-1, 1) for sf in (-1, 1) for alt in (False, True)]
+    for i, (sb, sf, alt) in enumerate(corners):
+        sign = sb * (np.array([(-1) ** h for h in range(prob.H)]) if alt else np.ones(prob.H))
+        bank[i] = sign[None, :] * prob.max_bank
+        fpa[i] = sf * prob.max_fpa
+    assert len({(bank[i].tobytes(), fpa[i].tobytes()) for i in range(len(corners))}) == len(corners)
     pos, chi = kinematics.propagate(prob.pos0, prob.heading0, bank, fpa, max_bank=None, max_fpa=None)
     d = np.linalg.norm(pos[..., :2] - rs.cxy[None], axis=-1)
     assert (d <= rs.R[None, None, :]).all()
     assert (pos[..., 2] >= rs.zlo[None] - 1e-9).all() and (pos[..., 2] <= rs.zhi[None] + 1e-9).all()
     assert (np.abs(chi - rs.chi_mid[None]) <= rs.dchi[None, None, :] + 1e-12).all()
+    # the extreme corners reach the altitude and heading bounds (the sets are tight there)
+    np.testing.assert_allclose(pos[:8:2, :, -1, 2].min(), rs.zlo[:, -1].min(), rtol=1e-12)
+    np.testing.assert_allclose(np.abs(chi[:8:2] - rs.chi_mid[None]).max(), rs.dchi[-1], rtol=1e-9)
 
 
 def test_trace_oracle_matches_evaluator_and_cuts_are_valid():
@@ -63,17 +75,17 @@ def test_trace_oracle_matches_evaluator_and_cuts_are_valid():
     rng = np.random.default_rng(1)
     for modes in mode_patterns(prob.H):
         pts = [_controls(prob, rng) for _ in range(6)]
-        Is = [es.info_at(prob, b, f, modes) for b, f in pts]
+        Is = [tc.info_at(prob, b, f, modes) for b, f in pts]
         for (b, f), I in zip(pts, Is):
             _, parts = evaluate(prob, b[None], f[None], modes[None], return_parts=True)
             tr = position_traces(prob, parts["pos"], modes[None], parts["pd"])[0]
-            np.testing.assert_allclose(es.traces_and_grad(prob, I)[0], tr, rtol=1e-10)
+            np.testing.assert_allclose(tc.traces_and_grad(prob, I)[0], tr, rtol=1e-10)
         # gradient cuts underestimate φ everywhere (convexity), also far outside the sampled points
         extra = [I * 3.0 for I in Is] + [I * 0.2 for I in Is]
         for I1 in Is:
-            phi1, g1 = es.traces_and_grad(prob, I1)
+            phi1, g1 = tc.traces_and_grad(prob, I1)
             for I2 in Is + extra:
-                phi2 = es.traces_and_grad(prob, I2)[0]
+                phi2 = tc.traces_and_grad(prob, I2)[0]
                 lin = phi1 + np.einsum("qhk,qk->qh", g1, (I2 - I1).reshape(I1.shape[0], -1))
                 assert (phi2 >= lin - 1e-9 * np.abs(phi2)).all()
 
@@ -87,7 +99,7 @@ def test_pd_nodes_bound_the_evaluator(jam, expected):
     prob = jammed(_problem(expected=expected), passive_now=True) if jam else _problem(expected=expected)
     if expected and jam:
         prob.jammer_angle_error[:] = np.deg2rad(2.0)
-    rs = es.reach_sets(prob)
+    rs = er.reach_sets(prob)
     rng = np.random.default_rng(2)
     kinds = set()
     for modes in mode_patterns(prob.H):
@@ -98,7 +110,7 @@ def test_pd_nodes_bound_the_evaluator(jam, expected):
         pd = parts["pd"]  # (C, S, Q, H)
         for s in range(prob.S):
             for h in range(prob.H):
-                nd = es.pd_node(prob, rs, s, 0, h, bool(aj[h]), err[s, :, h])
+                nd = er.pd_node(prob, rs, s, 0, h, bool(aj[h]), err[s, :, h])
                 kinds.add(nd["kind"])
                 v = pd[:, s, 0, h]
                 if nd["kind"] == "zero":
@@ -131,7 +143,7 @@ def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
         assert r["n_relaxed"] == 0  # every branch decided: the model is exact here
         # SCIP feastol 1e-7 (relative) on the information equalities × cut gradients ~1e4: ~1e-6 relative
         np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
-        np.testing.assert_allclose(r["I"], es.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=5e-5,
+        np.testing.assert_allclose(r["I"], tc.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=5e-5,
                                    atol=1e-5)  # (q, h) of the active steps, q-major; entries O(1)
 
 
@@ -179,48 +191,67 @@ def test_scip_model_is_exact_with_a_base_below_the_jammed_pd(expected):
     assert ref * (1 - 1e-4) <= r["value"] <= ref * (1 + 2e-6)
 
 
+def _exact_and_hints(prob):
+    from airsurv_opt.solve import rhc_ecm
+
+    ex = rhc_ecm.solve(prob, np.random.default_rng(0), **IPOPT)
+    pats = mode_patterns(prob.H)
+    d = ex.decision
+    return ex, {j: (d.bank, d.fpa) for j in range(2) if np.array_equal(pats[j], d.mode)}
+
+
 @pytest.mark.parametrize("expected,weak", [(False, False), (True, False), (True, True)])
 def test_scip_dual_bound_below_exact_rhc(expected, weak):
     """SCIP's dual bound ≤ the exact RHC (and ≤ the evaluator at random plans), also on the jammed geometry
-    with a base below 0.02 for UAV 0 (``weak``)."""
-    from airsurv_opt.solve import rhc_ecm
-
+    with a base below 0.02 for UAV 0 (``weak``); 100 branch-and-bound nodes per cut round already certify the
+    exact plan within 1e-3.  The step's StepResult: SCIP's plan, its evaluator value, the bound, ``optimal``
+    only with the gap closed."""
     prob = _problem(expected=expected)
     if weak:
         prob = _without_detections_of_uav0(jammed(prob, passive_now=True), expected)
-    ex = rhc_ecm.solve(prob, np.random.default_rng(0))
+    ex, hints = _exact_and_hints(prob)
     pats = mode_patterns(prob.H)
     bank, fpa = _controls(prob, np.random.default_rng(6), 2000)
     for i, modes in enumerate(pats):
         sampled = evaluate(prob, bank, fpa, np.broadcast_to(modes, (2000, prob.H))).min()
-        assert ex.per_pattern[i] <= sampled + 1e-9
-    hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}
-    sr = es.solve_step(prob, time_limit=8.0, hints=hints, primal=ex.objective)
+        assert ex.stats["per_pattern"][i] <= sampled + 1e-9
+    sr = es.solve_step(prob, time_limit=None, node_limit=100, hints=hints, primal=ex.objective)
     tol = 1e-7 * abs(ex.objective)
-    assert sr.dual_bound <= ex.objective + tol
-    assert sr.dual_bound <= sr.eval_primal + tol
-    for p in sr.patterns:  # per pattern too
-        i = int(np.flatnonzero((pats == p.modes).all(1))[0])
-        assert p.dual_bound <= ex.per_pattern[i] + tol
-    gap = (ex.objective - sr.dual_bound) / abs(ex.objective)
-    print(f"exact {ex.objective:.6f} bound {sr.dual_bound:.6f} gap {gap:.2e}")
-    assert gap < 0.05
+    assert sr.bound <= ex.objective + tol
+    assert sr.bound <= sr.objective + tol
+    assert sr.objective == pytest.approx(score(prob, sr.decision), rel=1e-12)
+    assert sr.verified(score(prob, sr.decision)).status is sr.status
+    assert (sr.status is Status.OPTIMAL) == (sr.gap <= es.OPTIMAL_GAP)
+    assert len(sr.stats["patterns"]) == 2 and sr.nodes == sum(p.nodes for p in sr.stats["patterns"])
+    for p in sr.stats["patterns"]:  # per pattern too
+        i = int(np.flatnonzero((pats == p.decision.mode).all(1))[0])
+        assert p.bound <= ex.stats["per_pattern"][i] + tol
+        assert p.stats["rounds"] >= 1 and p.stats["n_relaxed"] == 0
+    gap = (ex.objective - sr.bound) / abs(ex.objective)
+    assert 0 <= gap < 1e-3
+
+
+def test_scip_is_reproducible_under_a_node_limit():
+    """With a node limit and no time limit, SCIP's bound and plan do not depend on the machine: two runs agree;
+    a tiny limit cannot prove the plan (``time_limit``, bound below the plan)."""
+    prob = _problem()
+    a = es.solve_pattern(prob, mode_patterns(prob.H)[1], time_limit=None, node_limit=5, n_sobol=4)
+    b = es.solve_pattern(prob, mode_patterns(prob.H)[1], time_limit=None, node_limit=5, n_sobol=4)
+    assert a.bound == b.bound and a.objective == b.objective
+    np.testing.assert_array_equal(a.decision.bank, b.decision.bank)
+    assert a.status is Status.TIME_LIMIT and a.bound < a.objective and a.stats["scip_status"][0] == "nodelimit"
 
 
 @pytest.mark.slow
-def test_scip_certifies_exact_rhc_within_1e3():
-    from airsurv_opt.solve import rhc_ecm
-
+def test_scip_certifies_exact_rhc_within_1e4():
     prob = _problem()
-    ex = rhc_ecm.solve(prob, np.random.default_rng(0))
-    pats = mode_patterns(prob.H)
-    hints = {j: (ex.bank, ex.fpa) for j in range(2) if np.array_equal(pats[j], ex.modes)}
-    sr = es.solve_step(prob, time_limit=60.0, hints=hints, primal=ex.objective)
-    assert sr.dual_bound <= ex.objective + 1e-7 * abs(ex.objective)
-    assert (ex.objective - sr.dual_bound) / abs(ex.objective) < 1e-3
+    ex, hints = _exact_and_hints(prob)
+    sr = es.solve_step(prob, time_limit=None, node_limit=2000, hints=hints, primal=ex.objective)
+    assert sr.bound <= ex.objective + 1e-7 * abs(ex.objective)
+    assert (ex.objective - sr.bound) / abs(ex.objective) < 1e-4
     # without the exact plan's value and start, SCIP alone still brackets the exact objective
-    sr2 = es.solve_step(prob, time_limit=60.0)
-    assert sr2.dual_bound <= ex.objective + 1e-7 * abs(ex.objective)
+    sr2 = es.solve_step(prob, time_limit=None, node_limit=2000)
+    assert sr2.bound <= ex.objective + 1e-7 * abs(ex.objective)
 
 
 @pytest.mark.slow

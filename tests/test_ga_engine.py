@@ -236,8 +236,9 @@ def test_ecm_decision_maker_returns_a_step_result(ecm_problem):
     assert r.nodes == 40 + 5 * 38
     genes = r.stats["genes"]
     bank, fpa, modes = ga_ecm.decode(ecm_problem, genes[None])
-    np.testing.assert_array_equal(r.decision.bank, bank[0, :, 0])
-    assert r.decision.mode == bool(modes[0, 0])
+    np.testing.assert_array_equal(r.decision.bank, bank[0])
+    np.testing.assert_array_equal(r.decision.next_bank, bank[0, :, 0])
+    assert r.decision.next_mode == bool(modes[0, 0])
     assert r.objective == pytest.approx(float(ga_ecm.evaluate(ecm_problem, bank, fpa, modes)[0]), rel=1e-12)
     genes2, obj2, _ = ga_ecm.solve(ecm_problem, np.random.default_rng(2), ga_ecm.GAParams(generations=5))
     np.testing.assert_array_equal(genes, genes2)

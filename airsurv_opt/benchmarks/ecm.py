@@ -43,7 +43,8 @@ TARGET_GA_MS, TARGET_EXACT_MS = 100.0, 1000.0
 
 
 class _GapRecorder:
-    """GA decision maker that also solves the sampled steps exactly and records both."""
+    """GA decision maker that also solves the sampled steps (every ``every``-th step k) exactly and records
+    both; the mission flies the GA's decisions."""
 
     def __init__(self, every: int, global_every: int, seed: int):
         from airsurv_opt.heuristics.ga_ecm import GADecisionMaker
@@ -53,11 +54,12 @@ class _GapRecorder:
         self.rng = np.random.default_rng(seed)
         self.rows = []
 
-    def __call__(self, prob, k, rng):
+    def __call__(self, prob, rng: np.random.Generator):
         from airsurv_opt.solve import rhc_ecm
 
+        k = prob.k
         t0 = time.perf_counter()
-        dec = self.ga(prob, k, rng)
+        dec = self.ga(prob, rng)
         ga_ms = 1e3 * (time.perf_counter() - t0)
         if k % self.every == 0:
             if not self.rows:
@@ -72,7 +74,8 @@ class _GapRecorder:
         return dec
 
 
-def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int = 4, steps: int | None = None):
+def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int = 4, steps: int | None = None) -> dict:
+    """GA vs exact RHC on every ``every``-th step of GA-flown missions of ``scenario`` (module doc, item 1)."""
     from airsurv_opt.instances.ecm import load
     from airsurv_opt.missions.ecm_tracking import run_mission
 
@@ -106,11 +109,11 @@ def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int
 
 def monte_carlo(scenario: str, method: str, runs: int, out_dir: Path, executor: str = "local",
                 scheduler: str | None = None, workers: int | None = None, steps: int | None = None,
-                progress: bool = True):
+                progress: bool = True) -> dict:
+    """``runs`` Monte Carlo runs of ``method`` on ``scenario`` through the runner (JSON lines
+    ``ecm-{scenario}-{method}.jsonl`` under ``out_dir``, resumable) and their Tables 4.1–4.2 metrics."""
     from airsurv_opt.montecarlo import ecm as mc
     from airsurv_opt.runner import run_many
-
-    import os
 
     out = Path(out_dir) / f"ecm-{scenario}-{method}.jsonl"
     meta_path = out.with_suffix(".meta.json")
@@ -150,6 +153,11 @@ sequence fixed (``missions.baselines_ecm``, planner "ga"), so that the compariso
 scheduling.  Paired comparisons below use the same seeds (same truth and initial errors)."""
 
 
+def _per_seed_values(runs: dict, key: str, q: int, seeds: list) -> np.ndarray:
+    """``runs[seed][key][q]`` over ``seeds``."""
+    return np.array([runs[s][key][q] for s in seeds], float)
+
+
 def paired_comparisons(mc_rows: list[dict], B: int = 2000, seed: int = 0) -> list[dict]:
     """JPPAPS vs each baseline on the seeds both ran (per scenario, target): track loss as a paired
     (McNemar, exact binomial) test on the discordant runs, and the not-corrupted RMSE difference
@@ -184,8 +192,8 @@ def paired_comparisons(mc_rows: list[dict], B: int = 2000, seed: int = 0) -> lis
                     bl = np.array([bool(Bm[s]["lost"][q]) for s in seeds])
                     n_j, n_b = int((jl & ~bl).sum()), int((bl & ~jl).sum())
                     p = float(binomtest(n_b, n_j + n_b).pvalue) if n_j + n_b else 1.0
-                    arr = lambda R, k: np.array([R[s][k][q] for s in seeds], float)
-                    js, jn, bs, bn = arr(J, "sse_nc"), arr(J, "n_nc"), arr(Bm, "sse_nc"), arr(Bm, "n_nc")
+                    js, jn, bs, bn = (_per_seed_values(R, key, q, seeds)
+                                      for R, key in ((J, "sse_nc"), (J, "n_nc"), (Bm, "sse_nc"), (Bm, "n_nc")))
                     diff = float(np.sqrt(js.sum() / jn.sum()) - np.sqrt(bs.sum() / bn.sum()))
                     idx = rng.integers(0, len(seeds), (B, len(seeds)))
                     d = np.sqrt(js[idx].sum(1) / np.maximum(jn[idx].sum(1), 1)) - \
@@ -198,6 +206,7 @@ def paired_comparisons(mc_rows: list[dict], B: int = 2000, seed: int = 0) -> lis
 
 
 def paired_md(pairs: list[dict]) -> str:
+    """Markdown table of ``paired_comparisons``."""
     if not pairs:
         return ""
     lines = ["### Paired comparisons (same seeds)", "",
@@ -246,6 +255,7 @@ def _fmt(v, ci=None):
 
 
 def tables_md(mc_rows: list[dict]) -> str:
+    """Markdown Tables 4.1 / 4.2 of the Monte Carlo rows next to the thesis's numbers."""
     lines = []
     for sc in sorted({r["scenario"] for r in mc_rows}):
         rows = [r for r in mc_rows if r["scenario"] == sc and r.get("runs")]
@@ -272,6 +282,7 @@ def tables_md(mc_rows: list[dict]) -> str:
 
 
 def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm") -> Path:
+    """Write ``{name}.json`` and ``{name}.md`` (machine stamp, gap study, Monte Carlo tables) under ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     pairs = paired_comparisons(mc_rows) if mc_rows else []
@@ -312,7 +323,7 @@ def write(out_dir: Path, gap: list[dict], mc_rows: list[dict], name: str = "ecm"
                     f"load average {ls}{me['loadavg_end'][0]:.1f} ({me['date']})"
                     if me else f"{r['wall_s']:.0f} s wall")
             md.append(f"* {r['scenario']} {r['method']}: {r.get('runs', 0)} runs"
-                      f"{'' if not r.get('steps') else ', ' + str(r['steps']) + ' steps'}; {wall}; {r['errors']} errors;"
+                      f"{'' if not r.get('steps') else ', ' + str(r['steps']) + ' steps'}; {wall}; {r['errors']} errors, {r.get('error_steps', 0)} rejected decisions;"
                       f" mean decision {r.get('decision_ms_mean', float('nan')):.1f} ms")
         md += ["", tables_md(mc_rows), qualitative_md(mc_rows), paired_md(pairs)]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")

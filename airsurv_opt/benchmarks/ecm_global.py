@@ -6,7 +6,9 @@ runs the exact RHC (``solve.rhc_ecm.solve``) and SCIP (``solve.ecm_scip.solve_st
 step split over the two mode patterns, the exact plan as SCIP's start for its pattern).  Per step:
 exact objective, SCIP's incumbent scored by the numpy evaluator, SCIP's dual bound (a valid lower bound of the
 step optimum: see ``solve.ecm_scip``), the certified gap of the exact plan (exact − bound)/|exact|, whether
-exact ≤ SCIP's incumbent, the number of relaxed P_d nodes, times.  Writes ``ecm_global.md`` / ``.json``.
+exact ≤ SCIP's incumbent, the number of relaxed P_d nodes, times.  ``node_limit`` bounds SCIP's
+branch-and-bound nodes per cut round as well (with ``time_limit=None`` the bound does not depend on the
+machine).  Writes ``ecm_global.md`` / ``.json``.
 """
 
 from __future__ import annotations
@@ -30,13 +32,13 @@ class _StepSampler(_GapRecorder):
         super().__init__(every, 0, seed)
         self.problems, self.n_max = [], n_max
 
-    def __call__(self, prob, k, rng):
-        if k % self.every == 0 and len(self.problems) < self.n_max:
-            self.problems.append((k, copy.deepcopy(prob)))
-        return self.ga(prob, k, rng)
+    def __call__(self, prob, rng: np.random.Generator):
+        if prob.k % self.every == 0 and len(self.problems) < self.n_max:
+            self.problems.append((prob.k, copy.deepcopy(prob)))
+        return self.ga(prob, rng)
 
 
-def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps: int | None = None):
+def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps: int | None = None) -> list:
     """[(seed, k, StepProblem)] of GA-flown missions of ``scenario`` (every ``every``-th step)."""
     from airsurv_opt.instances.ecm import load
     from airsurv_opt.missions.ecm_tracking import run_mission
@@ -53,8 +55,9 @@ def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps:
     return out[:n_steps]
 
 
-def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float = 60.0, seeds=(0,), every: int = 5,
-                 out_dir: Path | None = Path("benchmarks/results"), name: str = "ecm_global", progress: bool = True):
+def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float | None = 60.0, seeds=(0,),
+                 every: int = 5, out_dir: Path | None = Path("benchmarks/results"), name: str = "ecm_global",
+                 progress: bool = True, node_limit: int | None = None) -> dict:
     """Exact RHC vs SCIP on ``n_steps`` sampled steps; writes ``{name}.md``/``.json`` under ``out_dir``."""
     from airsurv_opt.evaluation.ecm import mode_patterns
     from airsurv_opt.solve import ecm_scip, rhc_ecm
@@ -70,32 +73,34 @@ def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float =
             rhc_ecm.solve(prob, rng)  # warm-up (CasADi / IPOPT construction), untimed
         ex = rhc_ecm.solve(prob, rng)
         pats = mode_patterns(prob.H)
-        hints = {j: (ex.bank, ex.fpa) for j in range(len(pats)) if np.array_equal(pats[j], ex.modes)}
-        sr = ecm_scip.solve_step(prob, time_limit, hints=hints, primal=ex.objective)
+        plan = ex.decision
+        hints = {j: (plan.bank, plan.fpa) for j in range(len(pats)) if np.array_equal(pats[j], plan.mode)}
+        sr = ecm_scip.solve_step(prob, time_limit, hints=hints, primal=ex.objective, node_limit=node_limit)
         tol = 1e-9 * max(1.0, abs(ex.objective))
         den = max(abs(ex.objective), 1e-12)
-        best = min(ex.objective, sr.eval_primal)
-        row = {"seed": seed, "k": k, "exact": ex.objective, "exact_per_pattern": ex.per_pattern,
-               "exact_modes": ex.modes.astype(int).tolist(), "exact_s": ex.time_s,
-               "scip_primal_eval": sr.eval_primal, "scip_dual_bound": sr.dual_bound,
-               "gap_exact": (ex.objective - sr.dual_bound) / den,
-               "gap_best": (best - sr.dual_bound) / max(abs(best), 1e-12),
-               "exact_le_scip_primal": bool(ex.objective <= sr.eval_primal + tol),
-               "bound_le_exact": bool(sr.dual_bound <= ex.objective + tol),
-               "scip_s": sr.time_s,
-               "patterns": [{"modes": p.modes.astype(int).tolist(), "dual_bound": p.dual_bound,
-                             "scip_model_primal": p.scip_primal, "eval_primal": p.eval_primal, "status": p.status,
-                             "rounds": p.rounds, "cuts": p.n_cuts, "relaxed_nodes": p.n_relaxed,
-                             "relaxed_why": p.relaxed_why, "bb_nodes": p.nodes, "time_s": p.time_s}
-                            for p in sr.patterns]}
+        best = min(ex.objective, sr.objective)
+        row = {"seed": seed, "k": k, "exact": ex.objective, "exact_per_pattern": ex.stats["per_pattern"],
+               "exact_modes": plan.mode.astype(int).tolist(), "exact_s": ex.time_s,
+               "scip_primal_eval": sr.objective, "scip_dual_bound": sr.bound,
+               "gap_exact": (ex.objective - sr.bound) / den,
+               "gap_best": (best - sr.bound) / max(abs(best), 1e-12),
+               "exact_le_scip_primal": bool(ex.objective <= sr.objective + tol),
+               "bound_le_exact": bool(sr.bound <= ex.objective + tol),
+               "scip_s": sr.time_s, "scip_status": sr.status.value,
+               "patterns": [{"modes": p.decision.mode.astype(int).tolist(), "dual_bound": p.bound,
+                             "scip_model_primal": p.stats["scip_primal"], "eval_primal": p.objective,
+                             "status": p.stats["scip_status"], "rounds": p.stats["rounds"], "cuts": p.stats["n_cuts"],
+                             "relaxed_nodes": p.stats["n_relaxed"], "relaxed_why": p.stats["relaxed_why"],
+                             "bb_nodes": p.nodes, "time_s": p.time_s}
+                            for p in sr.stats["patterns"]]}
         rows.append(row)
         if progress:
             print(f"[{i + 1}/{len(probs)}] seed {seed} k {k}: exact {ex.objective:.6g}, SCIP primal "
-                  f"{sr.eval_primal:.6g}, bound {sr.dual_bound:.6g}, gap {row['gap_exact']:.2e} "
+                  f"{sr.objective:.6g}, bound {sr.bound:.6g}, gap {row['gap_exact']:.2e} "
                   f"({sr.time_s:.0f} s)", flush=True)
         if out_dir is not None:  # write after every step (a long run interrupted keeps what it measured)
             _write(Path(out_dir), name, scenario, n_steps, time_limit, rows, load0, time.perf_counter() - t_all,
-                   seeds, every, source)
+                   seeds, every, source, node_limit=node_limit)
     return {"scenario": scenario, "rows": rows, "summary": _summary(rows)}
 
 
@@ -121,11 +126,14 @@ def _source_state():
 
 
 def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall, seeds=(0,), every=5, source=None,
-           load1=None, mi=None):
+           load1=None, mi=None, node_limit=None):
     out_dir.mkdir(parents=True, exist_ok=True)
+    limits = ("no time limit" if time_limit is None else f"time limit {time_limit:g} s") + \
+        ("" if node_limit is None else f", {node_limit} branch-and-bound nodes per cut round")
     mi = mi or machine_info()
     head, dirty = source or _source_state()
     data = {"machine": mi, "seeds": list(seeds), "every": every, "git_head": head, "uncommitted": [d for d in dirty if d.strip()], "scenario": scenario, "n_steps_requested": n_steps, "time_limit_s": time_limit,
+            "node_limit": node_limit,
             "loadavg_start": load0, "loadavg_end": load1 or os.getloadavg(), "wall_s": wall, "summary": _summary(rows),
             "rows": rows}
     (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
@@ -134,7 +142,7 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
     md = [(f"# Exact RHC (4.30) vs SCIP global bound — {mi['date']} on {mi['cpu']} ({mi['cores']} cores, "
            "shared)"), "",
           (f"Scenario {scenario}; every {every}th step of JPPAPS-GA missions (seeds {seeds_s}); SCIP (PySCIPOpt "
-           f"{mi['versions'].get('pyscipopt')}) time limit {time_limit:g} s per step (both mode patterns); load "
+           f"{mi['versions'].get('pyscipopt')}) {limits} per step (both mode patterns); load "
            f"average {load0[0]:.1f} → {data['loadavg_end'][0]:.1f}; wall {wall:.0f} s; objective source: git "
            f"{data['git_head'] or '?'}{' + uncommitted ' + str(len(data['uncommitted'])) + ' file(s)' if data['uncommitted'] else ''}."),
           "",
@@ -162,8 +170,8 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
             "plan below the exact value (its bound is then the exact value). \"exact ≤ SCIP incumbent: "
             "no\" means SCIP found a slightly better plan than the IPOPT multistart."), "",
            ("Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
-            f"global_check('{scenario}', {n_steps}, {time_limit:g}, seeds=({seeds_s},), every={every}, "
-            f"name='{name}')\"`"), ""]
+            f"global_check('{scenario}', {n_steps}, {time_limit!r}, seeds=({seeds_s},), every={every}, "
+            f"name='{name}'{'' if node_limit is None else ', node_limit=' + str(node_limit)})\"`"), ""]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
 
 
@@ -172,4 +180,4 @@ def rewrite(path: Path = Path("benchmarks/results/ecm_global.json")) -> None:
     d = json.loads(Path(path).read_text())
     _write(Path(path).parent, Path(path).stem, d["scenario"], d["n_steps_requested"], d["time_limit_s"], d["rows"],
            tuple(d["loadavg_start"]), d["wall_s"], tuple(d.get("seeds", (0,))), d.get("every", 5),
-           (d.get("git_head"), d.get("uncommitted", [])), tuple(d["loadavg_end"]), d["machine"])
+           (d.get("git_head"), d.get("uncommitted", [])), tuple(d["loadavg_end"]), d["machine"], d.get("node_limit"))

@@ -1,54 +1,58 @@
-"""The per-step receding-horizon problem (4.30) of §4.4: data and the vectorized numpy evaluator.
+"""The per-step receding-horizon problem (4.30) of §4.4: data, decisions and the vectorized numpy evaluator.
 
 ``StepProblem`` holds everything the objective A_kᵀ(U_k + P_k) of (4.30) needs at step k
 (current UAV states, fused target covariances, predicted targets and jammers, the jammer
-estimates' angular errors, whether the current scan is passive).  ``evaluate`` scores a
-batch of candidates (controls (C, S, H) + mode sequences (C, H)); it is the numpy twin of
-the CasADi expression in ``airsurv_opt.models.rhc_ecm`` (``tests/test_ecm_objective.py``
-checks that they agree) and is the fitness of the GA and the path planner of the baselines.
+estimates' angular errors, the passive flags of the last L scans, the step index k).
+``evaluate`` scores a batch of candidates (controls (C, S, H) + mode sequences (C, H)); it is the
+numpy twin of the CasADi expression in ``airsurv_opt.models.rhc_ecm`` (``tests/test_ecm_objective.py``
+checks that they agree), the fitness of the GA, the path planner of the baselines and the scorer
+with which the mission re-scores every decision (``score``).
+
+A decision maker is any callable ``decide(problem, rng) -> result.StepResult`` (``DecisionMaker``)
+whose ``decision`` is a ``Decision``: the plan over the horizon (controls of the H steps and the
+mode sequence u_{k+1..k+H}); the mission flies its first step.
 
 Terms:
 * predicted PCRLB traces G̃_{Q,k+h} (4.19) through ``estimation.pcrlb.predictive_pcrlb``
   (4.16)–(4.18) with P_d from ``estimation.predictive.predict_pd`` ((4.33)–(4.35), FOV,
   anti-jamming within L steps after a passive step), U_{k+h} = u_{k+h} 1ᵀ G̃ (4.20), A_kᵀ U_k (4.21);
-  §4.4.1: "the detection probability used in the IRF is M_c/N_c" — ``pd_track`` (S, Q), the
+* §4.4.1: "the detection probability used in the IRF is M_c/N_c" — ``pd_track`` (S, Q), the
   track logic's associated share of the last N_c frames, takes the place of the range law f1
-  inside (4.34)–(4.35) (the mission always passes it; ``None`` falls back to f1 (4.33)).
-  Without it the predicted information of an active step did not depend on how long the radar
-  had been passive, and since one predicted update all but erases a large prior, deferring the
-  active scan (pattern u_{k+1} = 0) looked free while the real track coasted: 3 of 120 §4.6.1
-  JPPAPS runs stayed passive for 69–111 of 150 scans and diverged by tens of km;
+  inside (4.34)–(4.35) (the mission always passes it; ``None`` falls back to f1 (4.33)).  It makes
+  the predicted information of an active scan depend on how long the radar has been passive, so
+  that deferring the active scan (pattern u_{k+1} = 0) is not free while the real track coasts;
 * θ(x_j, s, x̂_j) of (4.35) at k+h comes from the jammer tracks' covariance predicted to k+h;
   for the pattern u_{k+1} = 0 that covariance includes the AOA update of the passive scan at
-  k+1 (``jammer_angle_error_passive``) — otherwise a radar that had not been passive for a
-  while saw its jammer estimates drift past ρ2, predicted no anti-jamming gain from a passive
-  scan, and never went passive again;
+  k+1 (``jammer_angle_error_passive``), so that a passive scan is credited with the better
+  jammer estimates it brings;
 * ``trace="position"`` (default, chosen here) uses the trace of the *position* block of
   J⁻¹ in G̃ (4.19) — the quantity of the position RMSE in Tables 4.1–4.2.  The full-state
-  trace (``trace="full"``, ``estimation.pcrlb.predictive_pcrlb``) adds m², m²/s² and m²/s⁴;
-  in closed loop, once the velocity/acceleration variance dominated, the passive-first
-  pattern (whose first term is 0 and whose last term follows two updates) looked cheaper
-  every step and 4 of 20 JPPAPS runs of §4.6.1 stayed passive for 60–144 of 150 scans;
-* ``expected_pd`` (the missions set it from the scenario's ``expected_pd``, default true): P_d is the
+  trace (``trace="full"``, ``estimation.pcrlb.predictive_pcrlb``) adds m², m²/s² and m²/s⁴, whose
+  velocity/acceleration terms make the passive-first pattern (first term 0) look cheaper;
+* ``expected_pd`` (the missions set it from the scenario's ``expected_pd``): P_d is the
   mean of the law over the jammer LOS uncertainty (``predictive.los_sigma_points``, spreads
   ``jammer_angle_error``, the same for both patterns: a passive scan does not move the truth);
 * penalties p1…p5 (4.23)–(4.29), P(k) (4.28), P_k (4.29).  (4.25) is printed without the
-  ", 0" of the other max(·, 0) terms; we read it as max(α4 d_S^J − D, 0) like (4.24).
+  ", 0" of the other max(·, 0) terms; it is read as max(α4 d_S^J − D, 0) like (4.24).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from airsurv_opt.estimation import irf, kinematics, pcrlb, predictive
 from airsurv_opt.estimation.measurement import CLUTTER_DENSITY, noise_cov
 from airsurv_opt.estimation.motion import pos_index
+from airsurv_opt.result import StepResult
 
 
 @dataclass
 class StepProblem:
+    """The data of the step problem (4.30) at step k (built by ``missions.ecm_tracking.EcmMission.problem``)."""
+
     pos0: np.ndarray  # (S, 3) UAV positions at step k
     heading0: np.ndarray  # (S,)
     P0: np.ndarray  # (Q, n, n) fused target covariances at k (J0 = P0⁻¹)
@@ -73,8 +77,9 @@ class StepProblem:
     # (None: same as jammer_angle_error)
     jammer_angle_error_passive: np.ndarray | None = None
     expected_pd: bool = False  # P_d as the mean over the jammer LOS uncertainty (module doc)
+    k: int = 0  # the step index (the mission's clock; fixed mode schedules of the baselines use it)
 
-    def angle_error_for(self, first_mode_active):
+    def angle_error_for(self, first_mode_active: bool) -> np.ndarray:
         """θ(x_j, s, x̂_j) (S, J, H) for a pattern whose u_{k+1} is ``first_mode_active``."""
         if self.jammer_angle_error_passive is None or bool(first_mode_active):
             return self.jammer_angle_error
@@ -89,18 +94,51 @@ class StepProblem:
         return self.target_pred.shape[1]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Decision:
-    """Controls for step k → k+1 and the common radar mode u_{k+1} (4.1)."""
+    """A plan of the step problem (4.30): bank ϑ and flight-path ψ angles of the S UAVs for the H steps
+    k → k+H (4.5)–(4.6) and the radar modes u_{k+1..k+H} (4.1).  The mission flies the first step
+    (``next_bank``, ``next_fpa``) and scans in ``next_mode``; ``score`` re-scores the whole plan.
 
-    bank: np.ndarray  # (S,)
-    fpa: np.ndarray  # (S,)
-    mode: bool  # u_{k+1}
-    objective: float = float("nan")
-    info: dict | None = None
+    A decision without the plan (``bank``/``fpa`` of shape (S,), ``mode`` one bool: the first step only)
+    is accepted for flying but cannot be re-scored (``has_plan`` is false)."""
+
+    bank: np.ndarray  # (S, H) rad, or (S,) for the first step only
+    fpa: np.ndarray  # (S, H) rad, or (S,)
+    mode: np.ndarray  # (H,) bool u_{k+1..k+H}, or one bool u_{k+1}
+
+    def __post_init__(self):
+        object.__setattr__(self, "bank", np.asarray(self.bank, dtype=float))
+        object.__setattr__(self, "fpa", np.asarray(self.fpa, dtype=float))
+        object.__setattr__(self, "mode", np.asarray(self.mode, dtype=bool))
+
+    @property
+    def has_plan(self) -> bool:
+        return self.bank.ndim == 2 and self.fpa.shape == self.bank.shape and self.mode.shape == self.bank.shape[1:]
+
+    @property
+    def next_bank(self) -> np.ndarray:
+        """(S,) bank angles of step k → k+1."""
+        return self.bank[:, 0] if self.bank.ndim == 2 else self.bank
+
+    @property
+    def next_fpa(self) -> np.ndarray:
+        """(S,) flight-path angles of step k → k+1."""
+        return self.fpa[:, 0] if self.fpa.ndim == 2 else self.fpa
+
+    @property
+    def next_mode(self) -> bool:
+        """u_{k+1}: True = active."""
+        return bool(self.mode.ravel()[0])
 
 
-def penalties(prob: StepProblem, uav_pos):
+class DecisionMaker(Protocol):
+    """What a mission calls every step: JPPAPS-exact, JPPAPS-GA, the baselines."""
+
+    def __call__(self, problem: StepProblem, rng: np.random.Generator) -> StepResult: ...
+
+
+def penalties(prob: StepProblem, uav_pos: np.ndarray) -> np.ndarray:
     """P(k+h) (4.28) for candidate waypoints ``uav_pos`` (C, S, H, 3) → (C, H)."""
     w, a, lim = prob.w, prob.alpha, prob.limits
     z = uav_pos[..., 2]  # (C, S, H)
@@ -117,8 +155,9 @@ def penalties(prob: StepProblem, uav_pos):
     return p1.sum(1) + p2.sum((1, 2)) + p3.sum((1, 2)) + p4.sum((1, 2)) + p5.sum((1, 2))  # (4.28)
 
 
-def evaluate(prob: StepProblem, bank, fpa, modes, return_parts: bool = False):
-    """A_kᵀ(U_k + P_k) of (4.30) for candidates ``bank``, ``fpa`` (C, S, H), ``modes`` (C, H) bool."""
+def evaluate(prob: StepProblem, bank, fpa, modes, return_parts: bool = False) -> np.ndarray | tuple[np.ndarray, dict]:
+    """A_kᵀ(U_k + P_k) of (4.30) for candidates ``bank``, ``fpa`` (C, S, H), ``modes`` (C, H) bool → (C,)
+    (with ``return_parts``: also the dict of U (4.20), P (4.29), P_d, waypoints and headings)."""
     bank = np.clip(np.asarray(bank, dtype=float), -prob.max_bank, prob.max_bank)  # (4.5)
     fpa = np.clip(np.asarray(fpa, dtype=float), -prob.max_fpa, prob.max_fpa)  # (4.6)
     modes = np.asarray(modes, dtype=bool)
@@ -147,7 +186,7 @@ def evaluate(prob: StepProblem, bank, fpa, modes, return_parts: bool = False):
     return obj
 
 
-def position_traces(prob: StepProblem, pos, modes, pd):
+def position_traces(prob: StepProblem, pos: np.ndarray, modes: np.ndarray, pd: np.ndarray) -> np.ndarray:
     """tr of the position block of the predicted PCRLB, (C, Q, H): the recursion (4.16)–(4.18) of
     ``estimation.pcrlb.predictive_pcrlb`` (same covariance form, same IRF and FIM blocks)."""
     n = prob.target_pred.shape[-1]
@@ -175,3 +214,10 @@ def position_traces(prob: StepProblem, pos, modes, pd):
 def mode_patterns(H: int) -> np.ndarray:
     """The two mode sequences (4.30) allows: row 0 passive first (0,1,…,1,1), row 1 active first (1,1,…,1,0)."""
     return pcrlb.mode_sequences(H)
+
+
+def score(prob: StepProblem, decision: Decision) -> float:
+    """The objective (4.30) of a decision's plan (``Decision.has_plan`` must hold)."""
+    if not decision.has_plan:
+        raise ValueError("decision: the plan over the horizon is needed to score it (bank/fpa (S, H), mode (H,))")
+    return float(evaluate(prob, decision.bank[None], decision.fpa[None], decision.mode[None])[0])

@@ -1,13 +1,19 @@
 """GA of §4.5 for the per-step JPPAPS problem (4.30).
 
-Chromosome: 2SH continuous genes in [0, 1] — bank angles then flight-path angles of the S
-UAVs for the H steps, mapped by (4.31)–(4.32) (ϑ = (2ϑ̄ − 1)Θ, ψ = (2ψ̄ − 1)Ψ) — and one
-mode bit u_{k+1}; the rest of the mode sequence follows from (4.30).  Continuous genes are
-drawn from ``levels`` evenly spaced values (§4.5 "divided into evenly spaced numbers").
-Binary tournament selection, one-point crossover with probability P_c, per-gene mutation
-with probability P_m (bit flipped, continuous gene redrawn uniformly), elitism of the
-``n_elite`` best.  Fitness = −objective of (4.30), evaluated by the vectorized numpy
-evaluator ``evaluation.ecm.evaluate`` (one batched call per generation).
+The ECM family of the engine ``heuristics.ga`` (loop, tournaments, elitism, bookkeeping there).
+Chromosome: 2SH continuous genes in [0, 1] — bank angles then flight-path angles of the S UAVs
+for the H steps, mapped by (4.31)–(4.32) (ϑ = (2ϑ̄ − 1)Θ, ψ = (2ψ̄ − 1)Ψ) — and one mode bit
+u_{k+1}; the rest of the mode sequence follows from (4.30).  Continuous genes are drawn from
+``levels`` evenly spaced values (§4.5 "divided into evenly spaced numbers").
+
+* binary tournament selection: for each parent side, both contestant arrays drawn at once;
+  n_child + 1 pairs are drawn and one child is made per pair (the last one is dropped);
+* one-point crossover with probability P_c (the child starts as its first parent), per-gene
+  mutation with probability P_m (bit flipped, continuous gene redrawn uniformly on the levels);
+* elitism of the ``n_elite`` best (they keep their fitness; only the children are scored);
+* fitness = objective of (4.30), minimised, by the vectorized numpy evaluator
+  ``evaluation.ecm.evaluate`` (one batched call per generation); the best of the final
+  population is returned.
 
 Defaults (chosen here; the thesis gives no numbers): N_pop = 40, N_gen = 25, P_c = 0.9,
 P_m = 1/(2SH+1), 2 elites, 101 levels.
@@ -15,19 +21,24 @@ P_m = 1/(2SH+1), 2 elites, 101 levels.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate, mode_patterns
+from airsurv_opt.heuristics import ga
+from airsurv_opt.result import Status, StepResult
 
 
-@dataclass
-class GAParams:
-    n_pop: int = 40
-    n_gen: int = 25
-    p_c: float = 0.9
-    p_m: float | None = None
+@dataclass(frozen=True)
+class GAParams(ga.GAParams):
+    """:class:`heuristics.ga.GAParams` with the Chapter 4 defaults chosen here (module doc)."""
+
+    pop_size: int = 40
+    generations: int = 25
+    p_crossover: float = 0.9
+    p_mutation: float | None = None
     n_elite: int = 2
     levels: int = 101
 
@@ -47,63 +58,73 @@ def decode(prob: StepProblem, genes: np.ndarray, fixed_modes=None):
 
 
 def encode(prob: StepProblem, bank, fpa, mode: bool) -> np.ndarray:
+    """bank, fpa (S, H) and the mode bit u_{k+1} → one chromosome (2SH+1,)."""
     gb = (np.asarray(bank) / prob.max_bank + 1) / 2  # (4.31)
     gf = (np.asarray(fpa) / prob.max_fpa + 1) / 2  # (4.31)
     return np.concatenate([np.clip(gb, 0, 1).ravel(), np.clip(gf, 0, 1).ravel(), [float(mode)]])  # (4.32)
 
 
-def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(), fixed_modes=None):
-    """Returns (best genes, best objective, history of best objectives).  ``fixed_modes`` (H,): path
-    planning only, for that mode sequence (the baselines' independent path planning)."""
-    S, H = prob.S, prob.H
-    n = 2 * S * H + 1
-    pm = 1.0 / n if params.p_m is None else params.p_m
+def operators(prob: StepProblem, params: GAParams, fixed_modes=None) -> ga.Operators:
+    """The engine's operators for one step problem (``fixed_modes``: see :func:`decode`)."""
+    n = 2 * prob.S * prob.H + 1
+    pm = params.mutation_rate(n)
     lv = params.levels - 1
 
-    def draw(shape):
+    def draw(rng, shape):
         return rng.integers(0, lv + 1, shape) / lv
 
-    pop = draw((params.n_pop, n))
-    pop[:, -1] = rng.integers(0, 2, params.n_pop)
+    def init(rng, n_pop):
+        pop = draw(rng, (n_pop, n))
+        pop[:, -1] = rng.integers(0, 2, n_pop)
+        return pop
 
-    def fit(P):
-        return evaluate(prob, *decode(prob, P, fixed_modes))
+    def contestants(rng, n_pop, n_child):
+        a1, b1 = rng.integers(0, n_pop, (2, n_child + 1))  # first parents' tournaments
+        a2, b2 = rng.integers(0, n_pop, (2, n_child + 1))  # second parents'
+        return np.stack([a1, a2]), np.stack([b1, b2])
 
-    f = fit(pop)
-    hist = [float(f.min())]
-    for _ in range(params.n_gen):
-        order = np.argsort(f)
-        elite = pop[order[: params.n_elite]]
-        m = params.n_pop - params.n_elite
-        a, b = rng.integers(0, params.n_pop, (2, m + 1))
-        pa = np.where(f[a] <= f[b], a, b)  # binary tournament
-        a, b = rng.integers(0, params.n_pop, (2, m + 1))
-        pb = np.where(f[a] <= f[b], a, b)
-        kids = pop[pa].copy()
-        other = pop[pb]
-        cx = rng.random(m + 1) < params.p_c
-        loci = rng.integers(1, n, m + 1)
-        mask = (np.arange(n)[None] >= loci[:, None]) & cx[:, None]  # one-point crossover
-        kids = np.where(mask, other, kids)[:m]
-        mut = rng.random((m, n)) < pm
-        new = draw((m, n))
+    def crossover(rng, pa, pb, n_child):
+        return ga.one_point_crossover(rng, pa, pb, params.p_crossover)[0][:n_child]
+
+    def mutate(rng, kids):
+        hit = rng.random(kids.shape) < pm
+        new = draw(rng, kids.shape)
         new[:, -1] = 1.0 - kids[:, -1]  # bit flip
-        kids = np.where(mut, new, kids)
-        pop = np.vstack([elite, kids])
-        f = np.concatenate([f[order[: params.n_elite]], fit(kids)])
-        hist.append(float(f.min()))
-    i = int(np.argmin(f))
-    return pop[i], float(f[i]), hist
+        return np.where(hit, new, kids)
+
+    return ga.Operators(init=init, fitness=lambda pop: evaluate(prob, *decode(prob, pop, fixed_modes)),
+                        contestants=contestants, crossover=crossover, mutate=mutate, repair=None,
+                        # ties (e.g. chromosomes that differ only in the mode bit ignored under fixed_modes)
+                        # are ranked by numpy's default sort
+                        rescore_elites=False, elite_sort="quicksort")
+
+
+def run(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(), fixed_modes=None) -> ga.GAResult:
+    """The engine's full result for one step problem."""
+    return ga.run(params, operators(prob, params, fixed_modes), rng, "min")
+
+
+def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(), fixed_modes=None):
+    """Returns (best genes, best objective, history of best objectives): the best of the final
+    population and the population's best after every generation.  ``fixed_modes`` (H,): path
+    planning only, for that mode sequence (the baselines' independent path planning)."""
+    res = run(prob, rng, params, fixed_modes)
+    genes, obj = res.population_best()
+    return genes, obj, res.history
 
 
 class GADecisionMaker:
-    """JPPAPS-GA: decision for k+1 = first step of the best chromosome."""
+    """JPPAPS-GA: the best chromosome's plan; the mission flies its first step."""
 
     def __init__(self, params: GAParams = GAParams()):
         self.params = params
 
-    def __call__(self, prob: StepProblem, k: int, rng: np.random.Generator):
-        genes, obj, _ = solve(prob, rng, self.params)
+    def __call__(self, prob: StepProblem, rng: np.random.Generator) -> StepResult:
+        t0 = time.perf_counter()
+        res = run(prob, rng, self.params)
+        genes, obj = res.population_best()
         bank, fpa, modes = decode(prob, genes[None])
-        return Decision(bank=bank[0, :, 0], fpa=fpa[0, :, 0], mode=bool(modes[0, 0]), objective=obj,
-                        info={"genes": genes})
+        return StepResult(status=Status.FEASIBLE,
+                          decision=Decision(bank=bank[0], fpa=fpa[0], mode=modes[0]),
+                          objective=obj, time_s=time.perf_counter() - t0, sense="min", nodes=res.evaluations,
+                          stats={"genes": genes})

@@ -9,20 +9,23 @@ here; the thesis does not say how the baselines' paths are optimised):
 * ``planner="ga"`` (default): the JPPAPS GA of §4.5 (``heuristics.ga_ecm``, same parameters) with
   the mode sequence fixed, so that the comparison isolates the mode scheduling;
 * ``planner="grid"``: every combination of per-UAV constant controls over the horizon on a
-  grid (bank ∈ 7 values in [−Θ, Θ], flight path ∈ 3 values in [−Ψ, Ψ]: 21^S candidates).
-  Until 2026-12-14 this was the only planner; with the 20 mrad angle noise it lost 18.5 % of
-  the §4.6.1 tracks (PPA9P1, 200 runs) against 7.0 % with the GA — a weaker optimiser, not
-  a property of the fixed mode order.
+  grid (bank ∈ 7 values in [−Θ, Θ], flight path ∈ 3 values in [−Ψ, Ψ]: 21^S candidates); a
+  weaker path optimiser than the GA, which loses more tracks for the same mode order.
+
+The decision makers return a ``feasible`` :class:`StepResult` whose plan carries the scheduled
+mode sequence u_{k+1..k+H} (the step index k is ``StepProblem.k``).
 """
 
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
 from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate
+from airsurv_opt.result import Status, StepResult
 
 BASELINES = {"ppa1p1": 1, "ppa4p1": 4, "ppa9p1": 9}
 
@@ -32,7 +35,12 @@ def scheduled_mode(t: int, n_active: int) -> bool:
     return (t - 1) % (n_active + 1) != n_active
 
 
-def control_grid(prob: StepProblem, n_bank: int = 7, n_fpa: int = 3):
+def scheduled_modes(k: int, H: int, n_active: int) -> np.ndarray:
+    """u_{k+1..k+H} (H,) of the fixed order."""
+    return np.array([scheduled_mode(k + h, n_active) for h in range(1, H + 1)])
+
+
+def control_grid(prob: StepProblem, n_bank: int = 7, n_fpa: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """(C, S, H) bank / fpa of all per-UAV constant-control combinations."""
     per = [(b, f) for b in np.linspace(-prob.max_bank, prob.max_bank, n_bank)
            for f in np.linspace(-prob.max_fpa, prob.max_fpa, n_fpa)]
@@ -47,6 +55,8 @@ PLANNERS = ("ga", "grid")
 
 
 class BaselineDecisionMaker:
+    """PPA1P1 / PPA4P1 / PPA9P1 (``name``): the fixed mode order with the path planned by ``planner``."""
+
     def __init__(self, name: str, planner: str = "ga"):
         if name not in BASELINES:
             raise ParameterError(f"method must be one of {', '.join(BASELINES)}, got {name!r}")
@@ -54,15 +64,20 @@ class BaselineDecisionMaker:
             raise ParameterError(f"planner must be one of {', '.join(PLANNERS)}, got {planner!r}")
         self.name, self.n_active, self.planner = name, BASELINES[name], planner
 
-    def __call__(self, prob: StepProblem, k: int, rng):
-        modes = np.array([scheduled_mode(k + h, self.n_active) for h in range(1, prob.H + 1)])
+    def __call__(self, prob: StepProblem, rng: np.random.Generator) -> StepResult:
+        t0 = time.perf_counter()
+        modes = scheduled_modes(prob.k, prob.H, self.n_active)
         if self.planner == "ga":
             from airsurv_opt.heuristics import ga_ecm
 
             genes, obj, _ = ga_ecm.solve(prob, rng, fixed_modes=modes)
             bank, fpa, _ = ga_ecm.decode(prob, genes[None], modes)
-            return Decision(bank=bank[0, :, 0], fpa=fpa[0, :, 0], mode=bool(modes[0]), objective=obj)
-        bank, fpa = control_grid(prob)
-        obj = evaluate(prob, bank, fpa, np.broadcast_to(modes, (bank.shape[0], prob.H)))
-        i = int(np.argmin(obj))
-        return Decision(bank=bank[i, :, 0], fpa=fpa[i, :, 0], mode=bool(modes[0]), objective=float(obj[i]))
+            bank, fpa = bank[0], fpa[0]
+        else:
+            B, F = control_grid(prob)
+            objs = evaluate(prob, B, F, np.broadcast_to(modes, (B.shape[0], prob.H)))
+            i = int(np.argmin(objs))
+            bank, fpa, obj = B[i], F[i], float(objs[i])
+        return StepResult(status=Status.FEASIBLE, decision=Decision(bank=bank, fpa=fpa, mode=modes),
+                          objective=float(obj), time_s=time.perf_counter() - t0, sense="min",
+                          stats={"planner": self.planner})

@@ -7,8 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from airsurv_opt.instances.ecm import EcmScenario
 
-def plot_run(result: dict, sc, out: Path) -> list[Path]:
+
+def plot_run(result: dict, sc: EcmScenario, out: Path) -> list[Path]:
+    """PNG plots of a ``montecarlo.ecm.run_task`` row recorded with ``record=True`` (keys record, method, seed)
+    under ``out``: the trajectories (Figs. 4.2 / 4.4) and the corruption / passive intervals (Figs. 4.3 / 4.5)."""
     import matplotlib
 
     matplotlib.use("Agg")

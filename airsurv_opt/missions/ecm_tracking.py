@@ -22,24 +22,30 @@ Per step k (T = 1 s, §4.5 "cooperative control"):
 4. the decision maker gets a ``StepProblem`` (4.30) built from the fused estimates and the
    tracks' M_c/N_c (§4.4.1, P_d of the IRF) and returns the controls for k → k+1 and the mode u_{k+1}.
 
+Every decision (a ``result.StepResult``) is re-scored by the evaluator ``evaluation.ecm.score``
+(``StepResult.verified``): a claimed objective that disagrees with the evaluator, or a decision
+without the plan over the horizon, makes the step ``error``; the mission still flies the decision's
+first step and counts the error steps.
+
 Tracks are initialized from the truth with the instance's initial errors (Assumption 1).
-Metrics per run: squared position errors of the fused track while the target is corrupted
-(some UAV sees a jammer within ρ1 of the target LOS, true positions) / not corrupted, up to
-track loss; track loss; passive-mode share; decision times.
+Metrics per run (``MissionMetrics``): squared position errors of the fused track while the target is
+corrupted (some UAV sees a jammer within ρ1 of the target LOS, true positions) / not corrupted, up to
+track loss; track loss; passive-mode share; decision times; error steps.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from airsurv_opt.estimation import association as asc
 from airsurv_opt.estimation import detection, fusion, kinematics, measurement, motion, pcrlb, track_logic
 from airsurv_opt.estimation import filters as flt
+from airsurv_opt.evaluation.ecm import DecisionMaker, StepProblem, score
 from airsurv_opt.instances.ecm import EcmScenario
-from airsurv_opt.evaluation.ecm import Decision, StepProblem
+from airsurv_opt.result import Status, StepResult
 
 POS = np.array([0, 3, 6])
 JAM_Q = 0.5  # (m/s²)², process noise of the jammer tracks' models (chosen here)
@@ -56,19 +62,21 @@ def _angle_error(P_pos, rel):
 
 
 class EcmMission:
+    """World truth, radars, target and jammer trackers of one run of ``sc`` (random draws from ``seed``)."""
+
     def __init__(self, sc: EcmScenario, seed: int):
         self.sc = sc
         self.rng = np.random.default_rng(seed)
-        p = sc.params
+        p = sc.instance
         self.R = measurement.noise_cov("radar")
         self.Ra = measurement.noise_cov("aoa")
-        self.F, self.Qm = flt.default_models(p["dt"])
+        self.F, self.Qm = flt.default_models(p.dt_s)
         self.Pi = flt.transition_matrix(self.F.shape[0])
-        self.rho1, self.rho2 = np.deg2rad(p["rho1_deg"]), np.deg2rad(p["rho2_deg"])
+        self.rho1, self.rho2 = np.deg2rad(p.rho1_deg), np.deg2rad(p.rho2_deg)
         self.pos = sc.uav_pos.copy()
         self.heading = sc.uav_heading.copy()
         self.modes = [True]  # u_0 = active
-        sp, sv = p["init_pos_sigma"], p["init_vel_sigma"]
+        sp, sv = p.init_pos_sigma_m, p.init_vel_sigma_mps
         P0 = np.diag(np.tile([sp**2, sv**2, 25.0], 3))
 
         def init(x_true):
@@ -84,7 +92,7 @@ class EcmMission:
         # jammer tracks (chosen here): IMM of CV (q = JAM_Q) and CA (q = JAM_CA_Q), initial acceleration
         # variance 1 (m/s²)².  An IMM with CT(±ω) models lags badly while the jammer is not observed
         # (the mixture of left and right arcs falls behind a straight leg: 2 km after 40 s).
-        mods = [motion.cv(p["dt"], JAM_Q, 9), motion.ca(p["dt"], JAM_CA_Q)]
+        mods = [motion.cv(p.dt_s, JAM_Q, 9), motion.ca(p.dt_s, JAM_CA_Q)]
         self.Fj, self.Qj = np.stack([m_[0] for m_ in mods]), np.stack([m_[1] for m_ in mods])
         P0j = np.diag(np.tile([sp**2, sv**2, 1.0], 3))
         self.jam = flt.IMM.init(np.array([init(sc.jammer_truth[j, 0]) for j in range(sc.J)]), P0j, self.Fj, self.Qj,
@@ -103,7 +111,7 @@ class EcmMission:
         th_qj = detection.los_angle(tq, self.pos[s], js)  # θ(x_q, s, x_j)
         xj, _ = self.jam.estimate()
         th_jj = detection.los_angle(js, self.pos[s], xj[:, POS])  # θ(x_j, s, x̂_j)
-        L = sc.params["L"]
+        L = sc.instance.anti_jamming_steps
         aj = not all(self.modes[-L - 1:-1]) if len(self.modes) > 1 else False  # passive in the last L scans
         D = np.linalg.norm(tq - self.pos[s])
         return float(detection.pd_model(D, th_qj, th_jj, anti_jamming=aj, epsilon=sc.epsilon,
@@ -121,7 +129,8 @@ class EcmMission:
                      for s2 in range(self.sc.S) if s2 != s)
         return others and bool(measurement.in_fov(self.fused[q][0][POS], self.pos[s], self.heading[s]))
 
-    def scan(self, k: int, active: bool):
+    def scan(self, k: int, active: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Truth at step k, the radars' scan in mode ``active``, tracking, fusion: (corrupted (Q,), lost (Q,))."""
         sc = self.sc
         # jammer tracks predicted to k first: θ(x_j,k, s_k, x̂_j,k) of (4.35) and the jammed flags compare the
         # truth at k with the estimate *at k* (the k−1 estimate lagged one 168 m step, ≈ 0.4° at 25 km)
@@ -178,7 +187,7 @@ class EcmMission:
             for s in range(sc.S):
                 jt = sc.jammer_truth[:, k]
                 seen = np.array([bool(measurement.in_fov(jt[j, POS], self.pos[s], self.heading[s]))
-                                 and self.rng.random() < sc.params["pd_jammer_passive"] for j in range(sc.J)])
+                                 and self.rng.random() < sc.instance.pd_jammer_passive for j in range(sc.J)])
                 if not seen.any():
                     continue
                 z = measurement.measure("aoa", jt, self.pos[s], self.rng, self.Ra)
@@ -203,8 +212,9 @@ class EcmMission:
 
     # ------------------------------------------------------------------ RHC problem
     def problem(self, k: int) -> StepProblem:
-        sc, p = self.sc, self.sc.params
-        H = p["H"]
+        """The step problem (4.30) at step k from the fused estimates and the tracks' M_c/N_c (§4.4.1)."""
+        sc, p = self.sc, self.sc.instance
+        H = p.horizon_steps
         Fh = [np.linalg.matrix_power(self.Fp, h) for h in range(1, H + 1)]
         tp = np.array([[Fh[h] @ self.fused[q][0] for h in range(H)] for q in range(sc.Q)])
         xj, Pj = self.jam.estimate()
@@ -223,7 +233,7 @@ class EcmMission:
                 for s in range(sc.S):
                     vis = measurement.in_fov(jp[:, 0], self.pos[s], self.heading[s]).astype(float)
                     I += pcrlb.position_information("aoa", jp[:, 0], self.pos[s], self.Ra,
-                                                    weight=p["pd_jammer_passive"] * vis)
+                                                    weight=p.pd_jammer_passive * vis)
                 B = Pc[:, :, POS]
                 Pp = Pc - B @ np.linalg.solve(np.eye(3) + I @ B[:, POS, :], I) @ np.swapaxes(B, -1, -2)
                 Pp = 0.5 * (Pp + np.swapaxes(Pp, -1, -2))
@@ -242,44 +252,81 @@ class EcmMission:
             for q in range(sc.Q)] for s in range(sc.S)])
         return StepProblem(pos0=self.pos.copy(), heading0=self.heading.copy(), P0=P0, F=self.Fp, Gamma=self.Gp,
                            target_pred=tp, jammer_pred=jp, jammer_angle_error=err,
-                           passive_now=tuple(not m for m in self.modes[-p["L"]:]),  # steps k−L+1..k (§4.4.1)
-                           epsilon=sc.epsilon, decay=np.array(p["decay"][:H]), w=np.array(p["w"]),
-                           alpha=np.array(p["alpha"]),
-                           limits={key: p[key] for key in ("h_min", "h_max", "d_target", "d_jammer", "d_uav_min",
-                                                           "d_uav_max")},
-                           max_bank=np.deg2rad(p["max_bank_deg"]), max_fpa=np.deg2rad(p["max_fpa_deg"]), L=p["L"],
-                           pd_track=pdt, jammer_angle_error_passive=err_p,
-                           expected_pd=bool(p.get("expected_pd", True)))
+                           passive_now=tuple(not m for m in self.modes[-p.anti_jamming_steps:]),  # k−L+1..k (§4.4.1)
+                           epsilon=sc.epsilon, decay=np.array(p.decay[:H]), w=np.array(p.penalty_weights_per_m),
+                           alpha=np.array(p.alpha), limits=p.limits(),
+                           max_bank=np.deg2rad(p.max_bank_deg), max_fpa=np.deg2rad(p.max_fpa_deg),
+                           L=p.anti_jamming_steps, pd_track=pdt, jammer_angle_error_passive=err_p,
+                           expected_pd=p.expected_pd, k=k)
 
 
-def run_mission(sc: EcmScenario, decide, seed: int, record: bool = False) -> dict:
-    """One Monte Carlo run.  ``decide(problem, k, rng) -> Decision``.  Returns the run's metrics."""
+@dataclass
+class MissionMetrics:
+    """Metrics of one run (per target q: lists of length Q).  ``to_dict()`` is the JSON row of the Monte Carlo."""
+
+    sse_c: list[float]  # Σ squared fused position errors (m²) over the tracked steps with the target corrupted
+    n_c: list[int]  # number of those steps
+    sse_nc: list[float]  # the same, target not corrupted
+    n_nc: list[int]
+    lost: list[bool]  # track lost (track_logic.BeamLossMonitor)
+    lost_step: list[int]  # step of the loss, −1 if never lost
+    passive: int  # passive scans
+    steps: int  # scans of the mission
+    decision_ms_mean: float
+    decision_ms_max: float
+    decision_ms_p95: float
+    error_steps: int = 0  # decisions the evaluator rejected (StepResult.verified → error)
+    record: dict | None = field(default=None, repr=False)  # trajectories, estimates, modes (record=True)
+
+    def to_dict(self) -> dict:
+        out = {"sse_c": list(self.sse_c), "n_c": list(self.n_c), "sse_nc": list(self.sse_nc), "n_nc": list(self.n_nc),
+               "lost": list(self.lost), "lost_step": list(self.lost_step), "passive": self.passive,
+               "steps": self.steps, "decision_ms_mean": self.decision_ms_mean, "decision_ms_max": self.decision_ms_max,
+               "decision_ms_p95": self.decision_ms_p95, "error_steps": self.error_steps}
+        if self.record is not None:
+            out["record"] = self.record
+        return out
+
+
+def verified_step(prob: StepProblem, res: StepResult) -> StepResult:
+    """``res`` re-scored by the evaluator: ``error`` when its claim disagrees or its plan is missing."""
+    if not res.decision.has_plan:
+        return replace(res, status=Status.ERROR,
+                       message="decision without the plan over the horizon: its objective cannot be re-scored")
+    return res.verified(score(prob, res.decision))
+
+
+def run_mission(sc: EcmScenario, decide: DecisionMaker, seed: int, record: bool = False) -> MissionMetrics:
+    """One Monte Carlo run of ``sc``: truth and measurement draws from ``seed``, the decision maker's from
+    ``np.random.default_rng([seed, 1])``; every decision is re-scored (``verified_step``)."""
     m = EcmMission(sc, seed)
     drng = np.random.default_rng([seed, 1])
     Q = sc.Q
-    out = {"sse_c": np.zeros(Q), "n_c": np.zeros(Q, int), "sse_nc": np.zeros(Q), "n_nc": np.zeros(Q, int),
-           "lost": np.zeros(Q, bool), "lost_step": [-1] * Q, "passive": 0, "steps": sc.steps, "decision_ms": []}
-    rec = {"uav": [m.pos.copy()], "est": [], "corrupt": [], "modes": [True], "objective": []} if record else None
+    sse_c, n_c, sse_nc, n_nc = np.zeros(Q), np.zeros(Q, int), np.zeros(Q), np.zeros(Q, int)
+    lost_any, lost_step = np.zeros(Q, bool), [-1] * Q
+    passive, errors, decision_ms = 0, 0, []
+    rec = {"uav": [m.pos.copy()], "est": [], "corrupt": [], "modes": [True], "objective": [],
+           "status": []} if record else None
     dec = None
     for k in range(1, sc.steps + 1):
         if dec is not None:
-            m.pos, m.heading = kinematics.step(m.pos, m.heading, dec.bank, dec.fpa)  # (4.2)-(4.4)
-            m.modes.append(bool(dec.mode))
+            m.pos, m.heading = kinematics.step(m.pos, m.heading, dec.next_bank, dec.next_fpa)  # (4.2)-(4.4)
+            m.modes.append(dec.next_mode)
         active = m.modes[-1]
-        out["passive"] += int(not active)
+        passive += int(not active)
         corrupted, lost = m.scan(k, active)
         for q in range(Q):
-            if lost[q] and not out["lost"][q]:
-                out["lost"][q], out["lost_step"][q] = True, k
-            if out["lost"][q]:
+            if lost[q] and not lost_any[q]:
+                lost_any[q], lost_step[q] = True, k
+            if lost_any[q]:
                 continue
             e2 = float(np.sum((m.fused[q][0][POS] - sc.target_truth[q, k, POS]) ** 2))
             if corrupted[q]:
-                out["sse_c"][q] += e2
-                out["n_c"][q] += 1
+                sse_c[q] += e2
+                n_c[q] += 1
             else:
-                out["sse_nc"][q] += e2
-                out["n_nc"][q] += 1
+                sse_nc[q] += e2
+                n_nc[q] += 1
         if record:
             rec["uav"].append(m.pos.copy())
             rec["est"].append([m.fused[q][0][POS].copy() for q in range(Q)])
@@ -288,17 +335,22 @@ def run_mission(sc: EcmScenario, decide, seed: int, record: bool = False) -> dic
         if k < sc.steps:
             prob = m.problem(k)
             t0 = time.perf_counter()
-            dec = decide(prob, k, drng)
-            out["decision_ms"].append(1e3 * (time.perf_counter() - t0))
+            res = decide(prob, drng)
+            decision_ms.append(1e3 * (time.perf_counter() - t0))
+            res = verified_step(prob, res)
+            errors += int(res.status is Status.ERROR)
+            dec = res.decision
             if record:
-                rec["objective"].append(dec.objective)
-    dm = np.array(out["decision_ms"]) if out["decision_ms"] else np.zeros(1)
-    res = {"sse_c": out["sse_c"].tolist(), "n_c": out["n_c"].tolist(), "sse_nc": out["sse_nc"].tolist(),
-           "n_nc": out["n_nc"].tolist(), "lost": out["lost"].tolist(), "lost_step": out["lost_step"],
-           "passive": out["passive"], "steps": sc.steps, "decision_ms_mean": float(dm.mean()),
-           "decision_ms_max": float(dm.max()), "decision_ms_p95": float(np.percentile(dm, 95))}
+                rec["objective"].append(res.objective)
+                rec["status"].append(res.status.value)
+    dm = np.array(decision_ms) if decision_ms else np.zeros(1)
+    out = MissionMetrics(sse_c=sse_c.tolist(), n_c=n_c.tolist(), sse_nc=sse_nc.tolist(), n_nc=n_nc.tolist(),
+                         lost=lost_any.tolist(), lost_step=lost_step, passive=passive, steps=sc.steps,
+                         decision_ms_mean=float(dm.mean()), decision_ms_max=float(dm.max()),
+                         decision_ms_p95=float(np.percentile(dm, 95)), error_steps=errors)
     if record:
-        res["record"] = {"uav": np.array(rec["uav"]).tolist(), "est": np.array(rec["est"]).tolist(),
-                         "corrupt": np.array(rec["corrupt"]).tolist(), "modes": rec["modes"],
-                         "target": sc.target_truth[:, :, POS].tolist(), "jammer": sc.jammer_truth[:, :, POS].tolist()}
-    return res
+        out.record = {"uav": np.array(rec["uav"]).tolist(), "est": np.array(rec["est"]).tolist(),
+                      "corrupt": np.array(rec["corrupt"]).tolist(), "modes": rec["modes"],
+                      "objective": rec["objective"], "status": rec["status"],
+                      "target": sc.target_truth[:, :, POS].tolist(), "jammer": sc.jammer_truth[:, :, POS].tolist()}
+    return out

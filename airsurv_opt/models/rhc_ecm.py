@@ -42,7 +42,9 @@ def _angle(a, b):
 
 @lru_cache(maxsize=16)
 def build(S: int, Q: int, J: int, H: int, n: int, clutter_density: float = measurement.CLUTTER_DENSITY,
-          trace: str = "position", expected: bool = False):
+          trace: str = "position", expected: bool = False) -> ca.Function:
+    """``f(z, p) -> obj``: the objective (4.30) of S UAVs, Q targets, J jammers over H steps (state size n)
+    for one mode sequence packed in ``p`` (module doc, ``pack``)."""
     R = measurement.noise_cov("radar")
     var_r, var_t, var_p = np.diagonal(R)
     v0, s0, knots, cs = _irf_hinge(clutter_density, R)
@@ -187,12 +189,14 @@ def controls_to_z(bank, fpa) -> np.ndarray:
     return np.concatenate([np.asarray(bank).ravel(), np.asarray(fpa).ravel()])
 
 
-def z_to_controls(z, S: int, H: int):
+def z_to_controls(z, S: int, H: int) -> tuple[np.ndarray, np.ndarray]:
+    """z → (S, H) bank / fpa (inverse of ``controls_to_z``)."""
     z = np.asarray(z, float).ravel()
     return z[: S * H].reshape(S, H), z[S * H:].reshape(S, H)
 
 
-def function_for(prob):
+def function_for(prob) -> ca.Function:
+    """The cached ``build`` function for the shape and options of a ``StepProblem``."""
     n = prob.target_pred.shape[-1]
     return build(prob.S, prob.target_pred.shape[0], prob.jammer_pred.shape[0], prob.H, n, prob.clutter_density,
                  prob.trace, bool(prob.expected_pd))

@@ -8,7 +8,8 @@ Metrics (as the tables define them, over all runs):
   holds a confirmed track, or the fused estimate is off the beam (angle ≥ ρ1 or range error
   > 1.5 km from every UAV) on 3 consecutive steps (``estimation.track_logic.BeamLossMonitor``;
   the thesis gives no definition) — the RMSE sums stop at that step;
-* passive mode (%): share of passive scans.
+* passive mode (%): share of passive scans;
+* error steps: decisions the mission's evaluator rejected (``missions.ecm_tracking.verified_step``).
 """
 
 from __future__ import annotations
@@ -16,16 +17,18 @@ from __future__ import annotations
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
+from airsurv_opt.evaluation.ecm import DecisionMaker
 
 METHODS = ("jppaps-ga", "jppaps-exact", "ppa1p1", "ppa4p1", "ppa9p1")
 
 
-def decision_maker(method: str, ga_pop: int | None = None, ga_gen: int | None = None):
+def decision_maker(method: str, ga_pop: int | None = None, ga_gen: int | None = None) -> DecisionMaker:
+    """The decision maker of ``method`` (one of ``METHODS``); ``ga_pop`` / ``ga_gen``: GA population / generations."""
     if method == "jppaps-ga":
         from airsurv_opt.heuristics.ga_ecm import GADecisionMaker, GAParams
 
         p = GAParams()
-        return GADecisionMaker(GAParams(n_pop=ga_pop or p.n_pop, n_gen=ga_gen or p.n_gen))
+        return GADecisionMaker(GAParams(pop_size=ga_pop or p.pop_size, generations=ga_gen or p.generations))
     if method == "jppaps-exact":
         from airsurv_opt.solve.rhc_ecm import ExactDecisionMaker
 
@@ -38,22 +41,23 @@ def decision_maker(method: str, ga_pop: int | None = None, ga_gen: int | None = 
 
 
 def run_task(task: dict) -> dict:
-    """Runner task: {"key", "scenario", "method", "seed", "steps"?} → the run's metrics."""
+    """Runner task: {"key", "scenario", "method", "seed", "steps"?, "params"?, "record"?, "ga_pop"?, "ga_gen"?}
+    → the run's metrics (``MissionMetrics.to_dict()``) with scenario, method and seed.  ``params``: instance
+    fields to change (e.g. {"decay": [1, 0.9, 0.8]}), validated."""
     from airsurv_opt.instances.ecm import load
     from airsurv_opt.missions.ecm_tracking import run_mission
 
     sc = load(task["scenario"], task.get("steps"))
-    if task.get("params"):  # overrides of the scenario's chosen-here parameters (e.g. {"decay": [...]})
-        from dataclasses import replace
-
-        sc = replace(sc, params={**sc.params, **task["params"]})
+    if task.get("params"):
+        sc = sc.with_(**task["params"])
     r = run_mission(sc, decision_maker(task["method"], task.get("ga_pop"), task.get("ga_gen")), int(task["seed"]),
-                    record=bool(task.get("record", False)))
+                    record=bool(task.get("record", False))).to_dict()
     r.update({"scenario": task["scenario"], "method": task["method"], "seed": task["seed"]})
     return r
 
 
-def tasks(scenario: str, method: str, runs: int, seed0: int = 0, steps: int | None = None, **extra):
+def tasks(scenario: str, method: str, runs: int, seed0: int = 0, steps: int | None = None, **extra) -> list[dict]:
+    """Runner tasks of ``runs`` seeds from ``seed0``; ``extra``: further task fields (None values left out)."""
     out = []
     for i in range(runs):
         t = {"key": f"{scenario}|{method}|{seed0 + i}|{steps}", "scenario": scenario, "method": method,
@@ -86,7 +90,7 @@ def _rmse_ci(sse, n, rng, B: int = 1000):
 
 
 def aggregate(results: list[dict], seed: int = 0) -> dict:
-    """Tables 4.1–4.2 metrics of a list of run results (one method, one scenario)."""
+    """Tables 4.1–4.2 metrics of a list of run results (``run_task`` rows; one method, one scenario)."""
     if not results:
         raise ParameterError("no results to aggregate")
     rng = np.random.default_rng(seed)
@@ -103,4 +107,5 @@ def aggregate(results: list[dict], seed: int = 0) -> dict:
     passive = sum(r["passive"] for r in results) / sum(r["steps"] for r in results)
     dm = np.array([r["decision_ms_mean"] for r in results])
     return {"runs": len(results), "targets": per_target, "passive_pct": 100 * passive,
-            "decision_ms_mean": float(dm.mean()), "decision_ms_max": float(max(r["decision_ms_max"] for r in results))}
+            "decision_ms_mean": float(dm.mean()), "decision_ms_max": float(max(r["decision_ms_max"] for r in results)),
+            "error_steps": int(sum(r.get("error_steps", 0) for r in results))}

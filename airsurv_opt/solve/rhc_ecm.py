@@ -12,16 +12,22 @@ IPOPT stalls).  The decision is the best point over both patterns, scored by the
 evaluator.
 
 This is a *multistart local* method: the objective is nonconvex and piecewise smooth (FOV
-and P_d branches), so IPOPT proves only local optimality.  ``sampled_global_check`` compares
-the result with a dense random sample and a long GA run on the same step (a statistical
-check, not a certificate — see the benchmark report).
+and P_d branches), so IPOPT proves only local optimality and the result's status is ``feasible``
+(``solve.ecm_scip`` computes a certified lower bound of the step).  ``sampled_global_check``
+compares the result with a dense random sample and a long GA run on the same step (a statistical
+check, not a certificate).
+
+Each IPOPT solve is capped by iterations (``IPOPT_MAX_ITER``) and by CPU time
+(``IPOPT_MAX_CPU_S``; the loop is real time, T = 1 s, with up to 8 solves per decision).  The CPU cap
+makes a decision depend on the machine's speed and load; ``solve(..., ipopt_max_cpu_s=None)`` (or
+``ExactDecisionMaker(ipopt_max_cpu_s=None)``) leaves only the iteration cap, and the result is then
+reproducible.
 """
 
 from __future__ import annotations
 
 import itertools
 import time
-from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -30,49 +36,27 @@ import numpy as np
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate, mode_patterns
 from airsurv_opt.models import rhc_ecm
+from airsurv_opt.result import Status, StepResult
+
+IPOPT_MAX_CPU_S = 0.05  # s of CPU per IPOPT solve (None: no CPU cap)
+IPOPT_MAX_ITER = 100  # iterations per IPOPT solve
 
 _SOLVERS: dict = {}
-# Caps per IPOPT solve.  The loop is real time (T = 1 s, ≤ 8 solves per decision), so the solve is
-# cut by CPU time; on this machine, idle, 0.05 s is 25–31 iterations (on the tests' step no solve converges;
-# every iterate returned is re-scored, then polished).  Under CPU contention a solve stops after
-# fewer iterations, so a decision is not bit-reproducible across loads; tests pin the iteration
-# count instead (and clear ``_SOLVERS``).
-IPOPT_MAX_CPU_S = 0.05
-IPOPT_MAX_ITER = 100
 
 
-def _solver(prob: StepProblem):
+def _solver(prob: StepProblem, max_iter: int, max_cpu_s: float | None):
+    """IPOPT on the CasADi objective of ``models.rhc_ecm`` (one per problem shape and caps)."""
     f = rhc_ecm.function_for(prob)
-    key = id(f)
+    key = (id(f), max_iter, max_cpu_s)
     if key not in _SOLVERS:
         z = ca.SX.sym("z", f.size1_in(0))
         p = ca.SX.sym("p", f.size1_in(1) + 1)  # last entry: objective scale (the best start's |objective|)
-        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": IPOPT_MAX_ITER,
-                "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6, "ipopt.max_cpu_time": IPOPT_MAX_CPU_S}
+        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": int(max_iter),
+                "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6}
+        if max_cpu_s is not None:
+            opts["ipopt.max_cpu_time"] = float(max_cpu_s)
         _SOLVERS[key] = ca.nlpsol("jppaps", "ipopt", {"x": z, "p": p, "f": f(z, p[:-1]) / p[-1]}, opts)
     return _SOLVERS[key]
-
-
-@dataclass
-class ExactResult:
-    bank: np.ndarray  # (S, H)
-    fpa: np.ndarray
-    modes: np.ndarray  # (H,)
-    objective: float
-    per_pattern: list  # best objective per pattern
-    n_solves: int
-    time_s: float
-
-
-def grid_starts(prob: StepProblem, modes, k: int, n_bank: int = 5, n_fpa: int = 3):
-    per = np.array([(b, f) for b in np.linspace(-prob.max_bank, prob.max_bank, n_bank)
-                    for f in np.linspace(-prob.max_fpa, prob.max_fpa, n_fpa)])
-    combos = np.array(list(itertools.product(range(len(per)), repeat=prob.S)))
-    bank = np.repeat(per[combos, 0][:, :, None], prob.H, 2)
-    fpa = np.repeat(per[combos, 1][:, :, None], prob.H, 2)
-    obj = evaluate(prob, bank, fpa, np.broadcast_to(modes, (bank.shape[0], prob.H)))
-    best = np.argsort(obj)[:k]
-    return bank[best], fpa[best], obj[best]
 
 
 @lru_cache(maxsize=8)
@@ -83,7 +67,7 @@ def _sobol_unit(d: int, n: int) -> np.ndarray:
     return qmc.Sobol(d, scramble=True, seed=12345).random(n)
 
 
-def coarse_candidates(prob: StepProblem, n_sobol: int = 512):
+def coarse_candidates(prob: StepProblem, n_sobol: int = 512) -> np.ndarray:
     """The coarse global stage over the 2SH angles, before IPOPT: (C, 2SH) z-vectors —
     the constant-control grid (bank 5 levels × flight path 3 levels per UAV, (15)^S points),
     every per-step bank sequence on {−Θ, 0, Θ} with level flight (3^{SH}), and ``n_sobol``
@@ -105,19 +89,19 @@ def coarse_candidates(prob: StepProblem, n_sobol: int = 512):
     return np.vstack(Z)
 
 
-def _score(prob: StepProblem, Z, modes):
+def _score(prob: StepProblem, Z, modes) -> np.ndarray:
     S, H = prob.S, prob.H
     Z = np.atleast_2d(Z)
     return evaluate(prob, Z[:, : S * H].reshape(-1, S, H), Z[:, S * H:].reshape(-1, S, H),
                     np.broadcast_to(modes, (Z.shape[0], H)))
 
 
-def pattern_search(prob: StepProblem, modes, z, f, lb, ub, step: float = 0.05, min_step: float = 1e-5,
-                   max_iter: int = 60):
+def pattern_search(prob: StepProblem, modes, z: np.ndarray, f: float, lb: np.ndarray, ub: np.ndarray,
+                   step: float = 0.05, min_step: float = 1e-5, max_iter: int = 60) -> tuple[np.ndarray, float]:
     """Derivative-free polish (compass search) of one plan with the numpy evaluator: every iteration
     scores the 2·2SH axis moves of relative size ``step`` in one batch, moves to the best improving
     one or halves the step.  IPOPT's exact-derivative steps stall at the kinks of (4.33)–(4.35)
-    and on the flat directions (controls of steps whose mode is passive); this closes that."""
+    and on the flat directions (controls of steps whose mode is passive); the compass search does not."""
     n = z.size
     span = ub - lb
     E = np.vstack([np.eye(n), -np.eye(n)])
@@ -136,17 +120,20 @@ def pattern_search(prob: StepProblem, modes, z, f, lb, ub, step: float = 0.05, m
 
 
 def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: int = 4, n_random: int = 0,
-          extra_starts=None, n_sobol: int = 512, polish: bool = True, n_polish: int = 2) -> ExactResult:
-    """Best decision over both mode patterns of (4.30).
+          extra_starts=None, n_sobol: int = 512, polish: bool = True, n_polish: int = 2,
+          ipopt_max_iter: int = IPOPT_MAX_ITER, ipopt_max_cpu_s: float | None = IPOPT_MAX_CPU_S) -> StepResult:
+    """Best plan over both mode patterns of (4.30), as a ``feasible`` :class:`StepResult` (no bound).
 
     Per pattern: (1) coarse global stage — ``coarse_candidates`` scored by the numpy evaluator;
     (2) IPOPT (exact derivatives of ``models.rhc_ecm``) from the ``n_starts`` best coarse points
     that are mutually apart (plus ``n_random`` uniform points and ``extra_starts``);
-    (3) compass-search polish (``pattern_search``) of the ``n_polish`` best distinct plans.  Every candidate is re-scored
-    by the one numpy evaluator and the best is returned."""
+    (3) compass-search polish (``pattern_search``) of the ``n_polish`` best distinct plans.  Every candidate
+    is re-scored by the one numpy evaluator and the best is returned.  IPOPT caps per solve:
+    ``ipopt_max_iter`` iterations, ``ipopt_max_cpu_s`` s of CPU (None: no CPU cap, reproducible).
+    ``stats``: ``per_pattern`` (best objective per pattern, in the order of ``mode_patterns``) and ``n_solves``."""
     t0 = time.perf_counter()
     S, H = prob.S, prob.H
-    solver = _solver(prob)
+    solver = _solver(prob, ipopt_max_iter, ipopt_max_cpu_s)
     lb = np.concatenate([np.full(S * H, -prob.max_bank), np.full(S * H, -prob.max_fpa)])  # (4.5)-(4.6)
     ub = -lb
     coarse = coarse_candidates(prob, n_sobol)
@@ -190,15 +177,17 @@ def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: i
                 if fj < f:
                     z, f = zj, fj
         per_pattern.append(f)
-        if best is None or f < best.objective:
-            bank, fpa = rhc_ecm.z_to_controls(z, S, H)
-            best = ExactResult(bank, fpa, modes.copy(), f, [], 0, 0.0)
-    best.per_pattern, best.n_solves, best.time_s = per_pattern, n_solves, time.perf_counter() - t0
-    return best
+        if best is None or f < best[0]:
+            best = (f, z, modes.copy())
+    f, z, modes = best
+    bank, fpa = rhc_ecm.z_to_controls(z, S, H)
+    return StepResult(status=Status.FEASIBLE, decision=Decision(bank=bank, fpa=fpa, mode=modes), objective=f,
+                      time_s=time.perf_counter() - t0, sense="min",
+                      stats={"per_pattern": per_pattern, "n_solves": n_solves})
 
 
-def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.Generator, n_samples: int = 20000,
-                         ga_pop: int = 200, ga_gen: int = 100):
+def sampled_global_check(prob: StepProblem, exact: StepResult, rng: np.random.Generator, n_samples: int = 20000,
+                         ga_pop: int = 200, ga_gen: int = 100) -> dict:
     """Sampled global verification of one step (a statistical check, not a certificate): the best of
     ``n_samples`` uniform random candidates (half per pattern) and of a long GA run (``ga_pop`` ×
     ``ga_gen``) vs the exact objective.  ``rel_margin`` = (best sampled − exact)/|exact| (≥ 0: no
@@ -215,7 +204,7 @@ def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.G
         best = min(best, float(evaluate(prob, bank[c:c + 2000], fpa[c:c + 2000], modes[c:c + 2000]).min()))
     ga_best = float("inf")
     if ga_gen:
-        ga_best = ga_solve(prob, rng, GAParams(n_pop=ga_pop, n_gen=ga_gen, levels=1001))[1]
+        ga_best = ga_solve(prob, rng, GAParams(pop_size=ga_pop, generations=ga_gen, levels=1001))[1]
     sb = min(best, ga_best)
     return {"sample_best": best, "long_ga_best": ga_best, "exact": exact.objective,
             "exact_le_sample": exact.objective <= sb + 1e-9 * max(1.0, abs(sb)),
@@ -223,12 +212,14 @@ def sampled_global_check(prob: StepProblem, exact: ExactResult, rng: np.random.G
 
 
 class ExactDecisionMaker:
-    """JPPAPS-exact: first step of the best multistart-IPOPT plan over the mode patterns."""
+    """JPPAPS-exact: the best multistart-IPOPT plan over the mode patterns (``solve``); the mission flies
+    its first step.  ``ipopt_max_iter`` / ``ipopt_max_cpu_s``: the IPOPT caps of ``solve``."""
 
-    def __init__(self, n_starts: int = 4, n_random: int = 0):
+    def __init__(self, n_starts: int = 4, n_random: int = 0, ipopt_max_iter: int = IPOPT_MAX_ITER,
+                 ipopt_max_cpu_s: float | None = IPOPT_MAX_CPU_S):
         self.n_starts, self.n_random = n_starts, n_random
+        self.ipopt_max_iter, self.ipopt_max_cpu_s = ipopt_max_iter, ipopt_max_cpu_s
 
-    def __call__(self, prob: StepProblem, k: int, rng: np.random.Generator):
-        r = solve(prob, rng, self.n_starts, self.n_random)
-        return Decision(bank=r.bank[:, 0], fpa=r.fpa[:, 0], mode=bool(r.modes[0]), objective=r.objective,
-                        info={"per_pattern": r.per_pattern})
+    def __call__(self, prob: StepProblem, rng: np.random.Generator) -> StepResult:
+        return solve(prob, rng, self.n_starts, self.n_random, ipopt_max_iter=self.ipopt_max_iter,
+                     ipopt_max_cpu_s=self.ipopt_max_cpu_s)
