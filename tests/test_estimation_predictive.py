@@ -153,8 +153,8 @@ def test_bench_smoke(tmp_path):
 
 
 def test_evaluate_passes_epsilon_and_per_uav_track_pd():
-    """``evaluate`` used to ignore the scenario's ε (always 4.5e-5): the P_d of the prediction then
-    differed from the simulation's.  ε and the (S, Q) M_c/N_c estimates now reach ``predict_pd``."""
+    """``evaluate`` passes the scenario's ε and the (S, Q) M_c/N_c estimates to ``predict_pd``, so the
+    predicted P_d is the simulation's."""
     rng = np.random.default_rng(4)
     C, S, H = 4, 2, 3
     F, G = motion.cv(1.0, 1.0, 6)
