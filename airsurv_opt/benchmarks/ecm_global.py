@@ -17,12 +17,17 @@ import copy
 import json
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from airsurv_opt.benchmarks.ecm import _GapRecorder
 from airsurv_opt.benchmarks.machine import machine_info
+
+if TYPE_CHECKING:
+    from airsurv_opt.evaluation.ecm import StepProblem
 
 
 class _StepSampler(_GapRecorder):
@@ -38,7 +43,8 @@ class _StepSampler(_GapRecorder):
         return self.ga(prob, rng)
 
 
-def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps: int | None = None) -> list:
+def sample_steps(scenario: str, n_steps: int, seeds: Sequence[int] = (0,), every: int = 5,
+                 steps: int | None = None) -> list[tuple[int, int, StepProblem]]:
     """[(seed, k, StepProblem)] of GA-flown missions of ``scenario`` (every ``every``-th step)."""
     from airsurv_opt.instances.ecm import load
     from airsurv_opt.missions.ecm_tracking import run_mission
@@ -55,7 +61,8 @@ def sample_steps(scenario: str, n_steps: int, seeds=(0,), every: int = 5, steps:
     return out[:n_steps]
 
 
-def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float | None = 60.0, seeds=(0,),
+def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float | None = 60.0,
+                 seeds: Sequence[int] = (0,),
                  every: int = 5, out_dir: Path | None = Path("benchmarks/results"), name: str = "ecm_global",
                  progress: bool = True, node_limit: int | None = None) -> dict:
     """Exact RHC vs SCIP on ``n_steps`` sampled steps; writes ``{name}.md``/``.json`` under ``out_dir``."""

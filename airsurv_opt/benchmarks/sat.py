@@ -19,7 +19,9 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -118,8 +120,8 @@ def _sample_stats(x) -> dict:
             "max": float(x.max()), "min": float(x.min())}
 
 
-def measure_decisions(n: int, seed: int, *, gap_tol: float = 1e-3, time_limit: float = 2.0, ga_kwargs=None,
-                      sample_kwargs=None) -> dict:
+def measure_decisions(n: int, seed: int, *, gap_tol: float = 1e-3, time_limit: float = 2.0,
+                      ga_kwargs: dict[str, Any] | None = None, sample_kwargs: dict[str, Any] | None = None) -> dict:
     """GA vs exact on ``n`` random §3.7-like steps (``evaluation.sat.sample_problem``), seeded.
 
     Per step: exact and GA decision times, the GA's gap (𝓕_exact − 𝓕_GA)/|𝓕_exact| (negative when the
@@ -226,7 +228,8 @@ def verdicts(mc_rows: list[dict], paired_rows: list[dict]) -> list[dict]:
     return out
 
 
-def write(out_dir: Path, mc_rows, paired_rows, gap, measured, plots, name: str = "sat") -> Path:
+def write(out_dir: Path, mc_rows: list[dict], paired_rows: list[dict], gap: list[dict], measured: dict | None,
+          plots: Sequence[Path], name: str = "sat") -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ver = verdicts(mc_rows, paired_rows)
@@ -335,9 +338,10 @@ def _carry_wall_times(prev_json: Path, mc_rows: list[dict]) -> None:
             r["wall_from"] = old.get("wall_from") or prev_json.name + " (run that computed these runs)"
 
 
-def run(out_dir: Path, runs: int = 100, exact_runs: int = 10, scenarios=("sat/fixed-target", "sat/random-target"),
-        methods=("lawnmower", "spiral", "jpps-ga"), gap_seeds: int = 2, gap_every: int = 5, measure_n: int = 30,
-        executor: str = "local", scheduler: str | None = None, workers: int | None = None,
+def run(out_dir: Path, runs: int = 100, exact_runs: int = 10,
+        scenarios: Sequence[str] = ("sat/fixed-target", "sat/random-target"),
+        methods: Sequence[str] = ("lawnmower", "spiral", "jpps-ga"), gap_seeds: int = 2, gap_every: int = 5,
+        measure_n: int = 30, executor: str = "local", scheduler: str | None = None, workers: int | None = None,
         resume: bool = True) -> Path:
     from airsurv_opt.instances.library import open_instance
     from airsurv_opt.missions import sat_plots

@@ -155,7 +155,8 @@ def penalties(prob: StepProblem, uav_pos: np.ndarray) -> np.ndarray:
     return p1.sum(1) + p2.sum((1, 2)) + p3.sum((1, 2)) + p4.sum((1, 2)) + p5.sum((1, 2))  # (4.28)
 
 
-def evaluate(prob: StepProblem, bank, fpa, modes, return_parts: bool = False) -> np.ndarray | tuple[np.ndarray, dict]:
+def evaluate(prob: StepProblem, bank: np.ndarray, fpa: np.ndarray, modes: np.ndarray,
+             return_parts: bool = False) -> np.ndarray | tuple[np.ndarray, dict]:
     """A_kᵀ(U_k + P_k) of (4.30) for candidates ``bank``, ``fpa`` (C, S, H), ``modes`` (C, H) bool → (C,)
     (with ``return_parts``: also the dict of U (4.20), P (4.29), P_d, waypoints and headings)."""
     bank = np.clip(np.asarray(bank, dtype=float), -prob.max_bank, prob.max_bank)  # (4.5)

@@ -22,6 +22,7 @@ When ``problem.scanning`` is False only w_o G_o and the penalties count.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -94,19 +95,19 @@ def check_problem(problem: SatStepProblem) -> None:
         raise ParameterError(f"groups: must partition the UAVs 0..{ns - 1}, got {problem.groups}")
 
 
-def next_states(problem: SatStepProblem, bank, fpa) -> tuple[np.ndarray, np.ndarray]:
+def next_states(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Predicted UAV positions (..., Ns, 3) and headings (..., Ns) at k+1 for controls (..., Ns).  # (3.20)–(3.22)"""
     p = problem.params
     return kinematics.step(problem.uav_pos, problem.uav_heading, np.asarray(bank, dtype=float),
                            np.asarray(fpa, dtype=float), speed=p.speed_m_s, dt=p.dt_s, g=p.g_m_s2)
 
 
-def next_positions(problem: SatStepProblem, bank, fpa) -> np.ndarray:
+def next_positions(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray) -> np.ndarray:
     """Predicted UAV positions s̃_i(k+1), (..., Ns, 3).  # (3.20)–(3.22)"""
     return next_states(problem, bank, fpa)[0]
 
 
-def next_headings(problem: SatStepProblem, bank, fpa) -> np.ndarray:
+def next_headings(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray) -> np.ndarray:
     """Predicted headings χ_i(k+1), (..., Ns).  # (3.20)"""
     return next_states(problem, bank, fpa)[1]
 
@@ -121,7 +122,7 @@ def _sensor(sensor: str | SensorModel, params: SatParams) -> SensorModel:
     raise ParameterError(f"sensor must be 's1' or 's2', got {sensor!r}")
 
 
-def trace_from_distances(rho2, d2, sm: SensorModel) -> np.ndarray:
+def trace_from_distances(rho2: np.ndarray, d2: np.ndarray, sm: SensorModel) -> np.ndarray:
     """Q(P_d(d)) · tr(Hᵀ Σ⁻¹ H) from squared horizontal / 3-D distances.  # (3.25)–(3.27)"""
     tr = 1.0 / (rho2 * sm.sigma_angle_rad**2) + 1.0 / (d2 * sm.sigma_angle_rad**2)
     if sm.kind == "radar":
@@ -129,7 +130,8 @@ def trace_from_distances(rho2, d2, sm: SensorModel) -> np.ndarray:
     return sm.irm(sm.pd(np.sqrt(d2))) * tr
 
 
-def information_traces(uav_pos, points, sensor: str | SensorModel, params: SatParams) -> np.ndarray:
+def information_traces(uav_pos: np.ndarray, points: np.ndarray, sensor: str | SensorModel,
+                       params: SatParams) -> np.ndarray:
     """tr Φ_{i,p} (3.25)–(3.27) for UAVs ``uav_pos`` (..., Ns, 3) and ``points`` (P, 3) or (..., P, 3).
 
     Returns (..., Ns, P), the IRM / P_d factor included.
@@ -149,13 +151,13 @@ def _targets(problem: SatStepProblem) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- terms
 
-def centroid_term(problem: SatStepProblem, uav_next) -> np.ndarray:
+def centroid_term(problem: SatStepProblem, uav_next: np.ndarray) -> np.ndarray:
     """w_o G_o (3.34), (...,)."""
     c = np.asarray(problem.centroid_pred, dtype=float).reshape(1, 3)
     return problem.weights[0] * information_traces(uav_next, c, "s1", problem.params)[..., 0].sum(-1)
 
 
-def scan_value(problem: SatStepProblem, uav_next) -> np.ndarray:
+def scan_value(problem: SatStepProblem, uav_next: np.ndarray) -> np.ndarray:
     """Per-group weighted terms (..., n_groups, Nc + Nd): w_c δ_τ Σ_{i∈g} tr Φ_{iτ} (3.35), w_d ρ_t Σ_{i∈g} tr Φ_{it} (3.36)."""
     gm = group_matrix(problem)
     pts = np.concatenate([np.asarray(problem.cube_centers_pred, dtype=float).reshape(-1, 3), _targets(problem)])
@@ -165,7 +167,7 @@ def scan_value(problem: SatStepProblem, uav_next) -> np.ndarray:
     return imp * np.einsum("gi,...ip->...gp", gm, tr)
 
 
-def penalty_terms(problem: SatStepProblem, uav_next) -> np.ndarray:
+def penalty_terms(problem: SatStepProblem, uav_next: np.ndarray) -> np.ndarray:
     """[P1, P2, P3, P4] of (3.39)–(3.42), (..., 4) (before the switches b)."""
     p = problem.params
     u = p.penalty_u
@@ -185,12 +187,12 @@ def penalty_terms(problem: SatStepProblem, uav_next) -> np.ndarray:
     return np.stack([p1, p2, p3, p4], axis=-1)
 
 
-def penalties(problem: SatStepProblem, uav_next) -> np.ndarray:
+def penalties(problem: SatStepProblem, uav_next: np.ndarray) -> np.ndarray:
     """bᵀ[P1, P2, P3, P4] of (3.43), (...,)."""
     return penalty_terms(problem, uav_next) @ np.asarray(problem.params.b, dtype=float)
 
 
-def top_m_sum(values, m: int) -> np.ndarray:
+def top_m_sum(values: np.ndarray, m: int) -> np.ndarray:
     """Sum of the m largest entries along the last axis."""
     values = np.asarray(values, dtype=float)
     if m <= 0:
@@ -201,7 +203,7 @@ def top_m_sum(values, m: int) -> np.ndarray:
     return np.partition(values, n - m, axis=-1)[..., n - m:].sum(-1)
 
 
-def best_objective(problem: SatStepProblem, bank, fpa) -> np.ndarray:
+def best_objective(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray) -> np.ndarray:
     """max over feasible scan sets of 𝓕 for controls (..., Ns): the top-M of each group's scan_value.
 
     Exact because the scan terms are nonnegative and (3.30)–(3.31) is one cardinality
@@ -214,7 +216,7 @@ def best_objective(problem: SatStepProblem, bank, fpa) -> np.ndarray:
     return f
 
 
-def best_scan_sets(problem: SatStepProblem, bank, fpa) -> tuple[ScanSets, ScanSets]:
+def best_scan_sets(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray) -> tuple[ScanSets, ScanSets]:
     """The top-M scan set per group for one control vector (Ns,): (scan_cubes, scan_targets)."""
     if not problem.scanning:
         return tuple(() for _ in problem.groups), tuple(() for _ in problem.groups)
@@ -272,7 +274,8 @@ def scan_arrays(problem: SatStepProblem, decision: SatDecision) -> tuple[np.ndar
     return a, b
 
 
-def evaluate_batch(problem: SatStepProblem, bank, fpa, alpha=None, beta=None) -> np.ndarray:
+def evaluate_batch(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray, alpha: np.ndarray | None = None,
+                   beta: np.ndarray | None = None) -> np.ndarray:
     """𝓕 (3.43) for a batch: bank, fpa (B, Ns); alpha (B, n_groups, Nc); beta (B, n_groups, Nd) → (B,).
 
     alpha/beta may be fractional (the CasADi twin's relaxation); they are ignored when
@@ -299,7 +302,10 @@ def evaluate(problem: SatStepProblem, decision: SatDecision) -> float:
 
 # ----------------------------------------------------------------------------- CasADi twin
 
-def casadi_expression(bank, fpa, alpha, beta, data: dict, params: SatParams, groups, scanning: bool):
+def casadi_expression(bank: casadi.SX | casadi.MX | casadi.DM, fpa: casadi.SX | casadi.MX | casadi.DM,
+                      alpha: casadi.SX | casadi.MX | casadi.DM, beta: casadi.SX | casadi.MX | casadi.DM, data: dict,
+                      params: SatParams, groups: Sequence[Sequence[int]],
+                      scanning: bool) -> casadi.SX | casadi.MX | casadi.DM:
     """𝓕 (3.43) as a CasADi expression of controls, scan bits and step data (numeric or symbolic).
 
     ``data``: pos0 (Ns×3 rows), head0 (Ns), centroid (3), cubes (Nc×3), targets (Nd×3), delta (Nc),
@@ -395,8 +401,8 @@ _STARTS = np.array([[-1500.0, 1200.0, 660.0], [-1500.0, -1200.0, 660.0],
 
 
 def sample_problem(rng: np.random.Generator, n_cubes: int = 42, n_targets: int = 1, *, n_uavs: int = 2,
-                   groups=None, scanning: bool = True, params: SatParams | None = None,
-                   p_near: float = 0.25) -> SatStepProblem:
+                   groups: Sequence[Sequence[int]] | None = None, scanning: bool = True,
+                   params: SatParams | None = None, p_near: float = 0.25) -> SatStepProblem:
     """A §3.7-like step: a 7×3×2 grid of 150 m cubes (first ``n_cubes``) around a random centroid,
     UAVs near [−1500, ±1200, 660] m heading roughly east (chosen for tests and measurements).
 

@@ -33,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 import operator
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -72,7 +72,7 @@ class GAParams:
         """P_m per gene: ``p_mutation``, or 1 / ``length`` when it is None."""
         return 1.0 / length if self.p_mutation is None else self.p_mutation
 
-    def with_options(self, **options) -> "GAParams":
+    def with_options(self, **options: Any) -> "GAParams":
         """A copy with the given fields replaced (validated); an unknown name is a ParameterError."""
         names = [f.name for f in dataclasses.fields(self)]
         for key in options:
@@ -157,7 +157,8 @@ def binary_tournament(key: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
     return np.where(key[a] >= key[b], a, b)
 
 
-def one_point_crossover(rng: np.random.Generator, pa: np.ndarray, pb: np.ndarray, p_c: float):
+def one_point_crossover(rng: np.random.Generator, pa: np.ndarray, pb: np.ndarray,
+                        p_c: float) -> tuple[np.ndarray, np.ndarray]:
     """One-point crossover of the parent pairs (rows of pa, pb) with probability p_c, else copies.
 
     Draws: whether each pair crosses (uniform < p_c), then each pair's locus in 1..L−1; the genes

@@ -43,7 +43,8 @@ class GAParams(ga.GAParams):
     levels: int = 101
 
 
-def decode(prob: StepProblem, genes: np.ndarray, fixed_modes=None):
+def decode(prob: StepProblem, genes: np.ndarray,
+           fixed_modes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Chromosomes (C, 2SH+1) → bank, fpa (C, S, H) by (4.31) inverted, modes (C, H) by (4.30)
     (``fixed_modes`` (H,): that mode sequence for every chromosome, the mode bit ignored)."""
     S, H = prob.S, prob.H
@@ -57,14 +58,14 @@ def decode(prob: StepProblem, genes: np.ndarray, fixed_modes=None):
     return bank, fpa, modes
 
 
-def encode(prob: StepProblem, bank, fpa, mode: bool) -> np.ndarray:
+def encode(prob: StepProblem, bank: np.ndarray, fpa: np.ndarray, mode: bool) -> np.ndarray:
     """bank, fpa (S, H) and the mode bit u_{k+1} → one chromosome (2SH+1,)."""
     gb = (np.asarray(bank) / prob.max_bank + 1) / 2  # (4.31)
     gf = (np.asarray(fpa) / prob.max_fpa + 1) / 2  # (4.31)
     return np.concatenate([np.clip(gb, 0, 1).ravel(), np.clip(gf, 0, 1).ravel(), [float(mode)]])  # (4.32)
 
 
-def operators(prob: StepProblem, params: GAParams, fixed_modes=None) -> ga.Operators:
+def operators(prob: StepProblem, params: GAParams, fixed_modes: np.ndarray | None = None) -> ga.Operators:
     """The engine's operators for one step problem (``fixed_modes``: see :func:`decode`)."""
     n = 2 * prob.S * prob.H + 1
     pm = params.mutation_rate(n)
@@ -99,12 +100,14 @@ def operators(prob: StepProblem, params: GAParams, fixed_modes=None) -> ga.Opera
                         rescore_elites=False, elite_sort="quicksort")
 
 
-def run(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(), fixed_modes=None) -> ga.GAResult:
+def run(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(),
+        fixed_modes: np.ndarray | None = None) -> ga.GAResult:
     """The engine's full result for one step problem."""
     return ga.run(params, operators(prob, params, fixed_modes), rng, "min")
 
 
-def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(), fixed_modes=None):
+def solve(prob: StepProblem, rng: np.random.Generator, params: GAParams = GAParams(),
+          fixed_modes: np.ndarray | None = None) -> tuple[np.ndarray, float, list[float]]:
     """Returns (best genes, best objective, history of best objectives): the best of the final
     population and the population's best after every generation.  ``fixed_modes`` (H,): path
     planning only, for that mode sequence (the baselines' independent path planning)."""

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,8 @@ def mutate(rng: np.random.Generator, pop: np.ndarray, n_bits: int, p_m: float, l
     return pop
 
 
-def decode_angles(genes: np.ndarray, levels: int, max_bank: float, max_fpa: float, n_members: int):
+def decode_angles(genes: np.ndarray, levels: int, max_bank: float, max_fpa: float,
+                  n_members: int) -> tuple[np.ndarray, np.ndarray]:
     """Level indices (P, 2·n_members) → bank, fpa (P, n_members) by the inverse of (3.49)."""
     x = genes / (levels - 1)  # ϑ̄, ψ̄ ∈ [0, 1] (3.50)
     return (2 * x[:, :n_members] - 1) * max_bank, (2 * x[:, n_members:] - 1) * max_fpa  # (3.49)
@@ -151,7 +153,7 @@ def group_operators(problem: SatStepProblem, params: GAParams, g: int, bank: np.
 
 
 def solve_ga(problem: SatStepProblem, rng: np.random.Generator, params: GAParams | None = None,
-             **options) -> StepResult:
+             **options: Any) -> StepResult:
     """GA decision of §3.5 (module doc).  ``params`` (default :class:`GAParams`) with ``options``
     (its field names, e.g. ``generations=20``) replaced.  ``objective`` is 𝓕 of the returned decision
     (``evaluation.sat.evaluate``), ``nodes`` the fitness evaluations."""

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -249,7 +249,7 @@ class EcmScenario:
         return replace(self, instance=self.instance.model_copy(update={"steps": steps}),
                        target_truth=self.target_truth[:, :steps + 1], jammer_truth=self.jammer_truth[:, :steps + 1])
 
-    def with_(self, **changes) -> "EcmScenario":
+    def with_(self, **changes: Any) -> "EcmScenario":
         """This scenario with instance fields changed (validated again, truth rebuilt)."""
         data = self.instance.model_dump()
         data.update(changes)
@@ -284,7 +284,7 @@ def build_scenario(inst: EcmInstance) -> EcmScenario:
                        target_truth=np.array(tt), jammer_truth=np.array(jt))
 
 
-def make_ecm_instance(source: str = "<data>", **fields) -> EcmScenario:
+def make_ecm_instance(source: str = "<data>", **fields: Any) -> EcmScenario:
     """Library builder: validate ``fields`` (one-line InstanceErrors naming the field) and build the scenario."""
     return build_scenario(build_validated(EcmInstance, source, dict(fields)))
 

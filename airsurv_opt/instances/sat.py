@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -224,13 +224,13 @@ class SatInstance(BaseModel):
                          d_ss_max_m=self.d_ss_max_m, b=tuple(self.b), penalty_u=self.penalty_u,
                          scans_per_step=self.scans_per_step, s1=s1, s2=s2)
 
-    def with_(self, **changes) -> "SatInstance":
+    def with_(self, **changes: Any) -> "SatInstance":
         """A validated copy with ``changes`` applied."""
         data = self.model_dump()
         data.update(changes)
         return make_sat_instance(source=f"{self.name} (modified)", **data)
 
 
-def make_sat_instance(source: str = "<data>", **fields) -> SatInstance:
+def make_sat_instance(source: str = "<data>", **fields: Any) -> SatInstance:
     """Build a :class:`SatInstance`; validation errors become one-line InstanceErrors naming the field."""
     return build_validated(SatInstance, source, dict(fields))

@@ -66,12 +66,12 @@ class SensorModel:
             return np.diag([self.sigma_range_m**2, a2, a2])
         return np.diag([a2, a2])
 
-    def pd(self, range_m) -> np.ndarray:
+    def pd(self, range_m: float | np.ndarray) -> np.ndarray:
         """P_d(r): Fig. 3.23 not reproduced in the text; chosen logistic law (module doc)."""
         r = np.asarray(range_m, dtype=float)
         return self.pd_max / (1.0 + np.exp((r - self.pd_r50_m) / self.pd_width_m))
 
-    def irm(self, pd) -> np.ndarray:
+    def irm(self, pd: float | np.ndarray) -> np.ndarray:
         """Scalar information reduction factor Q of (3.25)–(3.27) for detection probability ``pd``."""
         pd = np.asarray(pd, dtype=float)
         if self.clutter_density == 0.0:
@@ -87,12 +87,12 @@ S2 = SensorModel(kind="aoa", sigma_range_m=float("nan"), sigma_angle_rad=float(n
                  pd_max=0.95, pd_r50_m=3000.0, pd_width_m=500.0)
 
 
-def pd_s1(range_m, sensor: SensorModel = S1) -> np.ndarray:
+def pd_s1(range_m: float | np.ndarray, sensor: SensorModel = S1) -> np.ndarray:
     """Detection probability of S1 vs range (Fig. 3.23 not reproduced in the text; chosen)."""
     return sensor.pd(range_m)
 
 
-def pd_s2(range_m, sensor: SensorModel = S2) -> np.ndarray:
+def pd_s2(range_m: float | np.ndarray, sensor: SensorModel = S2) -> np.ndarray:
     """Detection probability of S2 vs range (Fig. 3.23 not reproduced in the text; chosen)."""
     return sensor.pd(range_m)
 

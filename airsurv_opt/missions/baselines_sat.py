@@ -84,7 +84,7 @@ def control_grid(problem: SatStepProblem, n_bank: int = 7, n_fpa: int = 5) -> tu
     return lv[combos, 0], lv[combos, 1]
 
 
-def path_objective(problem: SatStepProblem, bank, fpa) -> np.ndarray:
+def path_objective(problem: SatStepProblem, bank: np.ndarray, fpa: np.ndarray) -> np.ndarray:
     """Independent path planning objective: w_o G_o + Σ_t w_d ρ_t Σ_i tr Φ_it + bᵀP (no cube term)."""
     s = so.next_positions(problem, bank, fpa)
     f = so.centroid_term(problem, s) + so.penalties(problem, s)

@@ -4,8 +4,12 @@ and a 3D trajectory plot of one recorded run (UAVs, centroid truth / estimate, t
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from airsurv_opt.instances.sat import SatInstance
 
 
 def _plt():
@@ -55,7 +59,7 @@ def plot_curves(aggs: dict[str, dict], scenario: str, out_dir: Path, tag: str = 
     return paths
 
 
-def plot_trajectories(result: dict, inst, out: Path) -> Path:
+def plot_trajectories(result: dict, inst: SatInstance, out: Path) -> Path:
     """3D trajectories of one recorded run: UAVs, centroid truth and estimate, target, scan start."""
     plt = _plt()
     out = Path(out)

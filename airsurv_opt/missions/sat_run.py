@@ -7,6 +7,7 @@ The mission (``missions.search_track.SatMission``) is handed its decision maker
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -79,7 +80,8 @@ def _metrics(m: SatMission, end: str, records: list[dict], dec_ms: list[float], 
         results=results if record else None)
 
 
-def run_mission(inst: SatInstance, decide, seed: int, record: bool = False) -> SatRunMetrics:
+def run_mission(inst: SatInstance, decide: Callable[[SatStepProblem, np.random.Generator], StepResult], seed: int,
+                record: bool = False) -> SatRunMetrics:
     """One Monte Carlo run with decision maker ``decide(problem, rng) -> StepResult``.
 
     ``rng`` is ``np.random.default_rng([seed, 4])``, created once per mission and passed to every call.

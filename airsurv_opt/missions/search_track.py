@@ -63,6 +63,7 @@ drawn whether or not they are used, so that different decision methods see the s
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,7 +79,7 @@ POS = motion.pos_index(6)  # [x, vx, y, vy, z, vz]
 VEL = motion.vel_index(6)
 
 
-def cwna_q(dt: float, psd) -> np.ndarray:
+def cwna_q(dt: float, psd: Sequence[float] | np.ndarray) -> np.ndarray:
     """Process noise of the CV model driven by continuous white acceleration of PSD diag[S_x, S_y, S_z]:
     per axis S [[T³/3, T²/2], [T²/2, T]] (state [x, vx, y, vy, z, vz])."""
     q2 = np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])

@@ -9,6 +9,7 @@ graph is described in :mod:`op_undirected`.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -54,7 +55,7 @@ class OPGraph:
             out[int(b)].append(k)
         return {v: np.asarray(ks, dtype=np.int64) for v, ks in out.items()}
 
-    def inner_edges(self, subset) -> np.ndarray:
+    def inner_edges(self, subset: Collection[int]) -> np.ndarray:
         """Edge ids with both ends in ``subset``."""
         mask = np.zeros(self.inst.n, dtype=bool)
         mask[list(subset)] = True

@@ -23,6 +23,7 @@ x_e ≤ 2 y_i, and with the 2|E| extra rows SCIP's node LPs were ~5x slower
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +69,7 @@ class OPModel:
     def n_cols(self) -> int:
         return len(self.names)
 
-    def gsec_row(self, subset, k: int) -> Row:
+    def gsec_row(self, subset: Collection[int], k: int) -> Row:
         """GSEC x(E(S)) ≤ Σ_{i∈S∖{k}} y_i, i.e. x(δ(S)) ≥ 2 y_k (replaces (2.31)–(2.32))."""
         inner = self.graph.inner_edges(subset)
         ys = [self.y_col[int(i)] for i in subset if i != k]

@@ -18,12 +18,16 @@ jammer; the spreads are the parameter ``thsp``).  ``tests/test_ecm_objective.py`
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from airsurv_opt.estimation import detection, irf, kinematics_casadi, measurement, predictive
 from airsurv_opt.estimation.motion import pos_index
+
+if TYPE_CHECKING:
+    from airsurv_opt.evaluation.ecm import StepProblem
 
 
 def _irf_hinge(clutter_density: float, R):
@@ -167,7 +171,7 @@ def _pd_law(f1, ths, tjs, aj, rho1, rho2):
     return ca.if_else(total, detection.PD_JAMMED, pd)
 
 
-def pack(prob, modes, aj) -> np.ndarray:
+def pack(prob: StepProblem, modes: np.ndarray, aj: np.ndarray) -> np.ndarray:
     """Parameter vector of ``build``'s function for a ``evaluation.ecm.StepProblem``,
     a mode sequence ``modes`` (H,) and anti-jamming availability ``aj`` (H,)."""
     n = prob.target_pred.shape[-1]
@@ -184,18 +188,18 @@ def pack(prob, modes, aj) -> np.ndarray:
     return np.concatenate([np.asarray(x, float).ravel() for x in parts])
 
 
-def controls_to_z(bank, fpa) -> np.ndarray:
+def controls_to_z(bank: np.ndarray, fpa: np.ndarray) -> np.ndarray:
     """(S, H) bank / fpa → z (UAV-major columns: z[s·H + h])."""
     return np.concatenate([np.asarray(bank).ravel(), np.asarray(fpa).ravel()])
 
 
-def z_to_controls(z, S: int, H: int) -> tuple[np.ndarray, np.ndarray]:
+def z_to_controls(z: np.ndarray, S: int, H: int) -> tuple[np.ndarray, np.ndarray]:
     """z → (S, H) bank / fpa (inverse of ``controls_to_z``)."""
     z = np.asarray(z, float).ravel()
     return z[: S * H].reshape(S, H), z[S * H:].reshape(S, H)
 
 
-def function_for(prob) -> ca.Function:
+def function_for(prob: StepProblem) -> ca.Function:
     """The cached ``build`` function for the shape and options of a ``StepProblem``."""
     n = prob.target_pred.shape[-1]
     return build(prob.S, prob.target_pred.shape[0], prob.jammer_pred.shape[0], prob.H, n, prob.clutter_density,

@@ -14,6 +14,8 @@ Metrics (as the tables define them, over all runs):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from airsurv_opt.errors import ParameterError
@@ -56,7 +58,8 @@ def run_task(task: dict) -> dict:
     return r
 
 
-def tasks(scenario: str, method: str, runs: int, seed0: int = 0, steps: int | None = None, **extra) -> list[dict]:
+def tasks(scenario: str, method: str, runs: int, seed0: int = 0, steps: int | None = None,
+          **extra: Any) -> list[dict]:
     """Runner tasks of ``runs`` seeds from ``seed0``; ``extra``: further task fields (None values left out)."""
     out = []
     for i in range(runs):

@@ -14,7 +14,8 @@ Metrics (Figs. 3.25â€“3.27), position PCRLB = trace of the position block of Jâ
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ def run_task(task: dict) -> dict:
     return r
 
 
-def tasks(instance: str, method: str, runs: int, seed0: int = 0, **extra) -> list[dict]:
+def tasks(instance: str, method: str, runs: int, seed0: int = 0, **extra: Any) -> list[dict]:
     """Runner tasks of ``runs`` missions (seeds seed0..); ``extra`` (None values dropped) goes into each task."""
     if method not in METHODS:
         raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -72,7 +73,7 @@ def tasks(instance: str, method: str, runs: int, seed0: int = 0, **extra) -> lis
     return out
 
 
-def mean_ci(x) -> tuple[float | None, tuple[float | None, float | None]]:
+def mean_ci(x: Iterable[float | None]) -> tuple[float | None, tuple[float | None, float | None]]:
     """Mean and 95 % CI of the mean (normal approximation); (None, (None, None)) when empty."""
     x = np.asarray([v for v in x if v is not None and np.isfinite(v)], dtype=float)
     if x.size == 0:

@@ -350,7 +350,7 @@ def _expected_node(box: _NodeBox, th: np.ndarray) -> dict:
     return {"kind": "relaxed", "hi": min(hi, box.relaxed_hi), "why": "jammer LOS uncertainty"}
 
 
-def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool, theta_jj) -> dict:
+def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool, theta_jj: np.ndarray) -> dict:
     """Decide the branches of P_d for UAV s, target q, step h over the reachable set (module doc).
 
     Returns a dict with ``kind``: "zero" (target surely outside the FOV: P_d = 0), "const" (``value``),

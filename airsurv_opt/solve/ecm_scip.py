@@ -45,6 +45,7 @@ Caveats (what "valid" rests on):
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,8 @@ FEASTOL = 1e-7  # SCIP numerics/feastol of the solves
 OPTIMAL_GAP = 1e-6  # relative gap at which a SCIP bound proves a plan optimal (the model's validity: ~1e-6)
 
 
-def model_value_at(prob: StepProblem, modes, bank, fpa, feastol: float | None = FEASTOL,
+def model_value_at(prob: StepProblem, modes: np.ndarray, bank: np.ndarray, fpa: np.ndarray,
+                   feastol: float | None = FEASTOL,
                    time_limit: float = 30.0) -> dict:
     """The SCIP model's objective with the controls fixed to (bank, fpa) (a box of half-width ``fix_tol``) and a
     cut at their information (so the trace epigraph is tight there): equals ``evaluate`` when no node is
@@ -102,7 +104,8 @@ def _status(objective: float, bound: float, optimal_gap: float) -> Status:
     return Status.OPTIMAL if gap is not None and gap <= optimal_gap else Status.TIME_LIMIT
 
 
-def solve_pattern(prob: StepProblem, modes, time_limit: float | None = 60.0, hint=None, max_rounds: int = 2,
+def solve_pattern(prob: StepProblem, modes: np.ndarray, time_limit: float | None = 60.0,
+                  hint: tuple[np.ndarray, np.ndarray] | None = None, max_rounds: int = 2,
                   n_sobol: int = 16, tol: float = 1e-6, quiet: bool = True, feastol: float | None = FEASTOL,
                   objlimit: float | None = None, node_limit: int | None = None,
                   optimal_gap: float = OPTIMAL_GAP) -> StepResult:
@@ -181,7 +184,7 @@ def solve_pattern(prob: StepProblem, modes, time_limit: float | None = 60.0, hin
 
 
 def solve_step(prob: StepProblem, time_limit: float | None = 120.0, hints: dict | None = None,
-               primal: float | None = None, optimal_gap: float = OPTIMAL_GAP, **kw) -> StepResult:
+               primal: float | None = None, optimal_gap: float = OPTIMAL_GAP, **kw: Any) -> StepResult:
     """Both mode patterns of (4.30); ``hints`` {pattern index: (bank, fpa)}; ``kw``: ``solve_pattern``'s
     options (``node_limit``, ``max_rounds``, …).  The step's valid lower bound is the minimum of the two
     patterns' bounds; the decision is the better pattern's plan; ``stats["patterns"]``: the pattern

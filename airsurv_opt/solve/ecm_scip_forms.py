@@ -29,11 +29,17 @@ PySCIPOpt 6 can return wrong "optimal" values with those), and products are take
 
 from __future__ import annotations
 
+from types import ModuleType
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from airsurv_opt.estimation import detection, irf, measurement
 from airsurv_opt.evaluation.ecm import StepProblem
 from airsurv_opt.solve.ecm_reach import Reach
+
+if TYPE_CHECKING:
+    import pyscipopt
 
 KM = 1000.0  # the model's length unit (m)
 _WIDEN = 1e-7  # widening of interval bounds handed to SCIP as variable bounds
@@ -60,7 +66,9 @@ def _diff(m, tag, a, b):
     return out
 
 
-def pd_formula(m, scip, prob: StepProblem, node: dict, geo, Xs, jpos_h, s: int, q: int, h: int):
+def pd_formula(m: pyscipopt.Model, scip: ModuleType, prob: StepProblem, node: dict,
+               geo: tuple[pyscipopt.Variable, ...], Xs: tuple[pyscipopt.Variable, ...], jpos_h: np.ndarray,
+               s: int, q: int, h: int) -> pyscipopt.Variable:
     """P_d of a fully decided node (module doc) and r = IRF(P_d) by SOS2; returns the r variable."""
     tag = f"{s}{q}{h}"
 
@@ -71,7 +79,9 @@ def pd_formula(m, scip, prob: StepProblem, node: dict, geo, Xs, jpos_h, s: int, 
     return _irf_of(m, scip, prob, pd, lo, hi, tag)
 
 
-def pd_expected(m, scip, prob: StepProblem, node: dict, geo, Xs, chi_after, jpos_h, s: int, q: int, h: int):
+def pd_expected(m: pyscipopt.Model, scip: ModuleType, prob: StepProblem, node: dict,
+                geo: tuple[pyscipopt.Variable, ...], Xs: tuple[pyscipopt.Variable, ...], chi_after: pyscipopt.Expr,
+                jpos_h: np.ndarray, s: int, q: int, h: int) -> pyscipopt.Variable:
     """Expected P_d (node kind "expected"): Σ_i w_i P_d(θ'_i) over the sigma points θ'_i = T_i(θ) of every
     jammer (θ + e, |θ − e| with one binary when θ's interval straddles e, √(θ² + e²)), each part modelled as
     ``_pd_var`` (decided) or ``_pd_mixed_var`` (binaries); the geometric θ of a jammer is one variable shared
@@ -203,7 +213,9 @@ def _theta_var(m, scip, tag, lo, hi, jpos_hj, Xs, geo):
     return th
 
 
-def pd_mixed(m, scip, prob: StepProblem, node: dict, geo, Xs, chi_after, jpos_h, s: int, q: int, h: int):
+def pd_mixed(m: pyscipopt.Model, scip: ModuleType, prob: StepProblem, node: dict,
+             geo: tuple[pyscipopt.Variable, ...], Xs: tuple[pyscipopt.Variable, ...], chi_after: pyscipopt.Expr,
+             jpos_h: np.ndarray, s: int, q: int, h: int) -> pyscipopt.Variable:
     """P_d of a "mixed" node (``_pd_mixed_var`` on the geometric θ, the FOV switch when the FOV is undecided);
     returns r = IRF(P_d)."""
     tag = f"{s}{q}{h}"
@@ -407,7 +419,8 @@ def _separation_terms(m, prob: StepProblem, rs: Reach, s: int, s2: int, h: int, 
     return terms
 
 
-def penalties(m, prob: StepProblem, rs: Reach, X, tpos, jpos, sigma: float):
+def penalties(m: pyscipopt.Model, prob: StepProblem, rs: Reach, X: list[list[tuple[pyscipopt.Variable, ...]]],
+              tpos: np.ndarray, jpos: np.ndarray, sigma: float) -> pyscipopt.Expr | float:
     """A_kᵀ P_k of (4.23)–(4.29) in epigraph form, /σ; terms the reachable sets rule out are omitted (exactly 0).
     ``X[s][h]``: the waypoint variables (km); ``tpos``, ``jpos``: predicted targets / jammers (km)."""
     S, H = prob.S, prob.H
@@ -425,7 +438,8 @@ def penalties(m, prob: StepProblem, rs: Reach, X, tpos, jpos, sigma: float):
     return total
 
 
-def fim_entries(m, geo, tag: str, ka: float, kb: float) -> list:
+def fim_entries(m: pyscipopt.Model, geo: tuple[pyscipopt.Variable, ...], tag: str, ka: float,
+                kb: float) -> list[pyscipopt.Variable]:
     """The six entries (xx, xy, xz, yy, yz, zz) of the position FIM (3.5b)/(3.11b) of one radar measurement,
     × σ_r², km, as variables: 1/ρ² and 1/d² are auxiliary variables (ρ: horizontal, d: 3D distance).
     ``ka`` = σ_r²/σ_θ², ``kb`` = σ_r²/σ_φ² (km)."""

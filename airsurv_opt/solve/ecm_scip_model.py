@@ -20,6 +20,7 @@ Every part underestimates the evaluator's objective pointwise in the controls (`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,6 +41,9 @@ from airsurv_opt.solve.ecm_scip_forms import (
     penalties,
 )
 from airsurv_opt.solve.taylor import cosc_series, sinc_series
+
+if TYPE_CHECKING:
+    import pyscipopt
 
 
 def _check_monotone(prob: StepProblem) -> None:
@@ -246,7 +250,8 @@ def _add_hint(m, prob: StepProblem, kap, psi, hint) -> None:
     m.addSol(sol)
 
 
-def build_model(prob: StepProblem, modes, cuts: list, sigma: float, fix=None, hint=None,
+def build_model(prob: StepProblem, modes: np.ndarray, cuts: list, sigma: float,
+                fix: tuple[np.ndarray, np.ndarray] | None = None, hint: tuple[np.ndarray, np.ndarray] | None = None,
                 time_limit: float | None = 60.0, feastol: float | None = None, quiet: bool = True,
                 fix_tol: float = 1e-9, node_limit: int | None = None) -> Built:
     """The SCIP model of one mode pattern (module doc).  ``cuts``: list of (Î (Q, H, 6), φ (Q, H),
@@ -273,7 +278,7 @@ def build_model(prob: StepProblem, modes, cuts: list, sigma: float, fix=None, hi
     return Built(m, kap, psi, tvars, Ivars, sigma, n_relaxed, nodes)
 
 
-def plan_of(b: Built, prob: StepProblem, sol) -> tuple[np.ndarray, np.ndarray]:
+def plan_of(b: Built, prob: StepProblem, sol: pyscipopt.scip.Solution) -> tuple[np.ndarray, np.ndarray]:
     """The controls (bank, fpa) (S, H) of a SCIP solution."""
     m = b.m
     kv = np.array([[m.getSolVal(sol, k) for k in row] for row in b.kap])

@@ -18,6 +18,7 @@ valid throughout because every added row is a valid inequality.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import highspy
 import numpy as np
@@ -26,6 +27,9 @@ from airsurv_opt.evaluation.orienteering import no_customer_result, op_result
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
 from airsurv_opt.solve.op_separation import GSEC, separate
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
 
 
 class _HighsOP:
@@ -76,7 +80,7 @@ def solve_op_highs(
     warm_start: list[int] | None = None,
     max_root_rounds: int = 200,
     method: str = "highs",
-):
+) -> Result:
     """Solve the OP exactly with HiGHS by root cuts and MIP re-solves (module docstring)."""
     t0 = time.perf_counter()
     op = build_op_undirected(inst)

@@ -19,12 +19,16 @@ import heapq
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
 from airsurv_opt.evaluation.placement import evaluate_placement, placement_result
 from airsurv_opt.solve.placement_interval import bisect
+
+if TYPE_CHECKING:
+    from airsurv_opt.instances.placement import PlacementInstance
+    from airsurv_opt.result import Result
 
 
 @dataclass
@@ -65,8 +69,8 @@ def _tolerance(gap, ub):
 
 
 def branch_and_bound(
-    lo,
-    hi,
+    lo: np.ndarray,
+    hi: np.ndarray,
     bound: Callable[[np.ndarray, np.ndarray, np.ndarray | None], Boxes | None],
     candidate: Callable[[Boxes], tuple[Any, float] | None],
     *,
@@ -75,7 +79,7 @@ def branch_and_bound(
     batch: int,
     max_boxes: int,
     t0: float,
-    tag=None,
+    tag: Any = None,
     incumbent: tuple[Any, float] | None = None,
 ) -> Search:
     """Minimise over the box [lo, hi] (1-D arrays).
@@ -144,7 +148,8 @@ def branch_and_bound(
     return Search(best, ub, min(closed_min, open_min, ub), status, stop_reason, nodes, len(heap), unresolved)
 
 
-def local_incumbent(inst, seed, encode):
+def local_incumbent(inst: PlacementInstance, seed: int,
+                    encode: Callable[[np.ndarray], tuple[Any, float]]) -> tuple[Any, float] | None:
     """Starting incumbent from the IPOPT multistart: ``encode(positions)`` gives (point,
     value), value inf when the point fails the solver's own check; None if not finite."""
     from airsurv_opt.solve.placement_local import solve_local
@@ -156,7 +161,8 @@ def local_incumbent(inst, seed, encode):
     return (x, v) if math.isfinite(v) else None
 
 
-def certified_result(inst, search: Search, positions, *, stats, seed, elapsed, infeasible, message=None):
+def certified_result(inst: PlacementInstance, search: Search, positions: np.ndarray | None, *, stats: dict,
+                     seed: int, elapsed: float, infeasible: bool, message: str | None = None) -> Result:
     """Result of a certified placement search; ``positions`` those of its incumbent (None if
     none).  Without incumbent: ``infeasible`` if the search proved it, else ``time_limit``
     with the bound reached and ``message`` (default: why the search stopped)."""

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -51,6 +52,9 @@ from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.interval_bnb import Boxes, branch_and_bound, certified_result, local_incumbent
 from airsurv_opt.solve.placement_interval import F as Fl
 from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
 
 
 class _Reduced:
@@ -321,7 +325,7 @@ def solve_global(
     warm_start: bool = True,
     seed: int = 0,
     max_boxes: int = 30_000_000,
-):
+) -> Result:
     """Verified interval branch-and-bound; returns a Result with incumbent, bound and gap.
 
     Instances with a minimum sensor-to-target distance (``d_target_min``, (3.17)) go to

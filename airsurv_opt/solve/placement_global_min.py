@@ -78,6 +78,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -86,6 +88,9 @@ from airsurv_opt.estimation.fim import trace_inv_fim
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.interval_bnb import Boxes, branch_and_bound, certified_result, local_incumbent
 from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
 
 #: |sin(elevation)| bound (pole excluded), as the fixed-distance solver's 1 - 1e-6
 POLE = 1.0 - 1e-6
@@ -132,7 +137,7 @@ class MinDistanceModel:
         self.dmax2 = None if inst.d_ss_max is None else inst.d_ss_max**2
 
     # ------------------------------------------------------------------ propagation
-    def propagate(self, lo, hi, rounds: int = 2):
+    def propagate(self, lo: np.ndarray, hi: np.ndarray, rounds: int = 2) -> np.ndarray:
         """Narrow boxes (m, nv) in place by (3.15) in the form h_lo t <= d_min s <= h_hi t and
         by the order s_1 <= ... <= s_N; returns the mask of non-empty boxes.  Every bound is
         rounded outward, so no feasible point is removed."""
@@ -165,7 +170,8 @@ class MinDistanceModel:
         return np.all(lo <= hi, axis=1)
 
     # ------------------------------------------------------------------ objective
-    def objective(self, S, A, W):
+    def objective(self, S: Sequence[G] | Sequence[I], A: Sequence[G] | Sequence[I],
+                  W: Sequence[G | I]) -> tuple[G | I, tuple[G | I, G | I, G | I], G | I]:
         """tr(FIM^-1) (3.14) via tr(adj F)/det F in any arithmetic.
 
         ``S``: s_i per sensor, ``A``: alpha_2..alpha_N, ``W``: w_i = t_i^2 / d_min^2 = 1/d_i^2
@@ -212,7 +218,8 @@ class MinDistanceModel:
         det = a * m1 - d * (d * c - e * f) + e * (d * f - b * e)
         return (m1 + m2 + m3) / det, (a, b, c), det
 
-    def weights(self, lo, hi, Sg):
+    def weights(self, lo: np.ndarray, hi: np.ndarray,
+                Sg: Sequence[G]) -> tuple[list[G | I], Callable[[Sequence[I]], list[G | I]]]:
         """Upper bounds w_i >= t_i^2/d_min^2 = 1/d_i^2 valid for every feasible point of each box
         (the objective is non-increasing in w_i, so they give lower bounds).
 
@@ -261,13 +268,13 @@ class MinDistanceModel:
         return Wg, at_centres
 
     # ------------------------------------------------------------------ geometry
-    def positions(self, s, al, t):
+    def positions(self, s: np.ndarray, al: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Positions (m, n, 3) from arrays s (m, n), alpha (m, n) (alpha_1 included), t (m, n)."""
         d = self.dm / t
         c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
         return self.target + np.stack([d * c * np.cos(al), d * c * np.sin(al), d * s], axis=-1)
 
-    def best_t(self, s, tlo, thi):
+    def best_t(self, s: np.ndarray, tlo: np.ndarray, thi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Largest t in [tlo, thi] satisfying (3.15) for the elevation s (arrays (m, n)), and
         whether such a t > 0 exists."""
         dm = self.dm
@@ -292,7 +299,7 @@ class MinDistanceModel:
         ok &= (t_hi >= t_lo) & (t_hi > 0)
         return t_hi, np.all(ok, axis=1)
 
-    def feasible_points(self, P):
+    def feasible_points(self, P: np.ndarray) -> np.ndarray:
         """Constraint check of positions (m, n, 3) with tolerance _TOL (the evaluator re-checks)."""
         rel = P - self.target
         z = rel[..., 2]
@@ -309,11 +316,11 @@ class MinDistanceModel:
                     ok &= dij <= self.inst.d_ss_max + _TOL
         return ok
 
-    def values(self, P):
+    def values(self, P: np.ndarray) -> np.ndarray:
         return trace_inv_fim(P, self.sigma, self.gamma, self.eta, tuple(self.target))  # (3.14)
 
     # ------------------------------------------------------------------ constraints
-    def pair_class(self, lo, hi):
+    def pair_class(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Per box, for (3.18)/(3.19): 0 violated for sure, 1 satisfied for sure, 2 undetermined."""
         n = self.n
         m = lo.shape[0]
@@ -343,7 +350,7 @@ class MinDistanceModel:
                     never |= Px.lo > 0
         return np.where(never, 0, np.where(surely, 1, 2))
 
-    def reduce(self, positions):
+    def reduce(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(s, alpha, t) of a configuration, rotated/reflected/reordered into the domain."""
         rel = np.asarray(positions, float) - self.target
         d = np.linalg.norm(rel, axis=1)
@@ -442,7 +449,7 @@ def _start(mod: MinDistanceModel, P):
 
 
 def solve_global_min_distance(inst: PlacementInstance, *, gap: float, time_limit: float, batch: int, warm_start: bool,
-                              seed: int, max_boxes: int):
+                              seed: int, max_boxes: int) -> Result:
     """Verified interval branch-and-bound for d_i >= d_min; Result with incumbent, bound and gap.
 
     Called by :func:`airsurv_opt.solve.placement_global.solve_global`, whose options (and

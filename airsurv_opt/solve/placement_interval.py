@@ -10,6 +10,7 @@ functions numpy calls (accurate to < 1 ulp).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -38,7 +39,7 @@ class I:
         self.hi = self.lo if hi is None else np.asarray(hi, dtype=float)
 
     @staticmethod
-    def of(x):
+    def of(x: I | float | np.ndarray) -> I:
         return x if isinstance(x, I) else I(x, x)
 
     def __add__(self, o):
@@ -69,13 +70,13 @@ class I:
 
     __rmul__ = __mul__
 
-    def sqr(self):
+    def sqr(self) -> I:
         lo2, hi2 = self.lo * self.lo, self.hi * self.hi
         lo = np.where(self.lo >= 0, lo2, np.where(self.hi <= 0, hi2, 0.0))
         hi = np.maximum(lo2, hi2)
         return I(np.maximum(_dn(lo), 0.0), _up(hi))
 
-    def recip(self):
+    def recip(self) -> I:
         pos = (self.lo > 0) | (self.hi < 0)
         with np.errstate(divide="ignore"):
             lo = np.where(pos, _dn(1.0 / np.where(pos, self.hi, 1.0)), -np.inf)
@@ -90,10 +91,10 @@ class I:
     def __rtruediv__(self, o):
         return self.recip() * o
 
-    def sqrt(self):
+    def sqrt(self) -> I:
         return I(np.maximum(_dn(np.sqrt(np.maximum(self.lo, 0.0)), 2), 0.0), _up(np.sqrt(np.maximum(self.hi, 0.0)), 2))
 
-    def cos(self):
+    def cos(self) -> I:
         lo, hi = self.lo, self.hi
         cl, ch = np.cos(lo), np.cos(hi)
         vlo, vhi = np.minimum(cl, ch), np.maximum(cl, ch)
@@ -105,13 +106,13 @@ class I:
         vlo = np.where(kmin | wide, -1.0, _dn(vlo, 2))
         return I(np.maximum(vlo, -1.0), np.minimum(vhi, 1.0))
 
-    def sin(self):
+    def sin(self) -> I:
         # sin x = cos(x - pi/2); float(pi/2) is off by < 1e-16, covered by the 1e-15 widening
         c = (self - math.pi / 2).cos()
         return I(np.maximum(c.lo - 1e-15, -1.0), np.minimum(c.hi + 1e-15, 1.0))
 
     @property
-    def mid(self):
+    def mid(self) -> np.ndarray:
         return 0.5 * (self.lo + self.hi)
 
 
@@ -124,12 +125,12 @@ class G:
         self.v, self.d = v, d
 
     @staticmethod
-    def var(lo, hi, k, nv):
+    def var(lo: np.ndarray, hi: np.ndarray, k: int, nv: int) -> G:
         z = np.zeros_like(np.asarray(lo, float))
         return G(I(lo, hi), [I(z + (1.0 if j == k else 0.0)) for j in range(nv)])
 
     @staticmethod
-    def const(c, like: "G"):
+    def const(c: float | np.ndarray, like: G) -> G:
         z = np.zeros_like(like.v.lo)
         return G(I(z + c), [I(z) for _ in like.d])
 
@@ -158,11 +159,11 @@ class G:
 
     __rmul__ = __mul__
 
-    def sqr(self):
+    def sqr(self) -> G:
         two_v = self.v * 2.0
         return G(self.v.sqr(), [a * two_v for a in self.d])
 
-    def recip(self):
+    def recip(self) -> G:
         r = self.v.recip()
         mr2 = -(r.sqr())
         return G(r, [a * mr2 for a in self.d])
@@ -175,16 +176,16 @@ class G:
     def __rtruediv__(self, o):
         return self.recip() * o
 
-    def sqrt(self):
+    def sqrt(self) -> G:
         s = self.v.sqrt()
         h = (s * 2.0).recip()
         return G(s, [a * h for a in self.d])
 
-    def cos(self):
+    def cos(self) -> G:
         ms = -(self.v.sin())
         return G(self.v.cos(), [a * ms for a in self.d])
 
-    def sin(self):
+    def sin(self) -> G:
         c = self.v.cos()
         return G(self.v.sin(), [a * c for a in self.d])
 
@@ -227,23 +228,23 @@ class F:
         with np.errstate(divide="ignore", invalid="ignore"):
             return F(self._w(o) / self.x)
 
-    def sqr(self):
+    def sqr(self) -> F:
         return F(self.x * self.x)
 
-    def sqrt(self):
+    def sqrt(self) -> F:
         return F(np.sqrt(np.maximum(self.x, 0.0)))
 
-    def cos(self):
+    def cos(self) -> F:
         return F(np.cos(self.x))
 
-    def sin(self):
+    def sin(self) -> F:
         return F(np.sin(self.x))
 
-    def recip(self):
+    def recip(self) -> F:
         return 1.0 / self
 
 
-def baumann_centre(grads, lo, hi, fallback):
+def baumann_centre(grads: Sequence[I], lo: np.ndarray, hi: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """Per-coordinate centre of the mean-value form that maximises its lower bound
     (Baumann's optimal centre) from interval gradients ``grads`` (one :class:`I` per
     coordinate) on boxes [lo, hi]; ``fallback`` where the gradient is unbounded."""
@@ -257,7 +258,8 @@ def baumann_centre(grads, lo, hi, fallback):
     return cb
 
 
-def mean_value_lower(value_lo, grads, lo, hi, centre):
+def mean_value_lower(value_lo: np.ndarray, grads: Sequence[I], lo: np.ndarray, hi: np.ndarray,
+                     centre: np.ndarray) -> np.ndarray:
     """Lower end of the mean-value form f(c) + sum_k g_k [lo_k - c_k, hi_k - c_k], given
     the lower end ``value_lo`` of f at the centre; rounded outward once per term."""
     mv = np.array(value_lo, dtype=float, copy=True)
@@ -270,7 +272,7 @@ def mean_value_lower(value_lo, grads, lo, hi, centre):
     return _dn(mv, 2 * len(grads) + 2)
 
 
-def bisect(lo, hi, dim):
+def bisect(lo: np.ndarray, hi: np.ndarray, dim: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Halve every box [lo, hi] (rows) along its coordinate ``dim``: the lower halves,
     then the upper halves, as (lo, hi) arrays of twice the rows."""
     r = np.arange(lo.shape[0])

@@ -113,7 +113,7 @@ def _finite(value) -> float | None:
 
 
 def solve_pyomo(
-    model,
+    model: pyo.ConcreteModel,
     solver: str,
     time_limit: float,
     mip_gap: float = 0.0,

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Iterable
 from functools import lru_cache
 
 import casadi as ca
@@ -96,7 +97,7 @@ def _score(prob: StepProblem, Z, modes) -> np.ndarray:
                     np.broadcast_to(modes, (Z.shape[0], H)))
 
 
-def pattern_search(prob: StepProblem, modes, z: np.ndarray, f: float, lb: np.ndarray, ub: np.ndarray,
+def pattern_search(prob: StepProblem, modes: np.ndarray, z: np.ndarray, f: float, lb: np.ndarray, ub: np.ndarray,
                    step: float = 0.05, min_step: float = 1e-5, max_iter: int = 60) -> tuple[np.ndarray, float]:
     """Derivative-free polish (compass search) of one plan with the numpy evaluator: every iteration
     scores the 2·2SH axis moves of relative size ``step`` in one batch, moves to the best improving
@@ -120,8 +121,9 @@ def pattern_search(prob: StepProblem, modes, z: np.ndarray, f: float, lb: np.nda
 
 
 def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: int = 4, n_random: int = 0,
-          extra_starts=None, n_sobol: int = 512, polish: bool = True, n_polish: int = 2,
-          ipopt_max_iter: int = IPOPT_MAX_ITER, ipopt_max_cpu_s: float | None = IPOPT_MAX_CPU_S) -> StepResult:
+          extra_starts: Iterable[tuple[np.ndarray, np.ndarray]] | None = None, n_sobol: int = 512,
+          polish: bool = True, n_polish: int = 2, ipopt_max_iter: int = IPOPT_MAX_ITER,
+          ipopt_max_cpu_s: float | None = IPOPT_MAX_CPU_S) -> StepResult:
     """Best plan over both mode patterns of (4.30), as a ``feasible`` :class:`StepResult` (no bound).
 
     Per pattern: (1) coarse global stage — ``coarse_candidates`` scored by the numpy evaluator;

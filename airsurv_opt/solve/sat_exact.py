@@ -46,6 +46,7 @@ same step is ``solve.sat_scip.solve_scip``.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -66,7 +67,8 @@ def _check_irm_monotone(sm: SensorModel) -> None:
         raise ParameterError("IRM is not nondecreasing in P_d; the branch-and-bound bound would be invalid")
 
 
-def trace_upper_bound(rho_lo, rho_hi, dz_lo, dz_hi, sm: SensorModel):
+def trace_upper_bound(rho_lo: np.ndarray, rho_hi: np.ndarray, dz_lo: np.ndarray, dz_hi: np.ndarray,
+                      sm: SensorModel) -> np.ndarray:
     """Upper bound of Q(P_d(d)) tr(Hᵀ Σ⁻¹ H) over ρ ∈ [ρ_lo, ρ_hi], |Δz| ∈ [dz_lo, dz_hi]."""
     d2_lo = rho_lo**2 + dz_lo**2
     with np.errstate(divide="ignore"):
@@ -82,7 +84,8 @@ def _abs_interval(lo, hi):
     return a_lo, np.maximum(np.abs(lo), np.abs(hi))
 
 
-def cylinders(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray):
+def cylinders(problem: SatStepProblem, lo: np.ndarray,
+              hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per box and UAV: horizontal centre (N, Ns, 2), radius r_h (N, Ns), altitude interval (module doc)."""
     p = problem.params
     ns = so.n_uavs(problem)
@@ -99,7 +102,8 @@ def cylinders(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray):
     return s_c[..., :2], r_h, z_lo, z_hi
 
 
-def point_ranges(cyl, pts):
+def point_ranges(cyl: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                 pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """ρ and |Δz| intervals (N, Ns, P) between the cylinders and points (P, 3)."""
     xy, r_h, z_lo, z_hi = cyl
     pts = np.asarray(pts, dtype=float).reshape(-1, 3)
@@ -230,7 +234,7 @@ def _branch_dims(problem: SatStepProblem, lo: np.ndarray, hi: np.ndarray, vt: fl
 
 def solve_exact(problem: SatStepProblem, rng: np.random.Generator | None = None, *, gap_tol: float = 1e-3,
                 time_limit: float = 2.0, refine: bool = True, n_init: tuple[int, int] = (4, 3), n_refine: int = 1,
-                starts=None) -> StepResult:
+                starts: Iterable[SatDecision | StepResult | np.ndarray] | None = None) -> StepResult:
     """Certified decision: ``objective`` = 𝓕 of the returned decision (the evaluator), ``bound`` ≥ max 𝓕.
 
     ``status`` is ``OPTIMAL`` when bound − objective ≤ gap_tol·max(|objective|, 1e-12), else ``TIME_LIMIT``;

@@ -9,6 +9,7 @@ enforces them on integer points, so the tree search is a real branch-and-cut.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyscipopt
@@ -18,6 +19,9 @@ from airsurv_opt.evaluation.orienteering import no_customer_result, op_result
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
 from airsurv_opt.solve.op_separation import GSEC, separate
+
+if TYPE_CHECKING:
+    from airsurv_opt.result import Result
 
 Y_BRANCH_PRIORITY = 10
 
@@ -105,7 +109,7 @@ def solve_op_scip(
     warm_start: list[int] | None = None,
     verbose: bool = False,
     method: str = "scip",
-):
+) -> Result:
     """Solve the OP to proven optimality (or the time limit) by SCIP branch-and-cut."""
     t0 = time.perf_counter()
     model = build_op_undirected(inst)

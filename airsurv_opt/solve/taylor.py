@@ -6,14 +6,19 @@ SCIP has no sinc; sin κ/κ and (1 − cos κ)/κ enter the positions. For |κ| 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def sinc_series(k):
+if TYPE_CHECKING:
+    import pyscipopt
+
+
+def sinc_series(k: float | pyscipopt.Expr) -> float | pyscipopt.Expr:
     """sin κ / κ to O(κ⁸)."""
     k2 = k * k
     return 1 - k2 / 6 + k2 * k2 / 120 - k2 * k2 * k2 / 5040
 
 
-def cosc_series(k):
+def cosc_series(k: float | pyscipopt.Expr) -> float | pyscipopt.Expr:
     """(1 − cos κ)/κ to O(κ⁹)."""
     k2 = k * k
     return k * (0.5 - k2 / 24 + k2 * k2 / 720 - k2 * k2 * k2 / 40320)
