@@ -45,13 +45,13 @@ def run(
     import time
 
     from airsurv_opt.errors import ParameterError
-    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.montecarlo import ecm as mc
     from airsurv_opt.result import Result, Status
 
     if method not in mc.METHODS:
         raise ParameterError(f"--method must be one of {', '.join(mc.METHODS)}, got {method!r}")
-    sc = load(scenario, steps)
+    sc = open_ecm(scenario, steps)
     with json_stdout(as_json) as emit:
         t0 = time.perf_counter()
         res, errors = run_monte_carlo(mc.tasks(scenario, method, runs, seed, steps), mc.run_task, out=out,

@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from airsurv_opt.errors import InstanceError
 from airsurv_opt.evaluation.ecm import Decision
-from airsurv_opt.instances.ecm import load
+from airsurv_opt.instances.library import open_ecm
 from airsurv_opt.missions.baselines_ecm import BaselineDecisionMaker, scheduled_mode
 from airsurv_opt.missions.ecm_tracking import MissionMetrics, run_mission
 from airsurv_opt.montecarlo import ecm as mc
@@ -16,7 +16,7 @@ from airsurv_opt.result import Status
 
 
 def test_scenarios_carry_thesis_values():
-    a = load("4.6.1")
+    a = open_ecm("4.6.1")
     np.testing.assert_allclose(a.uav_pos, [[-6000, 4000, 500], [-6000, -4000, 500]])
     np.testing.assert_allclose(a.target_truth[0, 0, [0, 3, 6]], [0, 0, 2000])
     np.testing.assert_allclose(a.target_truth[0, 10, [0, 3, 6]], [1500, 0, 2000])  # east at 150 m/s
@@ -28,12 +28,12 @@ def test_scenarios_carry_thesis_values():
     assert inst.alpha == (0.8, 1.25, 1.25, 1.25, 1.25, 0.8)
     assert (inst.h_min_m, inst.h_max_m, inst.d_target_m, inst.d_jammer_m) == (200, 6000, 500, 600)
     assert a.target_truth.shape == (1, 151, 9) and a.steps == 150
-    b = load("thesis/4.6.2")
+    b = open_ecm("thesis/4.6.2")
     assert b.Q == 2 and b.J == 2 and b.instance.epsilon_printed_per_m == 3.3e-3 and b.epsilon == 3.3e-5
     np.testing.assert_allclose(b.uav_heading, [-np.pi / 2, -np.pi / 2])
     assert {"penalty_weights_per_m", "targets", "epsilon_per_m"} <= set(b.instance.chosen_here)
     with pytest.raises(InstanceError, match="unknown ECM scenario '4.6.3'"):
-        load("4.6.3")
+        open_ecm("4.6.3")
 
 
 def _instance_json(tmp_path, **changes):
@@ -54,15 +54,15 @@ def _instance_json(tmp_path, **changes):
 
 def test_instance_json_file_round_trip_and_steps(tmp_path):
     """A JSON file of the instance fields builds the same truth as the embedded scenario (the library's
-    builder and ``load`` of a path); ``steps`` cuts it."""
+    builder and ``open_ecm`` of a path); ``steps`` cuts it."""
     from airsurv_opt.instances.library import open_instance
 
-    ref = load("4.6.1")
+    ref = open_ecm("4.6.1")
     sc = open_instance("ecm", str(_instance_json(tmp_path)))
     assert sc.name == "ecm" and sc.instance.model_dump(exclude={"name"}) == ref.instance.model_dump(exclude={"name"})
     np.testing.assert_array_equal(sc.target_truth, ref.target_truth)
     np.testing.assert_array_equal(sc.jammer_truth, ref.jammer_truth)
-    short = load(str(tmp_path / "ecm.json"), steps=12)
+    short = open_ecm(str(tmp_path / "ecm.json"), steps=12)
     assert short.steps == 12 and short.target_truth.shape[1] == 13
     np.testing.assert_array_equal(short.jammer_truth, ref.jammer_truth[:, :13])
     # a changed field rebuilds the truth: a 30 s coordinated turn to the left after 20 s
@@ -94,7 +94,7 @@ def test_instance_json_file_round_trip_and_steps(tmp_path):
 def test_instance_validation_errors_name_the_field(tmp_path, changes, message):
     f = _instance_json(tmp_path, **changes)
     with pytest.raises(InstanceError) as exc:
-        load(str(f))
+        open_ecm(str(f))
     text = str(exc.value)
     assert text.startswith(f"{f}: field '") and "\n" not in text and message in text, text
 
@@ -102,7 +102,7 @@ def test_instance_validation_errors_name_the_field(tmp_path, changes, message):
 def test_scenario_4_6_2_jams_both_targets():
     """§4.6.2's chosen trajectories give the jamming of Fig. 4.5: both targets corrupted at some
     step (target 2 from ~35 s), with the radars active and the paths planned (PPA9P1)."""
-    sc = load("4.6.2", steps=50)
+    sc = open_ecm("4.6.2", steps=50)
     r = run_mission(sc, BaselineDecisionMaker("ppa9p1"), seed=0, record=True)
     corrupt = np.array(r.record["corrupt"])
     assert corrupt[:, 1].any() and corrupt[:, 0].any()
@@ -124,7 +124,7 @@ def test_baseline_path_planners_fly_the_fixed_order():
     from airsurv_opt.heuristics import ga_ecm
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
-    m = EcmMission(load("4.6.1"), 1)
+    m = EcmMission(open_ecm("4.6.1"), 1)
     for t in range(1, 4):
         m.scan(t, True)
     prob = m.problem(3)
@@ -150,7 +150,7 @@ def test_baseline_path_planners_fly_the_fixed_order():
 def test_mission_runs_seeded_and_metrics_consistent():
     """Same seed, same run; on this seed the target is tracked for the whole mission, so every step enters
     one of the RMSE sums."""
-    sc = load("4.6.1", steps=25)
+    sc = open_ecm("4.6.1", steps=25)
     r1 = run_mission(sc, BaselineDecisionMaker("ppa4p1"), seed=7)
     r2 = run_mission(sc, BaselineDecisionMaker("ppa4p1"), seed=7)
     assert isinstance(r1, MissionMetrics)
@@ -166,7 +166,7 @@ def test_mission_runs_seeded_and_metrics_consistent():
 
 def test_metrics_row_keys():
     """``MissionMetrics.to_dict()`` is the Monte Carlo JSON row: the keys of the stored rows plus the error count."""
-    r = run_mission(load("4.6.1", steps=3), BaselineDecisionMaker("ppa9p1", planner="grid"), seed=0)
+    r = run_mission(open_ecm("4.6.1", steps=3), BaselineDecisionMaker("ppa9p1", planner="grid"), seed=0)
     assert list(r.to_dict()) == ["sse_c", "n_c", "sse_nc", "n_nc", "lost", "lost_step", "passive", "steps",
                                  "decision_ms_mean", "decision_ms_max", "decision_ms_p95", "error_steps"]
     row = mc.run_task({"key": "k", "scenario": "4.6.1", "method": "ppa9p1", "seed": 0, "steps": 3})
@@ -196,7 +196,7 @@ class _Lying:
 def test_mission_rescores_every_decision(drop_plan):
     """A claim the evaluator does not reproduce (or a decision without its plan) makes the step ``error``; the
     mission counts it and still flies the decision, so the run is otherwise unchanged."""
-    sc = load("4.6.1", steps=8)
+    sc = open_ecm("4.6.1", steps=8)
     honest = run_mission(sc, _Lying([]), seed=3, record=True)
     lying = run_mission(sc, _Lying([2, 5], drop_plan), seed=3, record=True)
     assert honest.error_steps == 0 and lying.error_steps == 2
@@ -243,7 +243,7 @@ def test_runner_task_and_cli_json(tmp_path, capfd):
 def test_ga_and_exact_missions_end_to_end(method):
     """Every decision of the JPPAPS decision makers passes the evaluator's re-scoring, the passive count is
     the recorded mode sequence's, and the target stays tracked (RMSE of tens of metres)."""
-    sc = load("4.6.1", steps=15)
+    sc = open_ecm("4.6.1", steps=15)
     r = run_mission(sc, mc.decision_maker(method), seed=1, record=True)
     assert r.error_steps == 0 and set(r.record["status"]) == {"feasible"}
     assert r.passive == sum(not m for m in r.record["modes"][1:])
@@ -266,7 +266,7 @@ def test_step_problem_carries_track_pd_and_passive_jammer_update():
     from airsurv_opt.estimation.track_logic import TrackState
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
-    m = EcmMission(load("4.6.1"), 2)
+    m = EcmMission(open_ecm("4.6.1"), 2)
     for t in range(1, 13):
         m.scan(t, True)
     pa = m.problem(12)
@@ -290,7 +290,7 @@ def test_lost_track_stops_accumulating_error():
     steps): on this seed PPA1P1 loses the track at step 51 of 55."""
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
-    sc = load("4.6.1", steps=55)
+    sc = open_ecm("4.6.1", steps=55)
     r = run_mission(sc, BaselineDecisionMaker("ppa1p1"), seed=0)
     assert r.lost == [True] and 1 < r.lost_step[0] < 55
     assert r.n_c[0] + r.n_nc[0] == r.lost_step[0] - 1
@@ -345,7 +345,7 @@ def test_true_pd_uses_the_jammer_estimate_at_the_scan_step():
     predicted to k (not the k−1 estimate, one 168 m step behind)."""
     from airsurv_opt.missions.ecm_tracking import POS, EcmMission
 
-    sc = load("4.6.1", steps=3)
+    sc = open_ecm("4.6.1", steps=3)
     m = EcmMission(sc, seed=0)
     m.jam.x[:] = sc.jammer_truth[:, 0][:, None, :]  # exact jammer states at k = 0 (straight legs, CV exact)
     seen = []

@@ -6,13 +6,13 @@ import pytest
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, penalties
 from airsurv_opt.heuristics import ga_ecm
-from airsurv_opt.instances.ecm import load
+from airsurv_opt.instances.library import open_ecm
 from airsurv_opt.missions.ecm_tracking import EcmMission
 from ecm_geometry import jammed
 
 
 def _problem(name="4.6.1", seed=3, k=3):
-    m = EcmMission(load(name), seed)
+    m = EcmMission(open_ecm(name), seed)
     for t in range(1, k + 1):
         m.scan(t, True)
     return m.problem(k)

@@ -12,7 +12,7 @@ pytest.importorskip("pyscipopt")
 from airsurv_opt.estimation import kinematics
 from airsurv_opt.estimation.predictive import anti_jamming_available
 from airsurv_opt.evaluation.ecm import evaluate, mode_patterns, position_traces, score
-from airsurv_opt.instances.ecm import load
+from airsurv_opt.instances.library import open_ecm
 from airsurv_opt.missions.ecm_tracking import EcmMission
 from airsurv_opt.result import Status
 from airsurv_opt.solve import ecm_reach as er
@@ -25,7 +25,7 @@ IPOPT = {"ipopt_max_iter": 30, "ipopt_max_cpu_s": None}  # the exact RHC, load-i
 def _problem(name="4.6.1", seed=3, k=3, expected=False):
     """Step k of a mission; ``expected``: the sigma-point P_d the missions use (default here: the plain
     law, which the model represents exactly, binaries included)."""
-    m = EcmMission(load(name), seed)
+    m = EcmMission(open_ecm(name), seed)
     for t in range(1, k + 1):
         m.scan(t, True)
     prob = m.problem(k)

@@ -41,10 +41,10 @@ def test_anti_jamming_window_remembers_the_last_L_steps():
 
 
 def test_mission_problem_carries_the_last_L_modes():
-    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
-    m = EcmMission(load("4.6.1", steps=5), seed=0)
+    m = EcmMission(open_ecm("4.6.1", steps=5), seed=0)
     m.modes = [True, True, False, True]  # u_0 … u_3: passive at k−1 = 2
     prob = m.problem(3)
     assert tuple(prob.passive_now) == (False, True, False)

@@ -209,10 +209,10 @@ def _ecm_straight(prob, rng, p, fixed_modes=None):
 
 @pytest.fixture(scope="module")
 def ecm_problem():
-    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.missions.ecm_tracking import EcmMission
 
-    m = EcmMission(load("4.6.1"), 3)
+    m = EcmMission(open_ecm("4.6.1"), 3)
     for t in range(1, 4):
         m.scan(t, True)
     return m.problem(3)

@@ -76,10 +76,10 @@ class _GapRecorder:
 
 def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int = 4, steps: int | None = None) -> dict:
     """GA vs exact RHC on every ``every``-th step of GA-flown missions of ``scenario`` (module doc, item 1)."""
-    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.missions.ecm_tracking import run_mission
 
-    sc = load(scenario, steps)
+    sc = open_ecm(scenario, steps)
     rows = []
     for s in seeds:
         rec = _GapRecorder(every, global_every, s)

@@ -46,7 +46,7 @@ class _StepSampler(_GapRecorder):
 def sample_steps(scenario: str, n_steps: int, seeds: Sequence[int] = (0,), every: int = 5,
                  steps: int | None = None) -> list[tuple[int, int, StepProblem]]:
     """[(seed, k, StepProblem)] of GA-flown missions of ``scenario`` (every ``every``-th step)."""
-    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.missions.ecm_tracking import run_mission
 
     out = []
@@ -54,7 +54,7 @@ def sample_steps(scenario: str, n_steps: int, seeds: Sequence[int] = (0,), every
         need = n_steps - len(out)
         if need <= 0:
             break
-        sc = load(scenario, steps if steps is not None else min(load(scenario).steps, every * need + 1))
+        sc = open_ecm(scenario, steps if steps is not None else min(open_ecm(scenario).steps, every * need + 1))
         rec = _StepSampler(every, s, need)
         run_mission(sc, rec, s)
         out += [(s, k, p) for k, p in rec.problems]

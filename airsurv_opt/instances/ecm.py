@@ -16,11 +16,8 @@ and the jammers (``estimation.motion.racetrack``) at every step.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, replace
-from importlib import resources
-from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
@@ -29,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from airsurv_opt.errors import InstanceError
 from airsurv_opt.estimation import detection, kinematics, trajectories
 from airsurv_opt.estimation.motion import racetrack
-from airsurv_opt.instances.validation import build_validated, read_json_file
+from airsurv_opt.instances.validation import build_validated
 
 Vec3 = tuple[float, float, float]
 _FROZEN = ConfigDict(frozen=True, extra="forbid")
@@ -287,29 +284,3 @@ def build_scenario(inst: EcmInstance) -> EcmScenario:
 def make_ecm_instance(source: str = "<data>", **fields: Any) -> EcmScenario:
     """Library builder: validate ``fields`` (one-line InstanceErrors naming the field) and build the scenario."""
     return build_scenario(build_validated(EcmInstance, source, dict(fields)))
-
-
-def scenario_names() -> list[str]:
-    """Names of the embedded scenarios ("4.6.1", "4.6.2")."""
-    root = resources.files(__package__) / "library" / "data" / "ecm"
-    return sorted(f.name[:-5] for f in root.iterdir() if f.name.endswith(".json"))
-
-
-def load(name: str, steps: int | None = None) -> EcmScenario:
-    """The embedded scenario ``name`` ("4.6.1" or "4.6.2"; "thesis/" and "ecm/" prefixes accepted) or a JSON
-    file of ``EcmInstance`` fields, optionally cut to its first ``steps`` steps."""
-    key = str(name).split("/")[-1]
-    f = resources.files(__package__) / "library" / "data" / "ecm" / f"{key}.json"
-    if f.is_file():
-        data = json.loads(f.read_text())
-        data.setdefault("name", f"ecm/{key}")
-        sc = make_ecm_instance(source=f"library:ecm/{key}", **data)
-    elif str(name).endswith(".json") or Path(name).is_file():
-        data = read_json_file(name)
-        if not isinstance(data, dict):
-            raise InstanceError(f"{name}: expected a JSON object of ECM instance fields")
-        data.setdefault("name", Path(name).stem)
-        sc = make_ecm_instance(source=str(name), **data)
-    else:
-        raise InstanceError(f"unknown ECM scenario '{name}'; available: {', '.join(scenario_names())}")
-    return sc if steps is None else sc.with_steps(steps)

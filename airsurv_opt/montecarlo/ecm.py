@@ -46,10 +46,10 @@ def run_task(task: dict) -> dict:
     """Runner task: {"key", "scenario", "method", "seed", "steps"?, "params"?, "record"?, "ga_pop"?, "ga_gen"?}
     → the run's metrics (``MissionMetrics.to_dict()``) with scenario, method and seed.  ``params``: instance
     fields to change (e.g. {"decay": [1, 0.9, 0.8]}), validated."""
-    from airsurv_opt.instances.ecm import load
+    from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.missions.ecm_tracking import run_mission
 
-    sc = load(task["scenario"], task.get("steps"))
+    sc = open_ecm(task["scenario"], task.get("steps"))
     if task.get("params"):
         sc = sc.with_(**task["params"])
     r = run_mission(sc, decision_maker(task["method"], task.get("ga_pop"), task.get("ga_gen")), int(task["seed"]),

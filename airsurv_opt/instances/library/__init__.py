@@ -64,9 +64,10 @@ def family_names(family: str) -> list[str]:
 
 
 def open_instance(
-    family: str, spec: str
+    family: str, spec: str, what: str | None = None
 ) -> OPInstance | CoverageInstance | PlacementInstance | EcmScenario | SatInstance:
-    """An embedded instance of ``family`` (``family/name`` or ``name``) or a JSON file of its fields."""
+    """An embedded instance of ``family`` (``family/name`` or ``name``) or a JSON file of its fields;
+    ``what`` names it in the error for an unknown one (default "FAMILY instance")."""
     stem = str(spec).removeprefix("library:").removeprefix(f"{family}/")
     if f"{family}/{stem}" in available():
         return load(f"{family}/{stem}")
@@ -77,4 +78,12 @@ def open_instance(
             raise InstanceError(f"{p}: expected a JSON object of instance fields")
         data.setdefault("name", p.stem)
         return _BUILDERS[family](source=str(p), **data)
-    raise InstanceError(f"unknown {family} instance '{spec}' (not a file); available: {', '.join(family_names(family))}")
+    raise InstanceError(f"unknown {what or family + ' instance'} '{spec}' (not a file); "
+                        f"available: {', '.join(family_names(family))}")
+
+
+def open_ecm(spec: str, steps: int | None = None) -> EcmScenario:
+    """An ECM scenario (``4.6.1``, ``ecm/4.6.1``, ``thesis/4.6.1`` or a JSON file of ``EcmInstance`` fields),
+    cut to its first ``steps`` steps when given."""
+    scenario = open_instance("ecm", str(spec).removeprefix("thesis/"), what="ECM scenario")
+    return scenario if steps is None else scenario.with_steps(steps)
