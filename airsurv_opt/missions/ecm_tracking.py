@@ -36,7 +36,7 @@ track loss; track loss; passive-mode share; decision times; error steps.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -279,10 +279,8 @@ class MissionMetrics:
     record: dict | None = field(default=None, repr=False)  # trajectories, estimates, modes (record=True)
 
     def to_dict(self) -> dict:
-        out = {"sse_c": list(self.sse_c), "n_c": list(self.n_c), "sse_nc": list(self.sse_nc), "n_nc": list(self.n_nc),
-               "lost": list(self.lost), "lost_step": list(self.lost_step), "passive": self.passive,
-               "steps": self.steps, "decision_ms_mean": self.decision_ms_mean, "decision_ms_max": self.decision_ms_max,
-               "decision_ms_p95": self.decision_ms_p95, "error_steps": self.error_steps}
+        """The fields in order, ``record`` only when it was kept."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "record"}
         if self.record is not None:
             out["record"] = self.record
         return out
