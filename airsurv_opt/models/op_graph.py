@@ -62,6 +62,12 @@ class OPGraph:
         mask[list(subset)] = True
         return np.nonzero(mask[self.edges[:, 0]] & mask[self.edges[:, 1]])[0]
 
+    def boundary_edges(self, subset: Collection[int]) -> np.ndarray:
+        """Edge ids with exactly one end in ``subset`` (δ(S))."""
+        mask = np.zeros(self.inst.n, dtype=bool)
+        mask[list(subset)] = True
+        return np.nonzero(mask[self.edges[:, 0]] != mask[self.edges[:, 1]])[0]
+
     def route_from_edges(self, chosen: dict[int, int]) -> list[int] | None:
         """Walk the chosen edges (id → multiplicity) from start to end; None if they
         do not form one start→end path (a subtour remains)."""
@@ -83,6 +89,17 @@ class OPGraph:
             cur = nxt
             route.append(cur)
         return route if len(route) - 1 == total else None
+
+    def restricted(self, keep_edges: np.ndarray, keep_customers: np.ndarray) -> OPGraph:
+        """The graph without the edges and customers whose mask is False (and every edge at a dropped
+        customer): bound-driven elimination (:mod:`airsurv_opt.solve.op_elimination`)."""
+        dropped = self.customers[~keep_customers]
+        at_dropped = np.isin(self.edges, dropped).any(axis=1)
+        keep = keep_edges & ~at_dropped
+        conflicts = self.conflicts[~np.isin(self.conflicts, dropped).any(axis=1)]
+        nodes = self.nodes[~np.isin(self.nodes, dropped)]
+        return OPGraph(self.inst, nodes, self.customers[keep_customers], self.edges[keep].copy(),
+                       self.cost[keep].copy(), conflicts)
 
 
 def build_op_graph(inst: OPInstance) -> OPGraph:

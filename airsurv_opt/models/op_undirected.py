@@ -31,7 +31,7 @@ import numpy as np
 from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE, OPInstance
 from airsurv_opt.models.op_graph import OPGraph, build_op_graph
 
-__all__ = ["OPModel", "Row", "build_op_undirected"]
+__all__ = ["OPModel", "Row", "build_op_undirected", "describe_op_graph"]
 
 
 @dataclass(frozen=True)
@@ -70,8 +70,12 @@ class OPModel:
         return len(self.names)
 
     def gsec_row(self, subset: Collection[int], k: int) -> Row:
-        """GSEC x(E(S)) ≤ Σ_{i∈S∖{k}} y_i, i.e. x(δ(S)) ≥ 2 y_k (replaces (2.31)–(2.32))."""
-        inner = self.graph.inner_edges(subset)
+        """GSEC x(E(S)) ≤ Σ_{i∈S∖{k}} y_i, or the equivalent x(δ(S)) ≥ 2 y_k (the degree rows make them
+        one inequality; replaces (2.31)–(2.32)): whichever form has fewer non-zeros, since dense cut rows
+        slow every LP of the search."""
+        inner, boundary = self.graph.inner_edges(subset), self.graph.boundary_edges(subset)
+        if len(boundary) + 1 < len(inner) + len(subset) - 1:
+            return _row("gsec", list(boundary) + [self.y_col[int(k)]], [1.0] * len(boundary) + [-2.0], lo=0.0)
         ys = [self.y_col[int(i)] for i in subset if i != k]
         return _row("gsec", list(inner) + ys, [1.0] * len(inner) + [-1.0] * len(ys), hi=0.0)
 
@@ -122,7 +126,12 @@ def _edge_upper(graph: OPGraph) -> np.ndarray:
 
 def build_op_undirected(inst: OPInstance) -> OPModel:
     """Preprocess ``inst`` (:func:`build_op_graph`) and describe its undirected OP model."""
-    graph = build_op_graph(inst)
+    return describe_op_graph(build_op_graph(inst))
+
+
+def describe_op_graph(graph: OPGraph) -> OPModel:
+    """The undirected OP model over ``graph`` (the preprocessed graph, or a restriction of it)."""
+    inst = graph.inst
     m = len(graph.edges)
     y_col = {int(i): m + j for j, i in enumerate(graph.customers)}
     names = tuple(f"x_{a}_{b}" for a, b in graph.edges) + tuple(f"y_{i}" for i in y_col)

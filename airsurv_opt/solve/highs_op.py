@@ -26,51 +26,12 @@ import numpy as np
 from airsurv_opt import params
 from airsurv_opt.evaluation.orienteering import no_customer_result, op_result
 from airsurv_opt.instances.orienteering import OPInstance
-from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
-from airsurv_opt.solve.op_separation import GSEC, separate
+from airsurv_opt.models.op_undirected import build_op_undirected
+from airsurv_opt.solve.op_root import HighsOP, root_cutting_planes
+from airsurv_opt.solve.op_separation import separate
 
 if TYPE_CHECKING:
     from airsurv_opt.result import Result
-
-
-class _HighsOP:
-    """The undirected OP model (:mod:`op_undirected`) held in one ``highspy.Highs``."""
-
-    def __init__(self, model: OPModel):
-        self.op = model
-        h = self.h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
-        h.setOptionValue("threads", 1)
-        ncol = model.n_cols
-        h.addVars(ncol, model.lower, model.upper)
-        h.changeColsCost(ncol, np.arange(ncol, dtype=np.int32), -model.objective)  # HiGHS minimises
-        self.integrality = np.full(ncol, highspy.HighsVarType.kInteger)
-        for row in model.rows:
-            self._row(row)
-        self.n_cuts = 0
-
-    def _row(self, row: Row) -> None:
-        self.h.addRow(row.lo, row.hi, len(row.cols), row.cols.astype(np.int32), row.coefs)
-
-    def add_cuts(self, cuts: list[GSEC]) -> None:
-        for cut in cuts:
-            self._row(self.op.gsec_row(cut.subset, cut.k))
-            self.n_cuts += 1
-
-    def values(self) -> np.ndarray:
-        return np.asarray(self.h.getSolution().col_value)
-
-    def set_integer(self, integer: bool) -> None:
-        kinds = self.integrality if integer else np.full(len(self.integrality), highspy.HighsVarType.kContinuous)
-        self.h.changeColsIntegrality(len(kinds), np.arange(len(kinds), dtype=np.int32), kinds)
-
-    def set_start(self, route: list[int]) -> None:
-        col = self.op.start_values(route)
-        if col is None:
-            return
-        sol = highspy.HighsSolution()
-        sol.col_value = list(col)
-        self.h.setSolution(sol)
 
 
 def solve_op_highs(
@@ -91,26 +52,12 @@ def solve_op_highs(
     if graph.trivial:
         return no_customer_result(inst, method=method, solver="highs", bound=base,
                                   time_s=time.perf_counter() - t0)
-    model = _HighsOP(op)
+    model = HighsOP(op)
     h = model.h
     version = h.version()
     remaining = lambda: time_limit - (time.perf_counter() - t0)  # noqa: E731
-    model.set_integer(False)
-    # valid bound before any LP is solved: every reachable score collected
-    root_bound = base + float(inst.score_array[graph.customers].sum())
-    rounds = 0
-    for rounds in range(1, max_root_rounds + 1):  # noqa: B007  (the count is reported after the loop)
-        if remaining() <= 0:
-            break
-        h.setOptionValue("time_limit", max(remaining(), 0.01))
-        h.run()
-        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-            break  # interrupted: an unfinished LP gives no bound
-        root_bound = min(root_bound, base - h.getInfo().objective_function_value)
-        cuts = separate(graph, *op.point(model.values()), fractional=True)
-        if not cuts:
-            break
-        model.add_cuts(cuts)
+    root = root_cutting_planes(model, t0 + time_limit, max_rounds=max_root_rounds)
+    root_bound, rounds = root.bound, root.rounds
     model.set_integer(True)
     h.setOptionValue("mip_rel_gap", mip_gap)
     best_route, best_bound, status, mip_solves = None, root_bound, "time_limit", 0
@@ -144,6 +91,6 @@ def solve_op_highs(
     return op_result(
         inst, method=method, solver="highs", solver_version=version, route=best_route, status=status,
         bound=best_bound if status != "infeasible" else None, time_s=time.perf_counter() - t0,
-        stats={"root_rounds": rounds, "root_bound": root_bound, "mip_solves": mip_solves, "gsec_cuts": model.n_cuts,
+        stats={"root_rounds": rounds, "root_bound": root_bound, "mip_solves": mip_solves, "gsec_cuts": len(model.cuts),
                "edges": len(graph.edges), "points": len(graph.nodes)},
     )

@@ -5,12 +5,11 @@ S of customers and k ∈ S with x(δ(S)) < 2 y_k:
 
 * integer or fractional points alike: connected components of the support graph that
   do not contain the depot (cheap, exact for integer points);
-* fractional points: a minimum depot–k cut for each customer k with y_k > 0, with the
-  start and end merged into one depot (max-flow on capacities scaled to integers by
-  :data:`FLOW_SCALE`, then each cut's violation re-checked in floating point).
+* fractional points: the minimum depot–k cut of every customer k, with the start and end
+  merged into one depot, read off the Gomory–Hu tree of the support graph (igraph's, in C:
+  one call instead of a max-flow per customer; each cut's violation re-checked).
 
-Written here because no library offers GSEC separation; the max-flow itself is
-scipy's (``scipy.sparse.csgraph.maximum_flow``).
+Written here because no library offers GSEC separation; the cut tree is igraph's.
 """
 
 from __future__ import annotations
@@ -19,11 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+from scipy.sparse.csgraph import connected_components
 
 from airsurv_opt.models.op_graph import OPGraph
 
-FLOW_SCALE = 1_000_000
 EPS = 1e-6
 
 
@@ -73,39 +71,50 @@ def component_cuts(graph: OPGraph, x: np.ndarray, y: np.ndarray, tol: float = EP
     return cuts
 
 
-def mincut_cuts(graph: OPGraph, x: np.ndarray, y: np.ndarray, *, tol: float = EPS, max_cuts: int = 50) -> list[GSEC]:
-    """GSECs from minimum depot–k cuts, most fractional-violated first."""
-    n = graph.inst.n
+def mincut_cuts(graph: OPGraph, x: np.ndarray, y: np.ndarray, *, tol: float = EPS, max_cuts: int = 100) -> list[GSEC]:
+    """GSECs from the Gomory–Hu tree of the support graph (start and end merged): every tree edge of
+    value f splits off a set S away from the depot, and x(δ(S)) = f < 2 y_k for some k ∈ S is a violated
+    GSEC; the minimum depot–k cut of every k is among these, so the separation is exact.  Most violated
+    first, at most ``max_cuts``."""
+    import igraph  # C: the n − 1 max-flows of Gusfield's algorithm in one call
+
+    n, depot = graph.inst.n, graph.inst.start
     a, b, w = _support(graph, x, 1e-9)
-    cap = np.round(w * FLOW_SCALE).astype(np.int32)
-    flow_graph = csr_matrix((np.concatenate([cap, cap]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
-    flow_graph.sum_duplicates()
-    source = graph.inst.start
-    covered = np.zeros(n, dtype=bool)
-    cuts: list[GSEC] = []
-    for k in graph.customers[np.argsort(-y[graph.customers], kind="stable")]:
-        if y[k] <= tol or covered[k]:
+    tree = igraph.Graph(n=n, edges=np.stack([a, b], axis=1).tolist()).gomory_hu_tree(capacity=w.tolist())
+    parent, order = _rooted(tree, depot)
+    flow = {frozenset(e.tuple): e["flow"] for e in tree.es}
+    is_customer = np.zeros(n, dtype=bool)
+    is_customer[graph.customers] = True
+    members: dict[int, list[int]] = {v: ([v] if is_customer[v] else []) for v in range(n)}
+    found = []
+    for v in reversed(order):  # children before parents: members[v] is v's subtree (customers only)
+        p = parent[v]
+        if p < 0:
             continue
-        res = maximum_flow(flow_graph, source, int(k))
-        if 2 * y[k] * FLOW_SCALE - res.flow_value <= tol * FLOW_SCALE:
-            continue
-        residual = flow_graph - res.flow
-        residual.data[residual.data < 0] = 0
-        residual.eliminate_zeros()
-        source_side = breadth_first_order(residual, source, directed=True, return_predecessors=False)
-        mask = np.ones(n, dtype=bool)
-        mask[source_side] = False
-        mask[graph.inst.end] = False
-        subset = np.array([v for v in graph.customers if mask[v]], dtype=np.int64)
-        if len(subset) == 0:
-            continue
-        covered[subset] = True
-        cut = GSEC(tuple(int(v) for v in subset), _best_k(subset, y))
-        if cut.violation(graph, x, y) > tol:
-            cuts.append(cut)
-            if len(cuts) >= max_cuts:
-                break
-    return cuts
+        subset = members[v]
+        if subset:
+            k = _best_k(np.asarray(subset), y)
+            if 2 * y[k] - flow[frozenset((v, p))] > tol:
+                cut = GSEC(tuple(sorted(subset)), k)
+                violation = cut.violation(graph, x, y)
+                if violation > tol:
+                    found.append((violation, cut))
+        members[p] = members[p] + subset
+    found.sort(key=lambda vc: -vc[0])
+    return [cut for _, cut in found[:max_cuts]]
+
+
+def _rooted(tree, root: int) -> tuple[np.ndarray, list[int]]:
+    """Parent of every vertex of ``tree`` hung from ``root`` (−1 at the root) and the BFS order."""
+    parent = np.full(tree.vcount(), -1, dtype=np.int64)
+    order, seen = [root], {root}
+    for v in order:
+        for u in tree.neighbors(v):
+            if u not in seen:
+                seen.add(u)
+                parent[u] = v
+                order.append(u)
+    return parent, order
 
 
 def separate(graph: OPGraph, x: np.ndarray, y: np.ndarray, *, fractional: bool = True, tol: float = EPS) -> list[GSEC]:

@@ -16,15 +16,24 @@ import pyscipopt
 from pyscipopt import SCIP_PARAMSETTING, SCIP_RESULT, Conshdlr, ExprCons, quicksum
 
 from airsurv_opt import params
-from airsurv_opt.evaluation.orienteering import no_customer_result, op_result
+from airsurv_opt.evaluation.orienteering import evaluate_op, no_customer_result, op_result
 from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
+from airsurv_opt.solve.op_elimination import carried_cuts
+from airsurv_opt.solve.op_elimination import eliminate as eliminate_by_bound
+from airsurv_opt.solve.op_root import HighsOP, root_cutting_planes
 from airsurv_opt.solve.op_separation import GSEC, separate
 
 if TYPE_CHECKING:
     from airsurv_opt.result import Result
 
 Y_BRANCH_PRIORITY = 10
+#: SCIP settings measured on OPLib (benchmarks/results/oplib.md): the aggregation separator (c-MIR, flow
+#: and knapsack covers over row aggregations) and the linear handler's separation cost most of the root
+#: time and moved the bound little; strong branching (reliability branching's default) took over half of
+#: the search's time for fewer nodes than pseudo-cost branching saves (rat99-gen3: 39 s → 15 s).
+SCIP_SETTINGS = {"separating/aggregation/freq": -1, "constraints/linear/sepafreq": -1,
+                 "branching/pscost/priority": 100_000}
 
 
 def _side(value: float) -> float | None:
@@ -87,8 +96,9 @@ def _constraint(row: Row, cols) -> ExprCons:
     return ExprCons(expr, lhs=_side(row.lo), rhs=_side(row.hi))
 
 
-def _build(model: OPModel):
-    """The description as a pyscipopt.Model (maximise); returns it and its columns."""
+def _build(model: OPModel, cuts: list[GSEC]):
+    """The description as a pyscipopt.Model (maximise), with ``cuts`` (GSECs of the root LP) as removable
+    rows; returns it and its columns."""
     m = pyscipopt.Model(f"op-{model.graph.inst.name}")
     cols = [
         m.addVar(name, vtype="B" if (lo, up) == (0, 1) else "I", lb=float(lo), ub=float(up), obj=float(c))
@@ -97,9 +107,24 @@ def _build(model: OPModel):
     m.setMaximize()
     for row in model.rows:
         m.addCons(_constraint(row, cols), name=row.name)
+    for n, cut in enumerate(cuts):
+        m.addCons(_constraint(model.gsec_row(cut.subset, cut.k), cols), name=f"root_gsec{n}", removable=True)
     for j in model.y_col.values():  # branching on points first
         m.chgVarBranchPriority(cols[j], Y_BRANCH_PRIORITY)
+    if np.allclose(model.objective, np.round(model.objective)):
+        m.setObjIntegral()  # a node is pruned once its bound is below the incumbent + 1
     return m, cols
+
+
+def _set_parameters(m, time_left: float, mip_gap: float, verbose: bool) -> None:
+    m.setPresolve(SCIP_PARAMSETTING.OFF)  # keep variables active: the handler's rows use them
+    m.setParam("limits/time", max(time_left, 0.1))
+    m.setParam("limits/gap", mip_gap)
+    m.setParam("parallel/maxnthreads", 1)
+    for name, value in SCIP_SETTINGS.items():
+        m.setParam(name, value)
+    if not verbose:
+        m.hideOutput()
 
 
 def solve_op_scip(
@@ -110,45 +135,73 @@ def solve_op_scip(
     warm_start: list[int] | None = None,
     verbose: bool = False,
     method: str = "scip",
+    eliminate: bool = True,
 ) -> Result:
-    """Solve the OP to proven optimality (or the time limit) by SCIP branch-and-cut."""
+    """Solve the OP to proven optimality (or the time limit) by SCIP branch-and-cut (module docstring);
+    with a feasible ``warm_start`` and ``eliminate``, after the HiGHS root and bound-driven elimination."""
     time_limit = params.time_limit(time_limit)  # SCIP and HiGHS refuse inf / nan with a traceback
     mip_gap = params.number(mip_gap, "mip_gap", minimum=0.0)
     t0 = time.perf_counter()
+    deadline = t0 + time_limit
     model = build_op_undirected(inst)
     graph, base = model.graph, model.graph.base_score
     if graph.trivial:
         return no_customer_result(inst, method=method, solver="scip", bound=base,
                                   time_s=time.perf_counter() - t0)
-    m, cols = _build(model)
+    done = lambda route, status, bound, stats, claimed=None: op_result(  # noqa: E731
+        inst, method=method, solver="scip", solver_version=str(pyscipopt.Model().version()), route=route,
+        status=status, bound=bound, time_s=time.perf_counter() - t0, claimed_objective=claimed,
+        stats={"edges": len(graph.edges), "points": len(graph.nodes), **stats})
+    incumbent = _value(inst, model, warm_start)
+    cuts, limit, stats = [], None, {}
+    if incumbent is not None and eliminate:
+        root = root_cutting_planes(HighsOP(model), deadline)
+        elim = eliminate_by_bound(model, root, incumbent)
+        stats = {"root_bound": root.bound, "root_lp_rounds": root.rounds, "root_lp_s": round(root.time_s, 3),
+                 "root_cuts": len(root.cuts), "edges_dropped": elim.edges_dropped,
+                 "customers_dropped": elim.customers_dropped, "fixed_to_one": elim.fixed_to_one}
+        if elim.proven or elim.model.graph.trivial:
+            return done(warm_start, "optimal", incumbent, {**stats, "nodes": 0, "gsec_cuts": len(root.cuts)})
+        if time.perf_counter() >= deadline:
+            return done(warm_start, "time_limit", max(root.bound, incumbent), {**stats, "nodes": 0})
+        model, limit = elim.model, elim.limit
+        cuts = carried_cuts(root.cuts, model)
+    m, cols = _build(model, cuts)
     hdlr = _GsecHandler(model, cols)
     m.includeConshdlr(hdlr, "gsec", "generalized subtour elimination", sepapriority=100, enfopriority=-10,
                       chckpriority=-10, sepafreq=1, needscons=False)
-    m.setPresolve(SCIP_PARAMSETTING.OFF)  # keep variables active: the handler's rows use them
-    m.setParam("limits/time", max(time_limit - (time.perf_counter() - t0), 0.1))
-    m.setParam("limits/gap", mip_gap)
-    m.setParam("parallel/maxnthreads", 1)
-    if not verbose:
-        m.hideOutput()
-    if warm_start:
+    _set_parameters(m, deadline - time.perf_counter(), mip_gap, verbose)
+    if limit is not None:
+        m.setObjlimit(limit - base)  # only routes better than the incumbent: the restricted model's scope
+    elif warm_start:
         _add_warm_start(m, model, cols, warm_start)
     m.optimize()
     status = m.getStatus()
-    route = None
-    if m.getNSols() > 0:
+    res_status = {"optimal": "optimal", "timelimit": "time_limit", "infeasible": "infeasible",
+                  "gaplimit": "feasible"}.get(status, "feasible")
+    route, bound, claimed = None, _finite(m.getDualbound(), base), None
+    # SCIP keeps the solutions its heuristics find below the objective limit too: only better ones count
+    if m.getNSols() > 0 and (limit is None or m.getObjVal() + base > limit):
         sol = m.getBestSol()
         route = model.route(np.array([m.getSolVal(sol, v) for v in cols]))
-    bound = _finite(m.getDualbound(), base)
-    res_status = {"optimal": "optimal", "timelimit": "time_limit", "infeasible": "infeasible", "gaplimit": "feasible"}.get(status, "feasible")
+        claimed = m.getObjVal() + base
+    elif limit is not None:  # nothing better than the incumbent in the explored tree
+        route = warm_start
+        res_status = "optimal" if status == "infeasible" else res_status
+        bound = incumbent if status == "infeasible" else max(incumbent, bound if bound is not None else incumbent)
     if res_status == "optimal" and route is None:
         res_status = "error"
-    return op_result(
-        inst, method=method, solver="scip", solver_version=str(m.version()), route=route, status=res_status,
-        bound=None if status == "infeasible" else bound, time_s=time.perf_counter() - t0,
-        claimed_objective=(m.getObjVal() + base) if route is not None else None,
-        stats={"nodes": m.getNNodes(), "gsec_cuts": hdlr.n_cuts, "edges": len(graph.edges),
-               "points": len(graph.nodes), "scip_status": status, "root_bound": _finite(m.getDualboundRoot(), base)},
-    )
+    stats = {**stats, "nodes": m.getNNodes(), "gsec_cuts": hdlr.n_cuts + len(cuts), "scip_status": status,
+             "root_bound": min(stats.get("root_bound", np.inf), _finite(m.getDualboundRoot(), base) or np.inf)}
+    return done(route, res_status, None if res_status == "infeasible" else bound, stats, claimed)
+
+
+def _value(inst: OPInstance, model: OPModel, route: list[int] | None) -> float | None:
+    """The evaluator's value of ``route`` when it is feasible and uses only edges of the model; else None."""
+    if not route or model.start_values(route) is None:
+        return None
+    ev = evaluate_op(inst, route)
+    return ev.objective if ev.feasible else None
 
 
 def _finite(value: float, base: float) -> float | None:
