@@ -28,7 +28,7 @@ def _first_lp(model):
     """The LP relaxation without any GSEC: a fractional point with subtours to separate."""
     h = HighsOP(model)
     h.set_integer(False)
-    h.h.run()
+    h.run()
     return model.point(h.values())
 
 

@@ -68,9 +68,9 @@ def test_warm_start_does_not_change_the_optimum():
 
 
 @pytest.mark.parametrize("method", ["bc", "highs"])
-def test_time_limit_reports_incumbent_bound_gap_never_optimal(op_data, method):
-    inst = read_op_file(op_data / "set_66_1" / "set_66_1_050.txt")
-    res = solve_op(inst, method, time_limit=1.0)
+def test_time_limit_reports_incumbent_bound_gap_never_optimal(oplib_data, method):
+    inst = read_op_file(oplib_data / "gen3" / "pr107-gen3-50.oplib")  # bc: gap > 10 % after 60 s
+    res = solve_op(inst, method, time_limit=3.0)
     assert res.status is Status.TIME_LIMIT, res.status
     assert res.objective is not None and res.bound >= res.objective and res.gap > 0
     assert res.evaluation["feasible"]

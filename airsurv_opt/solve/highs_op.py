@@ -66,9 +66,9 @@ def solve_op_highs(
         h.setOptionValue("time_limit", max(remaining(), 0.01))
         if incumbent:
             model.set_start(incumbent)
-        h.run()
+        ms = model.run()
         mip_solves += 1
-        info, ms = h.getInfo(), h.getModelStatus()
+        info = h.getInfo()
         if ms == highspy.HighsModelStatus.kInfeasible:
             status = "infeasible"
             break

@@ -118,8 +118,11 @@ def _rooted(tree, root: int) -> tuple[np.ndarray, list[int]]:
 
 
 def separate(graph: OPGraph, x: np.ndarray, y: np.ndarray, *, fractional: bool = True, tol: float = EPS) -> list[GSEC]:
-    """Violated GSECs at (x, y): components first, min cuts if none and ``fractional``."""
+    """Violated GSECs at (x, y): the components that miss the depot, and with ``fractional`` the min cuts
+    of the Gomory–Hu tree as well (one round then cuts every subtour and every weakly connected set: fewer
+    LP re-solves than components first)."""
     cuts = component_cuts(graph, x, y, tol)
-    if not cuts and fractional:
-        cuts = mincut_cuts(graph, x, y, tol=tol)
+    if fractional:
+        known = {c.subset for c in cuts}
+        cuts += [c for c in mincut_cuts(graph, x, y, tol=tol) if c.subset not in known]
     return cuts

@@ -21,13 +21,15 @@ from airsurv_opt.instances.orienteering import OPInstance
 from airsurv_opt.models.op_undirected import OPModel, Row, build_op_undirected
 from airsurv_opt.solve.op_elimination import carried_cuts
 from airsurv_opt.solve.op_elimination import eliminate as eliminate_by_bound
-from airsurv_opt.solve.op_root import HighsOP, root_cutting_planes
+from airsurv_opt.solve.op_root import HighsOP, root_cutting_planes, sparse_edges
 from airsurv_opt.solve.op_separation import GSEC, separate
 
 if TYPE_CHECKING:
     from airsurv_opt.result import Result
 
 Y_BRANCH_PRIORITY = 10
+#: Nearest neighbours per point whose edges start the root LP (the rest are priced in).
+SPARSE_NEIGHBOURS = 10
 #: SCIP settings measured on OPLib (benchmarks/results/oplib.md): the aggregation separator (c-MIR, flow
 #: and knapsack covers over row aggregations) and the linear handler's separation cost most of the root
 #: time and moved the bound little; strong branching (reliability branching's default) took over half of
@@ -155,9 +157,10 @@ def solve_op_scip(
     incumbent = _value(inst, model, warm_start)
     cuts, limit, stats = [], None, {}
     if incumbent is not None and eliminate:
-        root = root_cutting_planes(HighsOP(model), deadline)
+        root = root_cutting_planes(HighsOP(model, sparse_edges(model, SPARSE_NEIGHBOURS, warm_start)), deadline)
         elim = eliminate_by_bound(model, root, incumbent)
         stats = {"root_bound": root.bound, "root_lp_rounds": root.rounds, "root_lp_s": round(root.time_s, 3),
+                 "root_lp_columns": root.columns,
                  "root_cuts": len(root.cuts), "edges_dropped": elim.edges_dropped,
                  "customers_dropped": elim.customers_dropped, "fixed_to_one": elim.fixed_to_one}
         if elim.proven or elim.model.graph.trivial:
@@ -188,11 +191,15 @@ def solve_op_scip(
     elif limit is not None:  # nothing better than the incumbent in the explored tree
         route = warm_start
         res_status = "optimal" if status == "infeasible" else res_status
-        bound = incumbent if status == "infeasible" else max(incumbent, bound if bound is not None else incumbent)
+        if status == "infeasible":
+            bound = incumbent
+        else:  # SCIP's bound covers the improving routes only, and only once its root LP is solved
+            scip = bound if bound is not None and m.getNNodes() >= 1 else np.inf
+            bound = min(stats["root_bound"], max(incumbent, scip))
     if res_status == "optimal" and route is None:
         res_status = "error"
     stats = {**stats, "nodes": m.getNNodes(), "gsec_cuts": hdlr.n_cuts + len(cuts), "scip_status": status,
-             "root_bound": min(stats.get("root_bound", np.inf), _finite(m.getDualboundRoot(), base) or np.inf)}
+             "root_bound": stats.get("root_bound", _finite(m.getDualboundRoot(), base))}  # the HiGHS root's if run
     return done(route, res_status, None if res_status == "infeasible" else bound, stats, claimed)
 
 
