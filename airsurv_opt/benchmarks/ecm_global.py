@@ -1,14 +1,19 @@
-"""Global verification of the exact RHC of (4.30) on sampled steps: IPOPT multistart vs SCIP's dual bound.
+"""Global verification of the exact RHC of (4.30) on sampled steps: IPOPT multistart vs a certified lower bound.
 
-``global_check(scenario, n_steps, time_limit, ...)`` flies a JPPAPS-GA mission (as ``benchmarks.ecm``'s gap
-study does: the ``_GapRecorder`` decision maker, every ``every``-th step sampled), and on each sampled step
-runs the exact RHC (``solve.rhc_ecm.solve``) and SCIP (``solve.ecm_scip.solve_step``, ``time_limit`` s per
-step split over the two mode patterns, the exact plan as SCIP's start for its pattern).  Per step:
-exact objective, SCIP's incumbent scored by the numpy evaluator, SCIP's dual bound (a valid lower bound of the
-step optimum: see ``solve.ecm_scip``), the certified gap of the exact plan (exact − bound)/|exact|, whether
-exact ≤ SCIP's incumbent, the number of relaxed P_d nodes, times.  ``node_limit`` bounds SCIP's
-branch-and-bound nodes per cut round as well (with ``time_limit=None`` the bound does not depend on the
-machine).  Writes ``ecm_global.md`` / ``.json``.
+``global_check(scenario, n_steps, time_limit, ...)`` flies JPPAPS-GA missions (as ``benchmarks.ecm``'s gap
+study does: the ``_GapRecorder`` decision maker, every ``every``-th step sampled, the steps shared evenly
+among the mission ``seeds``), and on each sampled step runs the exact RHC (``solve.rhc_ecm.solve``) and the
+global bound, ``time_limit`` s per step split over the two mode patterns, the exact plan as the start of its
+pattern and the exact objective as the value the other pattern is pruned against:
+
+* ``bound="bnb"`` (default): the spatial branch-and-bound on the path controls of ``solve.ecm_bnb``
+  (``node_limit`` = boxes per pattern, default 20 000);
+* ``bound="scip"``: SCIP on the MINLP model of ``solve.ecm_scip`` (``node_limit`` = SCIP nodes per cut round).
+
+Per step: exact objective, the bound's incumbent scored by the numpy evaluator, the lower bound (valid: see
+the two modules), the certified gap of the exact plan (exact − bound)/|exact|, whether exact ≤ the incumbent,
+nodes, times.  With ``time_limit=None`` the bound does not depend on the machine.  Writes ``{name}.md`` /
+``.json``.
 """
 
 from __future__ import annotations
@@ -45,13 +50,14 @@ class _StepSampler(_GapRecorder):
 
 def sample_steps(scenario: str, n_steps: int, seeds: Sequence[int] = (0,), every: int = 5,
                  steps: int | None = None) -> list[tuple[int, int, StepProblem]]:
-    """[(seed, k, StepProblem)] of GA-flown missions of ``scenario`` (every ``every``-th step)."""
+    """[(seed, k, StepProblem)] of GA-flown missions of ``scenario`` (every ``every``-th step, ``n_steps`` shared
+    evenly by the ``seeds``)."""
     from airsurv_opt.instances.library import open_ecm
     from airsurv_opt.missions.ecm_tracking import run_mission
 
     out = []
-    for s in seeds:
-        need = n_steps - len(out)
+    for i, s in enumerate(seeds):
+        need = -(-(n_steps - len(out)) // (len(seeds) - i))  # the steps left, shared evenly by the seeds left
         if need <= 0:
             break
         sc = open_ecm(scenario, steps if steps is not None else min(open_ecm(scenario).steps, every * need + 1))
@@ -64,9 +70,10 @@ def sample_steps(scenario: str, n_steps: int, seeds: Sequence[int] = (0,), every
 def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float | None = 60.0,
                  seeds: Sequence[int] = (0,),
                  every: int = 5, out_dir: Path | None = Path("airsurv-runs/bench"), name: str = "ecm_global",
-                 progress: bool = True, node_limit: int | None = None) -> dict:
-    """Exact RHC vs SCIP on ``n_steps`` sampled steps; writes ``{name}.md``/``.json`` under ``out_dir``.
-    Parameters are checked before any work (one-line ParameterError / InstanceError)."""
+                 progress: bool = True, node_limit: int | None = None, bound: str = "bnb", gap: float = 5e-6) -> dict:
+    """Exact RHC vs the global bound (``bound``: "bnb" | "scip", module doc) on ``n_steps`` sampled steps;
+    ``gap``: the relative gap at which the branch-and-bound closes a box; writes ``{name}.md``/``.json`` under
+    ``out_dir``.  Parameters are checked before any work (one-line ParameterError / InstanceError)."""
     from airsurv_opt import params
     from airsurv_opt.errors import ParameterError
     from airsurv_opt.instances.library import open_ecm
@@ -84,9 +91,11 @@ def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float |
         params.output_dir(out_dir, "out_dir")
     if not name or "/" in name or name in (".", ".."):
         raise ParameterError(f"name: must be a file stem (no '/'), got {name!r}")
+    if bound not in ("bnb", "scip"):
+        raise ParameterError(f"bound: 'bnb' or 'scip', got {bound!r}")
     open_ecm(scenario)
     from airsurv_opt.evaluation.ecm import mode_patterns
-    from airsurv_opt.solve import ecm_scip, rhc_ecm
+    from airsurv_opt.solve import ecm_bnb, ecm_scip, rhc_ecm
 
     t_all = time.perf_counter()
     source = _source_state()  # at the start: the code this process imports
@@ -101,7 +110,11 @@ def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float |
         pats = mode_patterns(prob.H)
         plan = ex.decision
         hints = {j: (plan.bank, plan.fpa) for j in range(len(pats)) if np.array_equal(pats[j], plan.mode)}
-        sr = ecm_scip.solve_step(prob, time_limit, hints=hints, primal=ex.objective, node_limit=node_limit)
+        if bound == "bnb":
+            sr = ecm_bnb.solve_step(prob, hints=hints, primal=ex.objective, gap=gap, time_limit=time_limit,
+                                    **({} if node_limit is None else {"node_limit": node_limit}))
+        else:
+            sr = ecm_scip.solve_step(prob, time_limit, hints=hints, primal=ex.objective, node_limit=node_limit)
         tol = 1e-9 * max(1.0, abs(ex.objective))
         den = max(abs(ex.objective), 1e-12)
         best = min(ex.objective, sr.objective)
@@ -113,15 +126,10 @@ def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float |
                "exact_le_scip_primal": bool(ex.objective <= sr.objective + tol),
                "bound_le_exact": bool(sr.bound <= ex.objective + tol),
                "scip_s": sr.time_s, "scip_status": sr.status.value,
-               "patterns": [{"modes": p.decision.mode.astype(int).tolist(), "dual_bound": p.bound,
-                             "scip_model_primal": p.stats["scip_primal"], "eval_primal": p.objective,
-                             "status": p.stats["scip_status"], "rounds": p.stats["rounds"], "cuts": p.stats["n_cuts"],
-                             "relaxed_nodes": p.stats["n_relaxed"], "relaxed_why": p.stats["relaxed_why"],
-                             "bb_nodes": p.nodes, "time_s": p.time_s}
-                            for p in sr.stats["patterns"]]}
+               "bound_method": bound, "patterns": [_pattern_row(p, bound) for p in sr.stats["patterns"]]}
         rows.append(row)
         if progress:
-            print(f"[{i + 1}/{len(probs)}] seed {seed} k {k}: exact {ex.objective:.6g}, SCIP primal "
+            print(f"[{i + 1}/{len(probs)}] seed {seed} k {k}: exact {ex.objective:.6g}, incumbent "
                   f"{sr.objective:.6g}, bound {sr.bound:.6g}, gap {row['gap_exact']:.2e} "
                   f"({sr.time_s:.0f} s)", flush=True)
         if out_dir is not None:  # write after every step (a long run interrupted keeps what it measured)
@@ -130,11 +138,26 @@ def global_check(scenario: str = "4.6.1", n_steps: int = 10, time_limit: float |
     return {"scenario": scenario, "rows": rows, "summary": _summary(rows)}
 
 
+def _pattern_row(p, bound: str) -> dict:
+    """The per-pattern record of a row (the SCIP fields are absent / empty for the branch-and-bound)."""
+    row = {"modes": p.decision.mode.astype(int).tolist(), "dual_bound": p.bound, "eval_primal": p.objective,
+           "bb_nodes": p.nodes, "time_s": p.time_s}
+    if bound == "scip":
+        row.update(scip_model_primal=p.stats["scip_primal"], status=p.stats["scip_status"], rounds=p.stats["rounds"],
+                   cuts=p.stats["n_cuts"], relaxed_nodes=p.stats["n_relaxed"], relaxed_why=p.stats["relaxed_why"])
+    else:
+        row.update(status=["limit" if p.stats["limited"] else "closed"], open_boxes=p.stats["open_boxes"],
+                   relaxed_nodes=0, relaxed_why=[])
+    return row
+
+
 def _summary(rows):
     g = np.array([r["gap_exact"] for r in rows]) if rows else np.array([np.nan])
     return {"steps": len(rows), "bound_le_exact_violations": int(sum(not r["bound_le_exact"] for r in rows)),
             "exact_le_scip_primal": int(sum(r["exact_le_scip_primal"] for r in rows)),
             "gap_exact_median": float(np.median(g)), "gap_exact_max": float(np.max(g)),
+            "gap_le_1e-5": int(np.sum(g <= 1e-5)) if rows else 0,
+            "bound_s_max": float(max((r["scip_s"] for r in rows), default=np.nan)),
             "steps_with_relaxed_nodes": int(sum(any(p["relaxed_nodes"] for p in r["patterns"]) for r in rows))}
 
 
@@ -155,7 +178,7 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
            load1=None, mi=None, node_limit=None):
     out_dir.mkdir(parents=True, exist_ok=True)
     limits = ("no time limit" if time_limit is None else f"time limit {time_limit:g} s") + \
-        ("" if node_limit is None else f", {node_limit} branch-and-bound nodes per cut round")
+        ("" if node_limit is None else f", node limit {node_limit}")
     mi = mi or machine_info()
     head, dirty = source or _source_state()
     data = {"machine": mi, "seeds": list(seeds), "every": every, "git_head": head, "uncommitted": [d for d in dirty if d.strip()], "scenario": scenario, "n_steps_requested": n_steps, "time_limit_s": time_limit,
@@ -165,39 +188,51 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
     (out_dir / f"{name}.json").write_text(json.dumps(data, indent=1, default=float))
     sm = data["summary"]
     seeds_s = ", ".join(str(x) for x in seeds)
-    md = [(f"# Exact RHC (4.30) vs SCIP global bound — {mi['date']} on {mi['cpu']} ({mi['cores']} cores, "
+    method = rows[0].get("bound_method", "scip") if rows else "bnb"
+    engine = ("branch-and-bound on the path controls (solve/ecm_bnb.py)" if method == "bnb" else
+              f"SCIP (PySCIPOpt {mi['versions'].get('pyscipopt')}, solve/ecm_scip.py)")
+    md = [(f"# Exact RHC (4.30) vs certified lower bound — {mi['date']} on {mi['cpu']} ({mi['cores']} cores, "
            "shared)"), "",
-          (f"Scenario {scenario}; every {every}th step of JPPAPS-GA missions (seeds {seeds_s}); SCIP (PySCIPOpt "
-           f"{mi['versions'].get('pyscipopt')}) {limits} per step (both mode patterns); load "
+          (f"Scenario {scenario}; every {every}th step of JPPAPS-GA missions (seeds {seeds_s}); bound: {engine}, "
+           f"{limits} per step (both mode patterns); load "
            f"average {load0[0]:.1f} → {data['loadavg_end'][0]:.1f}; wall {wall:.0f} s; objective source: git "
            f"{data['git_head'] or '?'}{' + uncommitted ' + str(len(data['uncommitted'])) + ' file(s)' if data['uncommitted'] else ''}."),
           "",
-          ("| seed | k | exact (IPOPT multistart) | SCIP incumbent (evaluator) | SCIP dual bound | gap (exact − bound)/exact "
-           "| exact ≤ SCIP incumbent | relaxed P_d nodes | SCIP status (per pattern, last round) | exact s | SCIP s |"),
+          ("| seed | k | exact (IPOPT multistart) | incumbent of the bound (evaluator) | lower bound | gap (exact − bound)/exact "
+           "| exact ≤ incumbent | status per pattern (passive-first / active-first) | nodes per pattern | exact s | bound s |"),
           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = " / ".join(("closed: no plan < exact" if p["status"][-1] == "infeasible" else p["status"][-1])
                         if p["status"] else "–" for p in r["patterns"])
-        rel = " / ".join(str(p["relaxed_nodes"]) for p in r["patterns"])
+        nn = " / ".join(str(p["bb_nodes"]) for p in r["patterns"])
         md.append(f"| {r['seed']} | {r['k']} | {r['exact']:.6f} | {r['scip_primal_eval']:.6f} | {r['scip_dual_bound']:.6f} "
-                  f"| {r['gap_exact']:.2e} | {'yes' if r['exact_le_scip_primal'] else 'no'} | {rel} | {st} | "
+                  f"| {r['gap_exact']:.2e} | {'yes' if r['exact_le_scip_primal'] else 'no'} | {st} | {nn} | "
                   f"{r['exact_s']:.2f} | {r['scip_s']:.0f} |")
     viol = sm["bound_le_exact_violations"]
     md += ["", (f"Summary: {sm['steps']} steps; bound ≤ exact on every step: "
-                f"**{'yes' if viol == 0 else 'NO (' + str(viol) + ')'}**; "
-                f"certified gap of the exact plan median {sm['gap_exact_median']:.2e}, max {sm['gap_exact_max']:.2e}; "
-                f"exact ≤ SCIP incumbent on {sm['exact_le_scip_primal']} of {sm['steps']} steps; steps with relaxed "
-                f"P_d nodes: {sm['steps_with_relaxed_nodes']}."), "",
-           ("The bound is SCIP's dual bound of a model that underestimates the objective pointwise (exact kinematics, "
-            "FIM, IRF, penalties, P_d — branches the reachable set does not decide by binaries; gradient cuts of the "
-            "convex predicted-PCRLB traces; relaxed P_d nodes, if any, bounded from above), so it is a valid lower bound of the "
-            "step optimum up to SCIP's tolerances, ~1e-6 relative (`airsurv_opt/solve/ecm_scip.py`). The pattern without "
-            "the exact plan is solved first under the objective limit = exact value; \"closed\" = SCIP proved it has no "
-            "plan below the exact value (its bound is then the exact value). \"exact ≤ SCIP incumbent: "
-            "no\" means SCIP found a slightly better plan than the IPOPT multistart."), "",
-           ("Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
+                f"**{'yes' if viol == 0 else 'NO (' + str(viol) + ')'}**; certified gap ≤ 1e-5 on "
+                f"**{sm['gap_le_1e-5']} of {sm['steps']}** steps; gap of the exact plan median "
+                f"{sm['gap_exact_median']:.2e}, max {sm['gap_exact_max']:.2e}; slowest bound {sm['bound_s_max']:.0f} s; "
+                f"exact ≤ incumbent on {sm['exact_le_scip_primal']} of {sm['steps']} steps."), ""]
+    if method == "bnb":
+        md += [("The bound is that of a best-first branch-and-bound over boxes of the 2SH path controls: per box, "
+                "a gradient cut of the convex predicted-PCRLB traces (at the exact plan and at the box centre), "
+                "P_d replaced by the node's rigorous upper bound or — where every branch of (4.33)–(4.35) is decided "
+                "on the box — kept as a Lipschitz function of the waypoint, and a mean-value form with interval "
+                "gradients (outward rounding) of the separable remainder; penalties by interval extension. Nodes = "
+                "boxes bounded; \"closed\" = every box is within the gap of the best known value (for the pattern "
+                "without the exact plan: of the exact value). Valid up to floating point, ~1e-12 relative "
+                "(`airsurv_opt/solve/ecm_bnb.py`)."), ""]
+    else:
+        md += [("The bound is SCIP's dual bound of a model that underestimates the objective pointwise (exact "
+                "kinematics, FIM, IRF, penalties, P_d — branches the reachable set does not decide by binaries; "
+                "gradient cuts of the convex predicted-PCRLB traces), valid up to SCIP's tolerances, ~1e-6 relative "
+                "(`airsurv_opt/solve/ecm_scip.py`). \"closed\" = SCIP proved the pattern has no plan below the exact "
+                "value."), ""]
+    md += [("Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
             f"global_check('{scenario}', {n_steps}, {time_limit!r}, seeds=({seeds_s},), every={every}, "
-            f"name='{name}'{'' if node_limit is None else ', node_limit=' + str(node_limit)})\"`"), ""]
+            f"name='{name}'{'' if node_limit is None else ', node_limit=' + str(node_limit)}"
+            f"{'' if method == 'bnb' else ', bound=' + repr(method)})\"`"), ""]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
 
 

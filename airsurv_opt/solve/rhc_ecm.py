@@ -17,11 +17,12 @@ and P_d branches), so IPOPT proves only local optimality and the result's status
 compares the result with a dense random sample and a long GA run on the same step (a statistical
 check, not a certificate).
 
-Each IPOPT solve is capped by iterations (``IPOPT_MAX_ITER``) and by CPU time
-(``IPOPT_MAX_CPU_S``; the loop is real time, T = 1 s, with up to 8 solves per decision).  The CPU cap
-makes a decision depend on the machine's speed and load; ``solve(..., ipopt_max_cpu_s=None)`` (or
-``ExactDecisionMaker(ipopt_max_cpu_s=None)``) leaves only the iteration cap, and the result is then
-reproducible.
+Each IPOPT solve is capped by iterations only (``IPOPT_MAX_ITER`` = 20; the loop is real time, T = 1 s,
+with up to 8 solves per decision), so a decision does not depend on the machine's speed or load: the
+same step gives the same plan on any machine.  (Until 2026-12 a CPU-time cap of 0.05 s per solve was used
+with 100 iterations; 20 iterations take about as long on this machine — measured on 24 sampled steps of
+§4.6.1/§4.6.2: same objective to ≤ 2e-6 relative, same first mode on all of them.)  A CPU cap is still
+accepted (``ipopt_max_cpu_s``) for experiments; it makes the result load-dependent.
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ from airsurv_opt.evaluation.ecm import Decision, StepProblem, evaluate, mode_pat
 from airsurv_opt.models import rhc_ecm
 from airsurv_opt.result import Status, StepResult
 
-IPOPT_MAX_CPU_S = 0.05  # s of CPU per IPOPT solve (None: no CPU cap)
-IPOPT_MAX_ITER = 100  # iterations per IPOPT solve
+IPOPT_MAX_CPU_S = None  # s of CPU per IPOPT solve (None: no CPU cap — the decisions are load-independent)
+IPOPT_MAX_ITER = 20  # iterations per IPOPT solve (the deterministic work limit)
 
 _SOLVERS: dict = {}
 
@@ -131,7 +132,8 @@ def solve(prob: StepProblem, rng: np.random.Generator | None = None, n_starts: i
     that are mutually apart (plus ``n_random`` uniform points and ``extra_starts``);
     (3) compass-search polish (``pattern_search``) of the ``n_polish`` best distinct plans.  Every candidate
     is re-scored by the one numpy evaluator and the best is returned.  IPOPT caps per solve:
-    ``ipopt_max_iter`` iterations, ``ipopt_max_cpu_s`` s of CPU (None: no CPU cap, reproducible).
+    ``ipopt_max_iter`` iterations (the default cap: deterministic), ``ipopt_max_cpu_s`` s of CPU (None, the
+    default: no CPU cap; a number makes the result load-dependent).
     ``stats``: ``per_pattern`` (best objective per pattern, in the order of ``mode_patterns``) and ``n_solves``."""
     t0 = time.perf_counter()
     S, H = prob.S, prob.H
