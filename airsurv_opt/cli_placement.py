@@ -270,7 +270,7 @@ def bench(
     time_limit: float = typer.Option(60.0, "--time-limit",
                                      help="Global solver limit per two-sensor configuration (s, > 0)."),
     time_limit_3: float = typer.Option(600.0, "--time-limit-3",
-                                       help="Global solver limit per three-sensor configuration (s, > 0)."),
+                                       help="Global solver limit per configuration of three or four sensors (s, > 0)."),
     quick: bool = typer.Option(False, "--quick", help="Only the configurations stated in the text (no full sweeps)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
 ) -> None:

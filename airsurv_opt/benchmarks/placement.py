@@ -9,8 +9,12 @@ convex lower bound, and whether the thesis's stated numbers are reproduced withi
 0.1° (altitudes compared as elevation angles).  Where they are not, the objective of
 the thesis's configuration (its altitudes with the best azimuths) is shown beside
 ours.  The full two-sensor altitude sweeps (0, 5, ..., 95 m) are run with both the
-multistart and the global solver; the convex bound is computed for a subset.  Writes ``placement.md`` and ``placement.json``; records
-stream to ``placement.jsonl`` (resumable) through the runner, one task at a time.
+multistart and the global solver; the convex bound is computed for a subset.  Beyond
+the thesis: Examples 10 and 11 (h_min = 0, 30, 60, 90 m) and §3.6.6 with FOUR sensors
+(:data:`FOUR_SENSOR_SETS`), certified with the three-sensor time limit.  Writes
+``placement.md`` and ``placement.json``; records stream to ``placement.jsonl`` (resumable)
+through the runner, one task at a time; a record is reused only for the same task,
+which names the global solver's bound (:data:`GLOBAL_SOLVER`).
 """
 
 from __future__ import annotations
@@ -86,19 +90,38 @@ def _matches(ev, stated) -> tuple[bool, list[str]]:
     return not why, why
 
 
+#: the global solver's bound, part of every task (records of another bound are not reused)
+GLOBAL_SOLVER = "interval-bb, tangent bound (placement_tangent)"
+
+#: beyond the thesis: the three-sensor examples with four sensors
+FOUR_SENSOR_SETS = {
+    "ex10": [{"n_sensors": 4, "h_min": h} for h in (0.0, 30.0, 60.0, 90.0)],
+    "ex11": [{"n_sensors": 4, "h_min": h} for h in (0.0, 30.0, 60.0, 90.0)],
+    "track3": [{"n_sensors": 4}],
+}
+
+
+def _instance(example: str, setting: dict, **more):
+    """The example with ``setting``; a changed sensor count drops the example's start positions."""
+    extra = {}
+    if "n_sensors" in setting and example_data(example).get("initial_positions") is not None:
+        extra["initial_positions"] = None
+    return example_instance(example, **setting, **extra, **more)
+
+
 def _task(task: dict) -> dict:
     from airsurv_opt.solve.placement_convex import convex_bound
     from airsurv_opt.solve.placement_global import solve_global
     from airsurv_opt.solve.placement_local import solve_local
 
-    inst = example_instance(task["example"], **task["set"])
+    inst = _instance(task["example"], task["set"])
     out = {"local": solve_local(inst).to_dict()}
     if task.get("global"):
         out["global"] = solve_global(inst, time_limit=task["time_limit"]).to_dict()
     if task.get("global") and inst.d_target_min is not None:
         # the same problem with every distance fixed at d_min: the geometry the thesis
         # compares its path-planning end points with (Figs. 3.5, 3.7/3.8, 3.13/3.14, 3.21)
-        fixed = example_instance(task["example"], **task["set"], d_target=inst.d_target_min, d_target_min=None)
+        fixed = _instance(task["example"], task["set"], d_target=inst.d_target_min, d_target_min=None)
         out["fixed_at_d_min"] = solve_global(fixed, time_limit=task["time_limit"]).to_dict()
     if task.get("convex") and inst.d_target is not None:
         out["convex"] = convex_bound(inst)
@@ -171,8 +194,13 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
                     if key not in seen:
                         seen.add(key)
                         tasks.append({"key": f"{ex}[{_label(s)}]", "example": ex, "set": s, "global": True, "convex": False, "time_limit": time_limit})
+    for ex, sets in FOUR_SENSOR_SETS.items():
+        for s in sets:
+            tasks.append({"key": f"{ex}[{_label(s)}]", "example": ex, "set": s, "global": True, "convex": False,
+                          "time_limit": time_limit_3})
     for t in tasks:
         t["version"] = __version__
+        t["global_solver"] = GLOBAL_SOLVER
     journal = out_dir / "placement.jsonl"
     stored = load_records(journal) if journal.is_file() else {}
     done_before = {t["key"] for t in tasks if "result" in stored.get(t["key"], {})
@@ -190,7 +218,7 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
         res = rec["result"]
         loc = res["local"]
         ev = loc["evaluation"]
-        inst = example_instance(ex, **setting)
+        inst = _instance(ex, setting)
         row.update({
             "n": inst.n_sensors, "mode": inst.mode,
             "local_objective": loc["objective"], "local_time_s": loc["time_s"],
@@ -202,6 +230,10 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
             g = res["global"]
             row.update({"global_status": g["status"], "global_objective": g["objective"], "global_bound": g["bound"],
                         "global_gap": g["gap"], "global_time_s": g["time_s"], "global_boxes": g["stats"].get("boxes")})
+            if inst.n_sensors == 4 and g.get("evaluation"):
+                gev = g["evaluation"]
+                row["global_altitudes"] = [round(z, 2) for z in sorted(gev["altitudes"])]
+                row["global_azimuth_diff_deg"] = [round(gev["azimuth_diff_deg"][i][j], 2) for i in range(4) for j in range(i + 1, 4)]
             if g["objective"] is not None and loc["objective"] is not None:
                 row["local_finds_global"] = loc["objective"] <= g["objective"] * (1 + 1e-6) or (
                     g["bound"] is not None and loc["objective"] <= g["bound"] * (1 + 1e-4))
@@ -237,6 +269,7 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
     two = [r for r in rows if r.get("n") == 2 and "local_time_s" in r]
     g2 = [r for r in rows if r.get("n") == 2 and "global_status" in r]
     g3 = [r for r in rows if r.get("n") == 3 and "global_status" in r]
+    g4 = [r for r in rows if r.get("n") == 4 and "global_status" in r]
     gm = [r for r in rows if r.get("min_distance")]
     summary = {
         "configurations": len(rows),
@@ -249,11 +282,18 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
                               "max_gap": max((r["global_gap"] for r in g2 if r["global_gap"] is not None), default=None),
                               "max_time_s": max((r["global_time_s"] for r in g2), default=None)},
         "global_three_sensor": {"runs": len(g3), "optimal": sum(r["global_status"] == "optimal" for r in g3),
+                                "max_time_s": max((r["global_time_s"] for r in g3), default=None),
+                                "max_boxes": max((r["global_boxes"] or 0 for r in g3), default=None),
                                 "certified": [r["key"] for r in g3 if r["global_status"] == "optimal"],
                                 "not_certified": [{"key": r["key"], "gap": r["global_gap"], "bound": r["global_bound"], "objective": r["global_objective"],
                                                    "time_s": r["global_time_s"], "boxes": r["global_boxes"],
                                                    "stopped_by": "box limit (memory guard)" if (r["global_boxes"] or 0) >= 30_000_000 else "time limit"}
                                                   for r in g3 if r["global_status"] != "optimal"]},
+        "global_four_sensor": {"runs": len(g4), "optimal": sum(r["global_status"] == "optimal" for r in g4),
+                               "max_time_s": max((r["global_time_s"] for r in g4), default=None),
+                               "rows": [{"key": r["key"], "status": r["global_status"], "objective": r["global_objective"],
+                                         "bound": r["global_bound"], "gap": r["global_gap"], "time_s": r["global_time_s"],
+                                         "boxes": r["global_boxes"]} for r in g4]},
         "global_min_distance": {
             "runs": len(gm),
             "optimal": sum(r["global_status"] == "optimal" for r in gm),
@@ -268,6 +308,7 @@ def run_placement_bench(out_dir: Path | str, *, time_limit: float = 60.0, time_l
     resumed = sorted(t["key"] for t in tasks if t["key"] in done_before)
     load_end = [round(x, 2) for x in os.getloadavg()]
     meta = {"machine": machine_info(), "time_limit_two_sensor": time_limit, "time_limit_three_sensor": time_limit_3, "quick": quick,
+            "global_solver": GLOBAL_SOLVER,
             "resumed_rows": len(resumed), "run_rows": [t["key"] for t in tasks if t["key"] not in done_before],
             "load_average_start": load_start, "load_average_end": load_end}
     md = _markdown(meta, summary, rows)
@@ -304,8 +345,9 @@ def _min_distance_section(rows) -> list[str]:
     notes = []
     for r in gm:
         same = r.get("local_finds_global")
+        name = r["example"] if r.get("setting", "-") == "-" else r.get("key", r["example"])
         out.append(
-            f"| {r['example']} | {r.get('thesis', '-').replace('|', chr(92) + '|')} | {r['global_status']} | {_f(r.get('global_objective'), '.7g')} | "
+            f"| {name} | {r.get('thesis', '-').replace('|', chr(92) + '|')} | {r['global_status']} | {_f(r.get('global_objective'), '.7g')} | "
             f"{_f(r.get('global_bound'), '.7g')} | {_f(r.get('global_gap'), '.1e')} | {_f(r.get('global_time_s'), '.2f')} | "
             f"{r.get('global_altitudes', '-')} | {r.get('global_distances', '-')} | {r.get('global_azimuth_diff_deg', '-')} | "
             f"{'-' if same is None else ('yes' if same else 'no')} | {_f(r.get('local_starts_needed'))} of {_f(r.get('local_starts'))} | "
@@ -319,16 +361,36 @@ def _min_distance_section(rows) -> list[str]:
                     f"the best configuration found (not certified: gap {_f(r.get('global_gap'), '.1e')}, but feasible and better than "
                     "the certified fixed-distance optimum, so the optimum is not at d_min either)")
             notes.append(
-                f"* {r['example']}: {what} is **not** at the minimum distance: sensors at {dist} m "
+                f"* {name}: {what} is **not** at the minimum distance: sensors at {dist} m "
                 f"(altitudes {r.get('global_altitudes')} m), tr(FIM⁻¹) = {_f(r.get('global_objective'), '.6g')} "
                 f"(bound {_f(r.get('global_bound'), '.6g')}), against {_f(r.get('fixed_objective'), '.6g')} for the best "
                 f"configuration with every distance at d_min ({r.get('fixed_status')}) — the fixed-distance geometry the thesis "
                 "says its trajectories end in. The thesis states only the altitudes, which agree."
             )
         elif r.get("fixed_objective") is not None:
-            notes.append(f"* {r['example']}: the certified optimum has every sensor at d_min, as the thesis says "
+            notes.append(f"* {name}: the certified optimum has every sensor at d_min, as the thesis says "
                          f"(same objective as the fixed-distance problem, {_f(r.get('fixed_objective'), '.6g')}).")
     return out + [""] + notes
+
+
+def _four_sensor_section(rows) -> list[str]:
+    g4 = [r for r in rows if r.get("n") == 4 and "global_status" in r]
+    if not g4:
+        return []
+    out = ["", "## Four sensors (beyond the thesis): Examples 10 and 11, §3.6.6", "",
+           "The three-sensor examples with a fourth identical sensor, certified by the same branch-and-bound "
+           "(7 variables with a fixed distance, 11 with the minimum distance of §3.6.6).", "",
+           "| example | setting | status | incumbent tr(FIM⁻¹) | bound | gap | global s | boxes | altitudes (m) | Δθ (°) | "
+           "IPOPT tr(FIM⁻¹) | IPOPT same optimum |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in g4:
+        same = r.get("local_finds_global")
+        out.append(f"| {r['example']} | {r['setting']} | {r['global_status']} | {_f(r.get('global_objective'), '.7g')} | "
+                   f"{_f(r.get('global_bound'), '.7g')} | {_f(r.get('global_gap'), '.1e')} | {_f(r.get('global_time_s'), '.2f')} | "
+                   f"{_f(r.get('global_boxes'))} | {r.get('global_altitudes', '-')} | {r.get('global_azimuth_diff_deg', '-')} | "
+                   f"{_f(r.get('local_objective'), '.7g')} | "
+                   f"{'-' if same is None else ('yes' if same else 'no')} |")
+    return out
 
 
 def _markdown(meta, summary, rows) -> str:
@@ -338,7 +400,8 @@ def _markdown(meta, summary, rows) -> str:
         "",
         f"Date {m['date']}, host {m['host']}, {m['cpu']} ({m['cores']} cores, shared), Python {m['python']}.",
         f"Global: verified interval branch-and-bound, target relative gap 1e-4, limit {meta['time_limit_two_sensor']:g} s "
-        f"(two sensors) / {meta['time_limit_three_sensor']:g} s (three sensors). Local: IPOPT multistart (8 starts for N = 2, 24 for N = 3, seed 0).",
+        f"(two sensors) / {meta['time_limit_three_sensor']:g} s (three and four sensors); lower bound: {meta.get('global_solver', '-')}. "
+        "Local: IPOPT multistart (8 starts for N = 2, 24 for N = 3 and 4, seed 0).",
         "Convex: cvxpy A-optimal relaxation over Lipschitz-enlarged cells (a valid but loose lower bound).",
         f"This invocation ran {len(meta.get('run_rows', []))} configuration(s) ({', '.join(meta.get('run_rows', [])) or 'none'}); "
         f"the other {meta.get('resumed_rows', 0)} were resumed from placement.jsonl, i.e. measured by an earlier run "
@@ -363,6 +426,7 @@ def _markdown(meta, summary, rows) -> str:
                 "configuration (its altitudes with the best azimuth separation, or its stated azimuths)."
             )
     lines += _min_distance_section(rows)
+    lines += _four_sensor_section(rows)
     lines += [
         "",
         "## Configurations with a statement in the thesis text or a global run",

@@ -6,9 +6,8 @@ interval branch-and-bound on the reduced angular variables.  (A minimum distance
 Why not SCIP: in a Cartesian lifting (FIM entries as auxiliary variables,
 tr(F^-1) = tr(adj F)/det F) the McCormick-type relaxations of the cubic det F are weak
 and the dual bound stalls far below the optimum.  With the distances fixed the problem
-has only 2N-1 degrees of freedom, few enough for interval branch-and-bound, whose
-mean-value bounds converge quadratically in the box width (measured times in
-``benchmarks/results/placement.md``).
+has only 2N-1 degrees of freedom, few enough for interval branch-and-bound (measured
+times in ``benchmarks/results/placement.md``).
 
 Reduced variables (all SI): the altitudes z_i in their bands (3.15) and the sensors'
 azimuths alpha_i around the target, with symmetry breaking:
@@ -25,17 +24,18 @@ Per sensor the FIM entries of (3.5)/(3.11) in these variables (A = 1/((d^2 - z^2
 B = z^2/(d^4 gamma^2), C = (d^2 - z^2)/(d^2 eta^2), k2 = 1/(d^4 gamma^2), k3 = 1/(d^2 eta^2)):
   xx = A sin^2 a + (B + C) cos^2 a,   yy = A cos^2 a + (B + C) sin^2 a,
   xy = (B + C - A) sin(2a)/2,         zz = k2 (d^2 - z^2) + k3 z^2,
-  xz = (k3 - k2) z r cos a,           yz = (k3 - k2) z r sin a.
-Lower bound on a box: the best of (i) the natural interval extension of
-tr(adj F)/det F, (ii) sum_k 1/F_kk (valid since (F^-1)_kk >= 1/F_kk for F > 0) and
-(iii) the mean-value form f(c) + g(X)·(X - c) with the interval gradient g(X)
-(forward-mode interval AD) and Baumann's optimal centre c; branching on the
-coordinate of largest smear |g_k|·w_k.
-On boxes that satisfy every constraint for sure, a gradient of fixed sign collapses
-the box to the corresponding face (monotonicity test).  Boxes that violate a
-constraint for sure are discarded; the incumbent is the best of the IPOPT multistart
-and of the feasible box midpoints.  The search itself (gap test, reported bound, limits)
-is :func:`airsurv_opt.solve.interval_bnb.branch_and_bound`.
+  xz = (k3 - k2) z r cos a,           yz = (k3 - k2) z r sin a
+(used for the incumbents).  Lower bound on a box: the tangent bound (T) of
+:mod:`~airsurv_opt.solve.placement_tangent`, tr(F^-1) >= 2 tr(H) - sum_i max tr(H^2 F_i)
+with H = F(midpoint)^-1 and its optimal multiple, bounded sensor by sensor in
+(s_i = z_i/d, alpha_i) with w = 1/d^2; branching on the coordinate of largest smear
+|dh_i/dx_k|·w_k of the per-sensor terms.  (Measured against the bound it replaced —
+the best of the natural interval extension of tr(adj F)/det F, sum_k 1/F_kk and a
+5-variable mean-value form with a monotonicity collapse — Example 10 at h_min = 0 m:
+certified in 24 484 boxes instead of a 15 % gap after 7.9 million boxes.)  Boxes that
+violate a constraint for sure are discarded; the incumbent is the best of the IPOPT
+multistart and of the feasible box midpoints.  The search itself (gap test, reported
+bound, limits) is :func:`airsurv_opt.solve.interval_bnb.branch_and_bound`.
 """
 
 from __future__ import annotations
@@ -51,10 +51,13 @@ from airsurv_opt.evaluation.placement import placement_result
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.interval_bnb import Boxes, branch_and_bound, certified_result, local_incumbent
 from airsurv_opt.solve.placement_interval import F as Fl
-from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
+from airsurv_opt.solve.placement_interval import I
+from airsurv_opt.solve.placement_tangent import SensorBox, centre_inverse, noise_constants, tangent_bound
 
 if TYPE_CHECKING:
     from airsurv_opt.result import Result
+
+POLE = 1.0 - 1e-7  # clip of s = z/d (the band is clipped to |z| <= d (1 - 1e-6), see above)
 
 
 class _Reduced:
@@ -94,6 +97,9 @@ class _Reduced:
         self.k3 = [0.0 if eta is None else 1.0 / (d * d * e * e) for e in (eta or [1.0] * n)]
         self.dmin2 = inst.d_ss_min**2
         self.dmax2 = None if inst.d_ss_max is None else inst.d_ss_max**2
+        self.consts = [noise_constants(sigma[i], gamma[i], None if eta is None else eta[i]) for i in range(n)]
+        self.fconsts = (np.array([1 / x**2 for x in sigma]), np.array([1 / x**2 for x in gamma]),
+                        None if eta is None else np.array([1 / x**2 for x in eta]))
 
     @property
     def nv(self):
@@ -226,78 +232,71 @@ def _point_feasible(red: _Reduced, x):
     return ok
 
 
-def _bounds(red: _Reduced, lo, hi, cls):
-    """Lower bounds of the boxes (after the monotonicity collapse, applied in place).
-
-    ``cls``: the distance-constraint class of each box; only boxes satisfying them for
-    sure are collapsed.  Returns (bounds, midpoints, collapsed mask)."""
-    nv = red.nv
+def _bounds(red: _Reduced, lo, hi):
+    """Lower bounds of the boxes (the tangent bound) and the coordinate to bisect each along."""
     m = lo.shape[0]
-    xs = [G.var(lo[:, k], hi[:, k], k, nv) for k in range(nv)]
-    val, diag, det = red.objective(xs, lambda: G.const(0.0, xs[0]))
-    lb = np.full(m, -np.inf)
-    # (i) natural extension, valid only when det F > 0 on the whole box
-    ok = det.v.lo > 0
-    lb = np.where(ok & np.isfinite(val.v.lo), np.maximum(lb, val.v.lo), lb)
-    # (ii) sum 1/F_kk
-    s = np.zeros(m)
-    for dk in diag:
-        with np.errstate(divide="ignore"):
-            s = s + np.where(dk.v.hi > 0, 1.0 / _up(dk.v.hi), np.inf)
-    lb = np.maximum(lb, _dn(s))
-    grads = val.d
-    # monotonicity collapse on surely feasible boxes
-    feas = cls == 1
-    collapsed = np.zeros(m, bool)
-    for k in range(nv):
-        g = grads[k]
-        inc = feas & (g.lo > 0) & ok & (hi[:, k] > lo[:, k])
-        dec = feas & (g.hi < 0) & ok & (hi[:, k] > lo[:, k])
-        hi[inc, k] = lo[inc, k]
-        lo[dec, k] = hi[dec, k]
-        collapsed |= inc | dec
-    # (iii) mean-value form on the (collapsed) box, with Baumann's optimal centre per
-    # coordinate: c_k = (g_hi lo_k - g_lo hi_k)/(g_hi - g_lo) if 0 in g_k, else the end
-    # of the box towards which f decreases (then that coordinate costs nothing)
-    c = 0.5 * (lo + hi)
-    cb = baumann_centre(grads[:nv], lo, hi, c)
-    cv, _, cdet = red.objective([I(cb[:, k]) for k in range(nv)], lambda: I(np.zeros(m)))
-    mv = mean_value_lower(cv.lo, grads[:nv], lo, hi, cb)
-    good = ok & (cdet.lo > 0) & np.isfinite(mv)
-    lb = np.where(good, np.maximum(lb, mv), lb)
-    # branching direction: largest smear |g_k| * w_k (Kearfott), widest scaled side if unknown
+    lb, sm = _tangent(red, lo, hi)
+    # branching direction: largest smear |dh_i/dx_k| * w_k, the widest scaled side if unknown
     w = hi - lo
-    with np.errstate(invalid="ignore"):
-        sm = np.stack([np.maximum(np.abs(grads[k].lo), np.abs(grads[k].hi)) * w[:, k] for k in range(nv)], axis=1)
     sm = np.where(np.isnan(sm), 0.0, sm)
     scaled = w / np.maximum(red.hi0 - red.lo0, 1e-300)
     finite = np.all(np.isfinite(sm), axis=1) & np.any(sm > 0, axis=1)
     sdim = np.where(finite, np.argmax(np.where(np.isfinite(sm), sm, 0.0), axis=1), np.argmax(scaled, axis=1))
     sdim = np.where(w[np.arange(m), sdim] > 0, sdim, np.argmax(scaled, axis=1))
-    return lb, c, collapsed, sdim
+    return lb, sdim
 
 
-def _box_bounds(red: _Reduced, lo, hi, ordered):
-    """The ``bound`` function of the search: discard, collapse and bound boxes.
+def _sensor_boxes(red: _Reduced, lo, hi) -> list[SensorBox]:
+    """Per-sensor parts of the boxes for the tangent bound: s = z/d, w = 1/d^2 (fixed)."""
+    m = lo.shape[0]
+    inv_d = I(np.array(red.d)).recip()
+    w = inv_d.sqr()
+    W = I(np.full(m, w.lo), np.full(m, w.hi))
+    out = []
+    for i in range(red.n):
+        k = 0 if red.equal else i
+        s = I(lo[:, k], hi[:, k]) * inv_d
+        s = I(np.maximum(s.lo, -POLE), np.minimum(s.hi, POLE))
+        if i == 0:
+            a = None
+        else:
+            j = red.nz + i - 1
+            a = I(lo[:, j], hi[:, j])
+        out.append(SensorBox(s, a, W, *red.consts[i]))
+    return out
 
-    ``ordered``: per box, whether the symmetry-breaking order z_1 <= ... <= z_N applies to
-    it.  A monotonicity collapse ignores the order (the minimum over the box without it is
-    attained on the face, and is <= the ordered minimum), so a collapsed box whose order
-    was not surely satisfied continues unordered; the order only discards boxes, never
-    cuts off an incumbent (reordering labels of identical sensors keeps the objective)."""
+
+def _tangent(red: _Reduced, lo, hi):
+    """Tangent bound (T) of :mod:`~airsurv_opt.solve.placement_tangent` with H = F(midpoint)^-1, and
+    the smear of every variable (objective units; an equal-altitude z collects every sensor's)."""
+    m = lo.shape[0]
+    sbs = _sensor_boxes(red, lo, hi)
+    H = centre_inverse(sbs, red.fconsts)
+    lb, ss, sa = tangent_bound(H, sbs)
+    sm = np.zeros((m, red.nv))
+    for i in range(red.n):
+        sm[:, 0 if red.equal else i] += ss[i]
+        if i > 0:
+            sm[:, red.nz + i - 1] += sa[i]
+    return lb, sm
+
+
+def _box_bounds(red: _Reduced, lo, hi):
+    """The ``bound`` function of the search: discard boxes that violate (3.18)/(3.19) or the
+    symmetry-breaking order z_1 <= ... <= z_N for sure (the order never cuts off an
+    incumbent: relabelling identical sensors keeps the objective), bound the others."""
     dcls, ocls = _classify(red, lo, hi)
-    live = (dcls != 0) & ~(ordered & (ocls == 0))
-    lo, hi, ordered, dcls, ocls = lo[live], hi[live], ordered[live], dcls[live], ocls[live]
+    live = (dcls != 0) & (ocls != 0)
+    lo, hi = lo[live], hi[live]
     if lo.shape[0] == 0:
         return None
-    lb, c, coll, sdim = _bounds(red, lo, hi, dcls)
-    ordered = ordered & ~(coll & (ocls != 1))
+    lb, sdim = _bounds(red, lo, hi)
     point = np.max((hi - lo) / np.maximum(red.hi0 - red.lo0, 1e-300), axis=1) <= 0  # bound = value
-    return Boxes(lo, hi, lb, np.where(point, -1, sdim), c, ordered)
+    return Boxes(lo, hi, lb, np.where(point, -1, sdim), 0.5 * (lo + hi))
 
 
 def _midpoint_candidate(red: _Reduced, boxes: Boxes):
-    """The best feasible box midpoint (after the collapse), with its objective value."""
+    """The best feasible box midpoint, with its objective value."""
     c = boxes.centre
     pf = _point_feasible(red, c)
     if not np.any(pf):
@@ -321,7 +320,7 @@ def solve_global(
     *,
     gap: float = 1e-4,
     time_limit: float = 60.0,
-    batch: int = 2048,
+    batch: int = 8192,
     warm_start: bool = True,
     seed: int = 0,
     max_boxes: int = 30_000_000,
@@ -343,9 +342,9 @@ def solve_global(
     if np.any(red.lo0 > red.hi0):
         return placement_result(inst, method="global", solver="interval-bb", positions=None, status="infeasible",
                                 time_s=time.perf_counter() - t0, message="altitude band empty")
-    search = branch_and_bound(red.lo0, red.hi0, lambda lo, hi, ordered: _box_bounds(red, lo, hi, ordered),
+    search = branch_and_bound(red.lo0, red.hi0, lambda lo, hi, _: _box_bounds(red, lo, hi),
                               lambda boxes: _midpoint_candidate(red, boxes), gap=gap, time_limit=time_limit,
-                              batch=batch, max_boxes=max_boxes, t0=t0, tag=True, incumbent=start)
+                              batch=batch, max_boxes=max_boxes, t0=t0, incumbent=start)
     stats = {"boxes": search.boxes, "open_boxes": search.open_boxes, "variables": red.nv,
              "symmetry": {"rotation": True, "reflection": True, "order": red.order, "equal_altitude": red.equal}}
     positions = None if search.x is None else red.positions(search.x)

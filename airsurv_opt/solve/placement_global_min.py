@@ -38,17 +38,21 @@ when G is singular).  Hence for fixed directions the objective (3.14) is
 non-decreasing in every d_i, i.e. non-increasing in every t_i.  (Tested numerically
 in tests/test_placement_min_distance.py.)
 
-Lower bound on a box B = S x A x T.  For every point (s, alpha, t) of B,
-f(s, alpha, t) >= f(s, alpha, t^hi(B)) by the monotonicity, whether or not the point is
-feasible; so the bound of the fixed-distance solver (natural interval extension of
-tr(adj F)/det F, sum_k 1/F_kk, and the mean-value form with Baumann's centre and
-forward-mode interval gradients in (s, alpha)) is evaluated on S x A with every t_i
-frozen at the upper end of its (propagated) range.  The propagation ties t_i^hi to
-s_i: with h_lo > 0 the smallest feasible distance along a direction is
-max(d_min, h_lo / sin phi), i.e. t_i <= min(1, d_min s_i^hi / h_lo), so as the
-s-boxes shrink the frozen t tends to the optimal distance along each direction.
-The constants (1/sigma^2, ...) are rounded floats; the final bound is lowered by a
-relative 1e-12 to cover that.
+Lower bound on a box B = S x A x T: the tangent bound (T) of
+:mod:`~airsurv_opt.solve.placement_tangent`, tr(F^-1) >= 2 tr(H) - sum_i max tr(H^2 F_i)
+with H = F(midpoint)^-1 and its optimal multiple.  Per sensor
+tr(H^2 F_i) = w_i tr(H^2 M_i) + tr(H^2 R_i) with tr(H^2 M_i) >= 0, so its maximum over
+the feasible points of B is at most its maximum over S_i x A_i with w_i = 1/d_i^2
+replaced by an upper bound valid at every feasible point of the box — the same
+monotonicity as above, whether or not the point is feasible.  Two such bounds:
+w_i <= (t_i^hi)^2/d_min^2, and where (3.15) caps the distance from below along the
+direction (h_lo > 0, or h_hi < 0: |z| = d |s| >= |h|), w_i <= s_i^2/h^2, the sensor on
+the altitude plane (used, as a function of s_i, on the boxes where it is the smaller
+on the whole box).  The propagation ties t_i^hi to s_i: with h_lo > 0 the smallest
+feasible distance along a direction is max(d_min, h_lo / sin phi), i.e.
+t_i <= min(1, d_min s_i^hi / h_lo), so as the s-boxes shrink the bound tends to the
+optimal distance along each direction.  The constants (1/sigma^2, 1/d_min^2, 1/h^2)
+are enclosed as intervals of the floats the evaluator uses.
 
 When do the t_i have to be branched?  Only if a sensor-to-sensor constraint
 (3.18)/(3.19) can bind, i.e. the optimal d_i along a direction is not the smallest
@@ -56,7 +60,7 @@ altitude-feasible one.  Boxes on which (3.18)/(3.19) hold for sure never need it
 (the frozen t^hi is the best feasible distance); on the others the widest t-side is
 bisected when it is wider (relative to its range) than every (s, alpha)-side, so the
 bound converges there too.  Other boxes are split on the (s, alpha) coordinate of
-largest smear |g_k| w_k.
+largest smear |dh_i/dx_k| w_k of the per-sensor terms.
 
 Symmetry breaking as in the fixed-distance solver: alpha_1 = 0 (rotation about the
 target's vertical axis), alpha_2 in [0, pi] (reflection), and for identical sensors
@@ -78,7 +82,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -87,7 +91,8 @@ from airsurv_opt.errors import ParameterError
 from airsurv_opt.estimation.fim import trace_inv_fim
 from airsurv_opt.instances.placement import PlacementInstance
 from airsurv_opt.solve.interval_bnb import Boxes, branch_and_bound, certified_result, local_incumbent
-from airsurv_opt.solve.placement_interval import G, I, _dn, _up, baumann_centre, mean_value_lower
+from airsurv_opt.solve.placement_interval import G, I, _dn, _up
+from airsurv_opt.solve.placement_tangent import SensorBox, centre_inverse, noise_constants, tangent_bound
 
 if TYPE_CHECKING:
     from airsurv_opt.result import Result
@@ -135,6 +140,9 @@ class MinDistanceModel:
         self.dm2 = self.dm * self.dm
         self.dmin2 = inst.d_ss_min**2
         self.dmax2 = None if inst.d_ss_max is None else inst.d_ss_max**2
+        self.inv_dm2I = I(np.array(self.dm)).sqr().recip()
+        self.consts = [noise_constants(sigma[i], gamma[i], None if eta is None else eta[i]) for i in range(n)]
+        self.fconsts = (np.array(self.isig2), np.array(self.igam2), None if eta is None else np.array(self.ieta2))
 
     # ------------------------------------------------------------------ propagation
     def propagate(self, lo: np.ndarray, hi: np.ndarray, rounds: int = 2) -> np.ndarray:
@@ -218,54 +226,21 @@ class MinDistanceModel:
         det = a * m1 - d * (d * c - e * f) + e * (d * f - b * e)
         return (m1 + m2 + m3) / det, (a, b, c), det
 
-    def weights(self, lo: np.ndarray, hi: np.ndarray,
-                Sg: Sequence[G]) -> tuple[list[G | I], Callable[[Sequence[I]], list[G | I]]]:
-        """Upper bounds w_i >= t_i^2/d_min^2 = 1/d_i^2 valid for every feasible point of each box
-        (the objective is non-increasing in w_i, so they give lower bounds).
-
-        Two bounds hold: w_i <= (t_i^hi)^2/d_min^2, and where (3.15) caps the distance from
-        below along the direction (h_lo > 0, or h_hi < 0: z = d s with |z| >= |h|),
-        t_i <= d_min s_i/h, i.e. w_i <= s_i^2/h^2 — the sensor on the altitude plane z = h.
-        Per box the smaller one is used when it is smaller on the whole box (the second as
-        a function of s_i, so the mean-value form sees it); otherwise the constant.
-        Returns the G weights and a function giving the weights at interval centres."""
-        m = lo.shape[0]
-        Wg, tied, caps = [], [], []
-        for i in range(self.n):
-            k = self.ti[i]
-            const = I(hi[:, k]).sqr() * self.inv_dm2
-            a, b = self.hlo[i], self.hhi[i]
-            h = a if a > 0 else (b if b < 0 else None)
-            if h is None:
-                Wg.append(const)
-                tied.append(None)
-                caps.append(None)
-                continue
-            ih2 = 1.0 / (h * h)
-            # s^2/h^2 <= const on the whole box?  tied: hi_t >= d_min s/h for all s of the box,
-            # i.e. the cap (not the branching) sets t^hi
-            send = hi[:, i] if h > 0 else lo[:, i]
-            use = hi[:, k] >= self.dm * send / h
-            tiedG = Sg[i].sqr() * ih2
-            zero = np.zeros(m)
-            v = I(np.where(use, tiedG.v.lo, const.lo), np.where(use, tiedG.v.hi, const.hi))
-            d = [I(np.where(use, g.lo, zero), np.where(use, g.hi, zero)) for g in tiedG.d]
-            Wg.append(G(v, d))
-            tied.append(use)
-            caps.append((ih2, const))
-
-        def at_centres(Sc):
-            out = []
-            for i in range(self.n):
-                if tied[i] is None:
-                    out.append(Wg[i])
-                    continue
-                ih2, const = caps[i]
-                tv = Sc[i].sqr() * ih2
-                out.append(I(np.where(tied[i], tv.lo, const.lo), np.where(tied[i], tv.hi, const.hi)))
-            return out
-
-        return Wg, at_centres
+    def tangent_sensor(self, i: int, lo: np.ndarray, hi: np.ndarray) -> SensorBox:
+        """Sensor i's part of the boxes for the tangent bound, with a weight w >= 1/d_i^2 valid at
+        every feasible point, as in :meth:`weights`: (t_i^hi)^2/d_min^2, or s_i^2/h^2 where the
+        altitude band caps the distance along the direction on the whole box."""
+        k = self.ti[i]
+        s = I(lo[:, i], hi[:, i])
+        a = None if i == 0 else I(lo[:, self.n + i - 1], hi[:, self.n + i - 1])
+        const = I(hi[:, k]).sqr() * self.inv_dm2I
+        lo_h, hi_h = self.hlo[i], self.hhi[i]
+        h = lo_h if lo_h > 0 else (hi_h if hi_h < 0 else None)
+        if h is None:
+            return SensorBox(s, a, const, *self.consts[i])
+        send = hi[:, i] if h > 0 else lo[:, i]
+        tied = hi[:, k] >= self.dm * send / h  # the cap d_min s/h, not the branching, sets t^hi
+        return SensorBox(s, a, const, *self.consts[i], tied=tied, ih2=I(np.array(h, float)).sqr().recip())
 
     # ------------------------------------------------------------------ geometry
     def positions(self, s: np.ndarray, al: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -365,35 +340,29 @@ class MinDistanceModel:
         return s, az, self.dm / d
 
 
+def _tangent(mod: MinDistanceModel, lo, hi):
+    """Tangent bound (T) of :mod:`~airsurv_opt.solve.placement_tangent` with H = F(centre)^-1, the
+    weights of :meth:`MinDistanceModel.tangent_sensor`, and the smears in (s, alpha)."""
+    n, m = mod.n, lo.shape[0]
+    sbs = [mod.tangent_sensor(i, lo, hi) for i in range(n)]
+    lb, ss, sa = tangent_bound(centre_inverse(sbs, mod.fconsts), sbs)
+    sm = np.zeros((m, mod.nb))
+    for i in range(n):
+        sm[:, i] = ss[i]
+        if i > 0:
+            sm[:, n + i - 1] = sa[i]
+    return lb, sm
+
+
 def _bounds(mod: MinDistanceModel, lo, hi, pcls):
-    """Lower bounds (valid for every point of each box) and branching coordinates."""
-    nb, n = mod.nb, mod.n
+    """Lower bounds (valid for every feasible point of each box), centres and branching coordinates."""
+    nb = mod.nb
     m = lo.shape[0]
-    xs = [G.var(lo[:, k], hi[:, k], k, nb) for k in range(nb)]
-    Wg, Wc = mod.weights(lo, hi, xs[:n])
-    val, diag, det = mod.objective(xs[:n], xs[n:], Wg)
-    lb = np.full(m, -np.inf)
-    ok = det.v.lo > 0
-    lb = np.where(ok & np.isfinite(val.v.lo), np.maximum(lb, val.v.lo), lb)  # natural extension
-    s = np.zeros(m)
-    for dk in diag:  # (F^-1)_kk >= 1/F_kk
-        with np.errstate(divide="ignore"):
-            s = s + np.where(dk.v.hi > 0, 1.0 / _up(dk.v.hi), np.inf)
-    lb = np.maximum(lb, _dn(s))
-    grads = val.d
-    # mean-value form with Baumann's optimal centre
-    cb = baumann_centre(grads[:nb], lo, hi, 0.5 * (lo[:, :nb] + hi[:, :nb]))
-    cI = [I(cb[:, k]) for k in range(nb)]
-    cv, _, cdet = mod.objective(cI[:n], cI[n:], Wc(cI[:n]))
-    mv = mean_value_lower(cv.lo, grads[:nb], lo, hi, cb)
-    good = ok & (cdet.lo > 0) & np.isfinite(mv)
-    lb = np.where(good, np.maximum(lb, mv), lb)
-    lb = np.where(lb > 0, _dn(lb * (1.0 - 1e-12)), lb)  # rounded constants (module docstring)
+    cb = 0.5 * (lo[:, :nb] + hi[:, :nb])
+    lb, sm = _tangent(mod, lo, hi)
     # branching: smear in (s, alpha); the widest t-side on boxes where (3.18)/(3.19) may bind
     w = hi - lo
     scaled = w / np.maximum(mod.hi0 - mod.lo0, 1e-300)
-    with np.errstate(invalid="ignore"):
-        sm = np.stack([np.maximum(np.abs(grads[k].lo), np.abs(grads[k].hi)) * w[:, k] for k in range(nb)], axis=1)
     sm = np.where(np.isnan(sm), 0.0, sm)
     finite = np.all(np.isfinite(sm), axis=1) & np.any(sm > 0, axis=1)
     sa_scaled = scaled[:, :nb]

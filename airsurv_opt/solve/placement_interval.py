@@ -2,9 +2,11 @@
 over many boxes (numpy arrays of lower/upper ends), for the verified branch-and-bound
 of the certified placement solvers (:mod:`airsurv_opt.solve.interval_bnb`).
 
-Every elementary result is widened outward by one ulp per end (``nextafter``), two for
+Every elementary result is widened outward by at least one ulp per end, two for
 sin/cos/sqrt, which covers the rounding error of IEEE arithmetic and of the libm
-functions numpy calls (accurate to < 1 ulp).
+functions numpy calls (accurate to < 1 ulp).  The widening is x -/+ (|x| p 2^-52 +
+p 2^-1074) (:func:`_dn`, :func:`_up`), four times cheaper than ``numpy.nextafter``
+and never less than it.
 """
 
 from __future__ import annotations
@@ -17,16 +19,32 @@ import numpy as np
 _PI2 = 2 * math.pi
 
 
+_MAX = float(np.finfo(float).max)
+
+
+def _step(k):
+    """(relative, absolute) outward step covering k ulps: a power of two p >= k times
+    (2^-52, 2^-1074).  For a float x, k ulps of x are at most k |x| 2^-52 (normal x) or
+    k 2^-1074 (subnormal x), and rounding is monotone, so fl(x - (fl(|x| p 2^-52) + p 2^-1074))
+    is at or below the k-th float below x (nextafter applied k times)."""
+    p = float(1 << (k - 1).bit_length())
+    return p * 2.0**-52, p * 2.0**-1074
+
+
 def _dn(x, k=1):
-    for _ in range(k):
-        x = np.nextafter(x, -np.inf)
-    return x
+    """At least k floats below x (+inf becomes the largest float, as nextafter gives)."""
+    rel, ab = _step(k)
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.minimum(np.fmin(x - (np.abs(x) * rel + ab), x), _MAX)
 
 
 def _up(x, k=1):
-    for _ in range(k):
-        x = np.nextafter(x, np.inf)
-    return x
+    """At least k floats above x (-inf becomes the most negative float)."""
+    rel, ab = _step(k)
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.maximum(np.fmax(x + (np.abs(x) * rel + ab), x), -_MAX)
 
 
 class I:
@@ -85,7 +103,9 @@ class I:
 
     def __truediv__(self, o):
         if isinstance(o, (int, float)):
-            return self * (1.0 / o) if o != 0 else I(np.full_like(self.lo, -np.inf), np.full_like(self.hi, np.inf))
+            if o == 0:
+                return I(np.full_like(self.lo, -np.inf), np.full_like(self.hi, np.inf))
+            return self * I(np.array(float(o))).recip()  # 1/o enclosed, not rounded
         return self * o.recip()
 
     def __rtruediv__(self, o):
@@ -170,7 +190,7 @@ class G:
 
     def __truediv__(self, o):
         if isinstance(o, (int, float)):
-            return self * (1.0 / o)
+            return self * I(np.array(float(o))).recip()  # 1/o enclosed, not rounded
         return self * o.recip()
 
     def __rtruediv__(self, o):
