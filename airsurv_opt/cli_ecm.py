@@ -199,4 +199,33 @@ def bench_global(
         console().print((Path(out_dir) / f"{name}.md").read_text(), soft_wrap=True, markup=False, highlight=False)
 
 
-BENCHES = {"ecm": bench, "ecm-global": bench_global}
+@clean_errors
+def bench_sensitivity(
+    out_dir: Path = typer.Option(None, "--out", help="Folder for ecm_sensitivity.md / .json / *.jsonl "
+                                                     "(default: airsurv-runs/bench)."),
+    runs: int = typer.Option(8, "--runs", min=1, help="Monte Carlo runs per method and setting (paired seeds)."),
+    baseline_runs: int = typer.Option(None, "--baseline-runs", min=1, help="Runs of the baselines (default: --runs)."),
+    only: str = typer.Option(None, "--only", help="Comma-separated setting keys, e.g. 4.6.1/default,4.6.1/decay-0.9."),
+    objective_seeds: int = typer.Option(2, "--objective-seeds", min=0, help="Missions of the objective study."),
+    objective_every: int = typer.Option(5, "--objective-every", min=1, help="Sample every n-th step there."),
+    as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
+) -> None:
+    """Sensitivity of the Chapter 4 gap to the values the thesis leaves open (passive share, RMSE, ordering)."""
+    import sys
+
+    from airsurv_opt import params
+
+    params.output_dir(out_dir, "out_dir")  # checked before importing the benchmark
+    from airsurv_opt.benchmarks import ecm_sensitivity
+
+    with json_stdout(as_json) as emit:
+        res = ecm_sensitivity.run(work_path("bench") if out_dir is None else out_dir, runs=runs,
+                                  baseline_runs=baseline_runs,
+                                  only=None if only is None else [k for k in only.split(",") if k],
+                                  objective_seeds=objective_seeds, objective_every=objective_every,
+                                  progress=not as_json,
+                                  command="airsurv-opt bench ecm-sensitivity " + " ".join(sys.argv[3:]))
+    print_bench_report(res, as_json, emit)
+
+
+BENCHES = {"ecm": bench, "ecm-global": bench_global, "ecm-sensitivity": bench_sensitivity}

@@ -101,4 +101,5 @@ register(Family(
     evaluator="airsurv_opt.evaluation.ecm:evaluate",
     solve="airsurv_opt.montecarlo.ecm:run_task", methods="airsurv_opt.montecarlo.ecm:METHODS",
     benches={"ecm": "airsurv_opt.benchmarks.ecm:monte_carlo",
-             "ecm-global": "airsurv_opt.benchmarks.ecm_global:global_check"}))
+             "ecm-global": "airsurv_opt.benchmarks.ecm_global:global_check",
+             "ecm-sensitivity": "airsurv_opt.benchmarks.ecm_sensitivity:run"}))

@@ -93,3 +93,21 @@ def corruption_state(theta_qj: np.ndarray, rho1: float = RHO1, rho2: float = RHO
         return np.zeros(th.shape[:-1], dtype=int)
     m = th.min(-1)
     return np.where(m < rho2, 2, np.where(m < rho1, 1, 0))
+
+
+def snr_swerling1(pd: float | np.ndarray, pfa: float) -> np.ndarray:
+    """Linear SNR at which a Swerling I target is detected with probability ``pd`` at false-alarm
+    probability ``pfa``: P_d = P_fa^{1/(1+SNR)}, so SNR = ln P_fa / ln P_d − 1 (chosen here to read the
+    SNR off the P_d law (4.33)–(4.35); the thesis keeps radar equations out, Assumption 3)."""
+    if not 0 < pfa < 1:
+        raise ParameterError(f"pfa: must be in (0, 1), got {pfa!r}")
+    pd = np.clip(np.asarray(pd, dtype=float), pfa * (1 + 1e-9), 1 - 1e-12)
+    return np.log(pfa) / np.log(pd) - 1.0
+
+
+def noise_variance_scale(pd: float | np.ndarray, pfa: float, pd_ref: float = 0.5) -> np.ndarray:
+    """SNR(pd_ref) / SNR(pd): the factor of the measurement noise variances (range and angles, both ∝ 1/SNR)
+    of a return detected with P_d ``pd``, relative to the noise of a return at ``pd_ref``.  P_d is clipped to
+    [PD_JAMMED, PD_NEAR], the range of the law (4.33)–(4.35)."""
+    pd = np.clip(np.asarray(pd, dtype=float), PD_JAMMED, PD_NEAR)
+    return snr_swerling1(pd_ref, pfa) / snr_swerling1(pd, pfa)

@@ -43,7 +43,7 @@ from typing import Protocol
 
 import numpy as np
 
-from airsurv_opt.estimation import irf, kinematics, pcrlb, predictive
+from airsurv_opt.estimation import detection, irf, kinematics, pcrlb, predictive
 from airsurv_opt.estimation.measurement import CLUTTER_DENSITY, noise_cov
 from airsurv_opt.estimation.motion import pos_index
 from airsurv_opt.result import StepResult
@@ -78,6 +78,15 @@ class StepProblem:
     jammer_angle_error_passive: np.ndarray | None = None
     expected_pd: bool = False  # P_d as the mean over the jammer LOS uncertainty (module doc)
     k: int = 0  # the step index (the mission's clock; fixed mode schedules of the baselines use it)
+    # Σ of (4.14) of the active radar (None: measurement.noise_cov("radar"), the default the CasADi twin
+    # models.rhc_ecm is built for); snr_pfa: when set, the FIM of a return with predicted P_d is divided by
+    # detection.noise_variance_scale(P_d, snr_pfa) (noise ∝ 1/SNR of the P_d law; off by default)
+    R: np.ndarray | None = None
+    snr_pfa: float | None = None
+
+    def radar_cov(self) -> np.ndarray:
+        """Σ of the active radar (4.14)."""
+        return noise_cov("radar") if self.R is None else self.R
 
     def angle_error_for(self, first_mode_active: bool) -> np.ndarray:
         """θ(x_j, s, x̂_j) (S, J, H) for a pattern whose u_{k+1} is ``first_mode_active``."""
@@ -176,7 +185,7 @@ def evaluate(prob: StepProblem, bank: np.ndarray, fpa: np.ndarray, modes: np.nda
     if prob.trace == "full":
         J0 = pcrlb.inv_spd(prob.P0)
         traces = pcrlb.predictive_pcrlb(J0, prob.F, prob.Gamma, prob.target_pred, pos, modes, "radar",
-                                        R=noise_cov("radar"), pd=pd, clutter_density=prob.clutter_density)  # (4.16)-(4.19)
+                                        R=prob.radar_cov(), pd=pd, clutter_density=prob.clutter_density)  # (4.16)-(4.19)
     else:
         traces = position_traces(prob, pos, modes, pd)
     U = modes * traces.sum(1)  # (4.20)
@@ -194,9 +203,11 @@ def position_traces(prob: StepProblem, pos: np.ndarray, modes: np.ndarray, pd: n
     p = pos_index(n)
     C, S = pos.shape[:2]
     Qn, H = prob.target_pred.shape[:2]
-    R = noise_cov("radar")
+    R = prob.radar_cov()
     r = irf.irf(np.broadcast_to(pd, (C, S, Qn, H)), irf.whitened_density(prob.clutter_density, R), 3)  # (4.18)
     r = r * np.asarray(modes, dtype=bool)[:, None, None, :]
+    if prob.snr_pfa is not None:  # Σ ∝ 1/SNR(P_d): the FIM of (4.18) scales by SNR(P_d)/SNR(0.5)
+        r = r / detection.noise_variance_scale(pd, prob.snr_pfa)
     Ipos = pcrlb.position_information("radar", prob.target_pred[..., p][None, None], pos[:, :, None], R,
                                       weight=r).sum(1)  # (4.18), Σ_s
     P = np.broadcast_to(prob.P0, (C,) + prob.P0.shape)

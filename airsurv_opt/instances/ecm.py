@@ -24,7 +24,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from airsurv_opt.errors import InstanceError
-from airsurv_opt.estimation import detection, kinematics, trajectories
+from airsurv_opt.estimation import detection, kinematics, measurement, track_logic, trajectories
 from airsurv_opt.estimation.motion import racetrack
 from airsurv_opt.instances.validation import build_validated
 
@@ -150,6 +150,21 @@ class EcmInstance(BaseModel):
     # --- tracks (Assumption 1)
     init_pos_sigma_m: float = Field(gt=0, description="initial track position error std")
     init_vel_sigma_mps: float = Field(gt=0, description="initial track velocity error std")
+    # --- measurement noise, passive AOA, track deletion and track loss: not given by the thesis; the defaults are
+    # the estimation modules' constants (chosen here, see their docs), varied by ``bench ecm-sensitivity``
+    sigma_range_m: float = Field(measurement.SIGMA_RANGE, gt=0, description="active radar range noise std (4.14)")
+    sigma_angle_mrad: float = Field(1e3 * measurement.SIGMA_ANGLE, gt=0,
+                                    description="active radar azimuth / elevation noise std (4.14)")
+    sigma_aoa_mrad: float = Field(1e3 * measurement.SIGMA_ANGLE, gt=0,
+                                  description="passive AOA noise std of a jammer measurement (its JNR)")
+    snr_noise_pfa: float | None = Field(None, gt=0, lt=1, description=(
+        "None: fixed noise; else the noise variances of a return scale as SNR(0.5)/SNR(P_d), SNR of a Swerling I "
+        "target at this P_fa (detection.noise_variance_scale), in the truth, the trackers and the RHC's FIM"))
+    delete_misses: int = Field(track_logic.N_KEEP, ge=1,
+                               description="a confirmed track is deleted after this many consecutive observable misses")
+    loss_range_gate_m: float = Field(track_logic.BeamLossMonitor.range_gate, gt=0,
+                                     description="track loss: range error gate of BeamLossMonitor")
+    loss_steps: int = Field(track_logic.LOSS_STEPS, ge=1, description="track loss: consecutive off-beam steps")
     # --- targets and jammers
     targets: tuple[TargetTrajectory, ...] = Field(min_length=1)
     jammers: tuple[Jammer, ...] = Field(min_length=1)

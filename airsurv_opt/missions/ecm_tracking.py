@@ -68,8 +68,10 @@ class EcmMission:
         self.sc = sc
         self.rng = np.random.default_rng(seed)
         p = sc.instance
-        self.R = measurement.noise_cov("radar")
-        self.Ra = measurement.noise_cov("aoa")
+        # noise of (4.14): the instance's (defaults = the measurement module's constants)
+        self.R = measurement.noise_cov("radar", p.sigma_range_m, p.sigma_angle_mrad / 1000)
+        self.Ra = measurement.noise_cov("aoa", sigma_angle=p.sigma_aoa_mrad / 1000)
+        self.snr_pfa = p.snr_noise_pfa  # None: fixed noise; else Σ ∝ 1/SNR(P_d) (detection.noise_variance_scale)
         self.F, self.Qm = flt.default_models(p.dt_s)
         self.Pi = flt.transition_matrix(self.F.shape[0])
         self.rho1, self.rho2 = np.deg2rad(p.rho1_deg), np.deg2rad(p.rho2_deg)
@@ -87,7 +89,8 @@ class EcmMission:
 
         # per UAV, per target: IMM, logic, existence
         self.tracks = [[{"imm": flt.IMM.init(init(sc.target_truth[q, 0])[None], P0, self.F, self.Qm, self.Pi),
-                         "logic": track_logic.TrackLogic(state=track_logic.TrackState.CONFIRMED), "ex": 0.99}
+                         "logic": track_logic.TrackLogic(n_keep=p.delete_misses,
+                                                         state=track_logic.TrackState.CONFIRMED), "ex": 0.99}
                         for q in range(sc.Q)] for _ in range(sc.S)]
         # jammer tracks (chosen here): IMM of CV (q = JAM_Q) and CA (q = JAM_CA_Q), initial acceleration
         # variance 1 (m/s²)².  An IMM with CT(±ω) models lags badly while the jammer is not observed
@@ -97,7 +100,8 @@ class EcmMission:
         P0j = np.diag(np.tile([sp**2, sv**2, 1.0], 3))
         self.jam = flt.IMM.init(np.array([init(sc.jammer_truth[j, 0]) for j in range(sc.J)]), P0j, self.Fj, self.Qj,
                                 flt.transition_matrix(2))
-        self.loss = [track_logic.BeamLossMonitor() for _ in range(sc.Q)]
+        self.loss = [track_logic.BeamLossMonitor(range_gate=p.loss_range_gate_m, steps=p.loss_steps)
+                     for _ in range(sc.Q)]
         self.fused = [self.tracks[0][q]["imm"].estimate() for q in range(sc.Q)]
         self.fused = [(x[0], P[0]) for x, P in self.fused]
         # prediction model of the RHC's PCRLB (4.13): the IMM's CV model (chosen here)
@@ -144,12 +148,15 @@ class EcmMission:
         if active:
             for s in range(sc.S):
                 Z = [measurement.false_alarms(self.rng, self.heading[s], "radar")]
+                Rq = [self.R] * sc.Q  # noise of each target's return (the radar knows a detection's SNR)
                 for q in range(sc.Q):
                     tq = sc.target_truth[q, k]
                     if measurement.in_fov(tq[POS], self.pos[s], self.heading[s]):
                         pd, _ = self._true_pd(k, s, q)
+                        if self.snr_pfa is not None:
+                            Rq[q] = self.R * float(detection.noise_variance_scale(pd, self.snr_pfa))
                         if self.rng.random() < pd:
-                            Z.append(measurement.measure("radar", tq, self.pos[s], self.rng, self.R)[None])
+                            Z.append(measurement.measure("radar", tq, self.pos[s], self.rng, Rq[q])[None])
                 Z = np.vstack(Z)
                 for q in range(sc.Q):
                     tr = self.tracks[s][q]
@@ -159,7 +166,8 @@ class EcmMission:
                         # its own measurements (M_CONFIRM of N_CONFIRM) before it is fused again
                         x, P = self.fused[q]
                         tr.update(imm=flt.IMM.init(x[None], P, self.F, self.Qm, self.Pi),
-                                  logic=track_logic.TrackLogic(state=track_logic.TrackState.TENTATIVE), ex=0.5,
+                                  logic=track_logic.TrackLogic(n_keep=sc.instance.delete_misses,
+                                                               state=track_logic.TrackState.TENTATIVE), ex=0.5,
                                   cues=tr.get("cues", 0) + 1)
                     if tr["logic"].state is track_logic.TrackState.DELETED:
                         continue
@@ -168,7 +176,7 @@ class EcmMission:
                     xp = imm.cbar[0] @ imm.x[0]
                     obs = bool(measurement.in_fov(xp[POS], self.pos[s], self.heading[s]))
                     pd_irf = tr["logic"].pd_estimate(0.8) if obs else 0.0  # M_c/N_c (§4.4.1)
-                    res = asc.imm_ipda_step(imm, 0, Z if obs else np.zeros((0, 3)), "radar", self.pos[s], self.R,
+                    res = asc.imm_ipda_step(imm, 0, Z if obs else np.zeros((0, 3)), "radar", self.pos[s], Rq[q],
                                             min(max(pd_irf, 0.05), 0.99) if obs else 0.0,
                                             measurement.CLUTTER_DENSITY, tr["ex"])
                     asc.imm_finish_scan(imm)
@@ -257,7 +265,7 @@ class EcmMission:
                            alpha=np.array(p.alpha), limits=p.limits(),
                            max_bank=np.deg2rad(p.max_bank_deg), max_fpa=np.deg2rad(p.max_fpa_deg),
                            L=p.anti_jamming_steps, pd_track=pdt, jammer_angle_error_passive=err_p,
-                           expected_pd=p.expected_pd, k=k)
+                           expected_pd=p.expected_pd, k=k, R=self.R, snr_pfa=self.snr_pfa)
 
 
 @dataclass
