@@ -4,8 +4,10 @@
 method         what runs
 =============  ==============================================================
 ``bc``         branch-and-cut in SCIP on the undirected model (GSECs separated
-               on fractional and integer points at every node), warm-started
-               from the heuristic's route. The default and the fastest.
+               on fractional and integer points at every node) after a HiGHS
+               root with pricing and bound-driven elimination of the edges and
+               points no route better than the heuristic's can use. The
+               default and the fastest.
 ``highs``      HiGHS on the same undirected model: root GSEC rounds, then MIP
                re-solves with integer GSECs until none is violated (exact;
                HiGHS offers no lazy-constraint callback).

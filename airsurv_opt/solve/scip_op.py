@@ -1,9 +1,20 @@
 """Branch-and-cut for the OP in SCIP (pyscipopt): GSECs in a constraint handler.
 
-SCIP does the branching, node LPs, its own cuts (knapsack covers on the budget row,
-clique cuts from the conflicts) and conflict analysis; the constraint handler
-separates GSECs (:mod:`op_separation`) on fractional LP points at every node and
-enforces them on integer points, so the tree search is a real branch-and-cut.
+With a feasible warm start (the heuristic's route, value z*) the search is preceded by the root of
+Kobeaga et al. (2023)'s revisited branch-and-cut:
+
+1. the root LP with GSEC cutting planes in HiGHS, on a sparse edge set with pricing
+   (:mod:`op_root`; exact separation by Gomory–Hu trees, :mod:`op_separation`);
+2. bound-driven elimination (:mod:`op_elimination`): every edge and customer that no route better
+   than z* can use is dropped, columns every such route uses are fixed to 1; if the root bound is
+   already below z* + δ (δ the scores' granularity), z* is proven optimal here;
+3. SCIP on the restricted model with the root's tight GSECs as rows and the objective limit
+   z* + δ/2: it looks only for better routes; if it finds none, z* is optimal.
+
+SCIP does the branching (pseudo-cost), node LPs, its own cuts and conflict analysis, and prunes by
+objective integrality when the scores are integers; the constraint handler separates GSECs on
+fractional LP points at every node and enforces them on integer points, so the tree search is a real
+branch-and-cut.  Measured effect of each step: ``benchmarks/results/oplib.md`` and the note of issue 19.
 """
 
 from __future__ import annotations
