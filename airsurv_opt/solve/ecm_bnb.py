@@ -10,8 +10,11 @@ the bank box (4.5), and ψ_{s,h} (4.6)).  The bound of a box B rests on three fa
 * **P_d upper bound.**  Ĩ_{q,h'} = Σ_s r(P_d) F(t_{q,h'} − p_{s,h'}) (4.18) with F ⪰ 0 the position FIM
   (3.5b)/(3.11b) and r(P_d) nondecreasing; as ⟨G⁻, F⟩ ≤ 0 for the negative part G⁻ of G, the linear part is
   ≥ Σ_s r_hi(B) ⟨G⁻, F(t − p_{s,h'}(κ, ψ))⟩ with r_hi(B) the IRF of a rigorous upper bound of P_d over the
-  waypoints of B (``solve.ecm_reach.pd_node`` on the box's own reachable set; the positive part of G, if
-  rounding leaves one, is dropped: r ⟨G⁺, F⟩ ≥ 0).
+  waypoints of B (``solve.ecm_reach.pd_node`` on the box's own reachable set, its ``lipschitz`` forms: a base
+  M_c/N_c below 0.02 decided like any other, the clipped (4.34) across ρ1 / ρ2 where (4.35) cannot switch, an
+  undecided FOV bounded by the in-FOV node; the positive part of G, if rounding leaves one, is dropped:
+  r ⟨G⁺, F⟩ ≥ 0).  Where every branch is decided (``_smooth_node``) P_d is kept as a Lipschitz function of
+  the waypoint instead.
 * **Mean-value form.**  That sum separates over the UAVs; each UAV's part ℓ_s is a smooth function of its 2H
   controls, bounded below over B by its value at Baumann's centre plus the interval gradient (forward-mode
   outward-rounded interval arithmetic of ``solve.placement_interval``, exact kinematics (4.2)–(4.4) with
@@ -306,7 +309,8 @@ def pd_upper(pat: Pattern, wp: list, chis: list, known: np.ndarray) -> tuple[np.
         if not pat.modes[h]:
             out[n, s, q, h], final[n, s, q, h] = 0.0, True
             continue
-        nd = pd_node(prob, _box_reach(prob, wp, chis, n, s), s, q, h, bool(pat.aj[h]), pat.err[s, :, h])
+        nd = pd_node(prob, _box_reach(prob, wp, chis, n, s), s, q, h, bool(pat.aj[h]), pat.err[s, :, h],
+                     lipschitz=True)
         out[n, s, q, h] = _pd_hi(nd)
         final[n, s, q, h] = nd["kind"] in ("zero", "const")
         nodes[n, s, q, h] = nd
@@ -361,8 +365,9 @@ _SMOOTH_TH_MIN = 1e-4  # rad: below, √|a × w|² has no useful derivative boun
 
 def _smooth_node(nd: dict) -> bool:
     """A ``pd_node`` whose P_d is a Lipschitz function of the waypoint on the box: the sigma-point law with
-    every part const or a decided (4.34)/(4.35) formula with the M_c/N_c base (``detection.pd_model``), the FOV
-    surely in, the LOS angles clear of 0 and below π/2."""
+    every part const or a decided (4.34)/(4.35) formula with the M_c/N_c base (``detection.pd_model``; any base,
+    also below 0.02; the clipped form across ρ1 / ρ2, ``ecm_reach._clip_ok``), the FOV surely in, the LOS angles
+    clear of 0 and below π/2."""
     if nd["kind"] != "expected" or nd["fov_amb"]:
         return False
     th = nd["th"]
@@ -406,6 +411,7 @@ def _pd_of_d(pat: Pattern, dG: list, nodes: list, ts, tq, th_, smooth: np.ndarra
         is_const = np.zeros((M, T), bool)
         cval, base, cc = np.zeros((M, T)), np.zeros((M, T)), np.zeros((M, T))
         case_min = np.zeros((M, T), bool)
+        clip = np.zeros((M, T), bool)
         J1 = np.zeros((M, T, Jn), bool)
         for m_, t_ in zip(*np.nonzero(smooth)):
             nd = nodes[m_][t_]
@@ -417,6 +423,7 @@ def _pd_of_d(pat: Pattern, dG: list, nodes: list, ts, tq, th_, smooth: np.ndarra
                 base[m_, t_] = part["base"]
                 J1[m_, t_, part["J1"]] = True
                 case_min[m_, t_] = part["case"] == "min"
+                clip[m_, t_] = bool(part.get("clip", False))
                 cc[m_, t_] = part.get("c", 0.0)
         acc = _gconst(10.0, like)  # min over J1 of the sigma-point angles
         for j in range(Jn):
@@ -431,6 +438,9 @@ def _pd_of_d(pat: Pattern, dG: list, nodes: list, ts, tq, th_, smooth: np.ndarra
             acc = _gwhere(J1[..., j], _gmin(acc, sp), acc)
         has_j1 = J1.any(-1)
         frac = (r1 - acc * (180 / np.pi)) * (1 / (r1 - r2))
+        if clip.any():  # the candidates' form (ecm_reach._clip_ok): clip(frac, 0, 1), Lipschitz across ρ1 and ρ2
+            fc = _gmin(_gpos(frac), _gconst(1.0, like))
+            frac = _gwhere(clip, fc, frac)
         f2 = _gwhere(has_j1, frac * I(-(base - detection.PD_JAMMED)) + _gconst(base, like), _gconst(base, like))  # (4.34)
         f2c = f2 + _gconst(cc, like)
         capped = _ghull(f2c, _gconst(0.0, like), np.minimum(f2c.v.lo, base), np.minimum(f2c.v.hi, base))

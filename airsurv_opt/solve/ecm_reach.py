@@ -17,7 +17,11 @@
 
 A base M_c/N_c below 0.02 (a UAV without recent detections) reverses the law's monotonicity —
 (4.34) then *raises* P_d towards 0.02 with corruption — so there the jammed branches are always
-"mixed" (forced the other way in ``ecm_scip_forms._pd_weak_var``).  The evaluator's P_d law is
+"mixed" for the SCIP model (forced the other way in ``ecm_scip_forms._pd_weak_var``).  The branch-and-bound
+(``solve.ecm_bnb``) asks for its ``lipschitz`` forms instead (``pd_node``): the weak base decided like any
+other (f2 = base + (0.02 − base)·(6 − min θ)/4, (4.35) = base), a LOS interval straddling ρ1 or ρ2 as the
+clipped (4.34) over the candidate jammers where (4.35) cannot switch (``_clip_ok``: P_d is continuous in θ
+there), and an undecided FOV as the in-FOV node's upper bound (P_d = 0 outside).  The evaluator's P_d law is
 followed as the installed ``estimation.predictive`` implements it: ``detection.pd_model`` with
 f1 := M_c/N_c, or, when ``predictive`` provides ``irf_pd``, that law (base M_c/N_c, (4.35) capped
 by the range law f1, the increase also for the jammer nearest the LOS when none is in J1,
@@ -26,7 +30,7 @@ optionally its plausibility test ``PLAUSIBLE_SIGMAS``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -140,6 +144,7 @@ class _NodeBox:
     bhi: float
     new_law: bool  # predictive.irf_pd (module doc)
     relaxed_hi: float  # rigorous upper bound of P_d over the set
+    lipschitz: bool = False  # the branch-and-bound's decided forms (``pd_node``'s ``lipschitz``)
 
     def relaxed(self, why: str) -> dict:
         return {"kind": "relaxed", "hi": self.relaxed_hi, "why": why}
@@ -214,9 +219,10 @@ def _los_intervals(box: _NodeBox) -> np.ndarray | dict:
     return np.array(th).reshape(prob.jammer_pred.shape[0], 2)
 
 
-def _jamming_branch(box: _NodeBox, th: np.ndarray, mixed_ok: bool) -> dict | tuple[list[int], np.ndarray]:
+def _jamming_branch(box: _NodeBox, th: np.ndarray, mixed_ok: bool) -> dict | tuple[list[int], np.ndarray, bool]:
     """FOV and (4.34)'s jamming states over ``th``: a final node (const / mixed / relaxed), or the decided
-    corrupted set J1 and the "surely in J1" flags."""
+    corrupted set J1, the "surely in J1" flags and whether J1 holds the candidates of the clipped form
+    (``_clip_ok``)."""
     rho1, rho2 = detection.RHO1, detection.RHO2
     if not box.fov_in:
         if mixed_ok:
@@ -226,17 +232,47 @@ def _jamming_branch(box: _NodeBox, th: np.ndarray, mixed_ok: bool) -> dict | tup
     tot_amb = ((th[:, 0] < rho2) & (th[:, 1] >= rho2)).any()
     if tot_sure:
         return {"kind": "const", "value": detection.PD_JAMMED}
-    if box.weak_base and (th[:, 0] < rho1).any():  # the decided forms assume a base ≥ 0.02
+    in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
+    in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
+    amb = bool(tot_amb or in1_amb.any())
+    cand = th[:, 0] < rho1
+    if amb and _clip_ok(box, cand, bool(tot_amb)):
+        return [int(j) for j in np.flatnonzero(cand)], in1_sure, True
+    weak_open = box.weak_base and bool(cand.any())
+    if weak_open and box.lipschitz and not box.new_law:  # (4.34) with a constant base below 0.02
+        if tot_amb:
+            return box.relaxed("rho threshold")
+        if amb:  # not surely in J1: P_d ≤ (4.34) at the smallest θ a jammer may reach, θ ≥ ρ2
+            r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2)
+            thmin = float(np.rad2deg(th[cand, 0].min()))
+            fr = min(max((r1 - thmin) / (r1 - r2), 0.0), 1.0)
+            base = float(box.base_c)
+            hi = base + (detection.PD_JAMMED - base) * fr  # ≥ base, the not-corrupted and (4.35) values
+            return {"kind": "relaxed", "hi": min(hi * (1 + 1e-12) + 1e-15, box.relaxed_hi), "why": "rho threshold"}
+        weak_open = False  # every jammer surely in J1 or surely out: the decided forms below
+    if weak_open:  # the decided forms assume a base ≥ 0.02
         if mixed_ok:
             return box.mixed(th, fov_amb=False, why="base below the jammed P_d")
         return box.relaxed("base below the jammed P_d")
-    in1_sure = (th[:, 0] >= rho2) & (th[:, 1] < rho1)
-    in1_amb = ~in1_sure & (th[:, 0] < rho1) & (th[:, 1] >= rho2)
-    if tot_amb or in1_amb.any():
+    if amb:
         if mixed_ok:
             return box.mixed(th, fov_amb=False, why="rho threshold")
         return box.relaxed("rho threshold")
-    return [int(j) for j in np.flatnonzero(in1_sure)], in1_sure
+    return [int(j) for j in np.flatnonzero(in1_sure)], in1_sure, False
+
+
+def _clip_ok(box: _NodeBox, cand: np.ndarray, tot_amb: bool) -> bool:
+    """Whether P_d over the set is the clipped (4.34) f2 = base − (base − 0.02)·clip((6 − min_{j∈cand} θ_j)/4,
+    0, 1) — a Lipschitz function of θ across both thresholds, valid for whatever subset of the candidates
+    (θ_j < ρ1 possible) is corrupted, and at total corruption (f2 = 0.02) — or, when (4.35) surely applies
+    (anti-jamming, every candidate's θ(x_j, s, x̂_j) the same and < ρ2; no total corruption possible),
+    min(f2 + c, base).  Only with the ``lipschitz`` forms, the pd_model law and a constant base."""
+    if not (box.lipschitz and not box.new_law and box.base_c is not None and cand.any()):
+        return False
+    tj = box.tj[cand]
+    if not box.aj or (tj >= detection.RHO2).all():
+        return True  # (4.35) never applies: f2 throughout
+    return (not tot_amb) and bool((tj < detection.RHO2).all()) and np.ptp(tj) == 0
 
 
 def _anti_jamming_case(box: _NodeBox, th: np.ndarray, J1: list[int]) -> dict | tuple[bool, float]:
@@ -270,7 +306,7 @@ def _anti_jamming_case(box: _NodeBox, th: np.ndarray, J1: list[int]) -> dict | t
     return box.relaxed("nearest jammer")
 
 
-def _formula_node(box: _NodeBox, th: np.ndarray, J1: list[int], good: bool, tjm: float) -> dict:
+def _formula_node(box: _NodeBox, th: np.ndarray, J1: list[int], good: bool, tjm: float, clip: bool = False) -> dict:
     """The decided form ("formula", or "const" when P_d is a constant): the pieces of (4.33)–(4.35) and the
     rigorous interval [lo, hi] of P_d."""
     rho1, rho2 = detection.RHO1, detection.RHO2
@@ -287,22 +323,30 @@ def _formula_node(box: _NodeBox, th: np.ndarray, J1: list[int], good: bool, tjm:
         return box.relaxed("range law piece")
     r1, r2 = np.rad2deg(rho1), np.rad2deg(rho2)
 
-    def f2_of(base, thmin):  # (4.34)
+    def f2_of(base, thmin):  # (4.34) (clipped to [0, 1]: the candidates' form, ``_clip_ok``)
         fr = 0.0 if thmin is None else (r1 - np.rad2deg(thmin)) / (r1 - r2)
+        if clip:
+            fr = min(max(fr, 0.0), 1.0)
         return base - (base - detection.PD_JAMMED) * fr
 
     thlo = float(th[J1, 0].min()) if J1 else None
     thhi = float(th[J1, 1].min()) if J1 else None
-    f2lo, f2hi = f2_of(box.blo, thlo), f2_of(box.bhi, thhi)
+    # (4.34) decreases in the base's excess over 0.02 times the fraction: its extremes sit at the ends (a base
+    # below 0.02 reverses the order in θ, hence min / max)
+    f2a, f2b = f2_of(box.blo, thlo), f2_of(box.bhi, thhi)
+    f2lo, f2hi = min(f2a, f2b), max(f2a, f2b)
     # cap of (4.35): the range law f1 (predictive.irf_pd) or the base itself (detection.pd_model, f1 := M_c/N_c)
     cap_lo, cap_hi = (box.f1lo, box.f1hi) if new_law else (box.blo, box.bhi)
     node = {"kind": "formula", "base": base_c, "f1kind": f1kind, "f1const": box.f1lo, "J1": J1, "good": good,
-            "th": th, "Dlo": box.Dlo, "Dhi": box.Dhi, "cap": "f1" if new_law else "base"}
+            "th": th, "Dlo": box.Dlo, "Dhi": box.Dhi, "cap": "f1" if new_law else "base", "clip": clip}
     if not good:
         node.update(case="f2", lo=f2lo, hi=f2hi)
     else:
         c = 0.5 - 0.2 * np.rad2deg(tjm)  # (4.35)
         node["c"] = c
+        if not new_law and base_c is not None and c >= 0 and base_c <= f2lo:
+            # cap = the constant base ≤ f2 (always so for a base below 0.02): min(f2 + c, base) = base
+            return {"kind": "const", "value": float(base_c)}
         if cap_hi <= f2lo:
             node.update(case="f2", lo=f2lo, hi=f2hi)
         elif cap_lo >= f2hi:
@@ -319,11 +363,11 @@ def _decide(box: _NodeBox, th: np.ndarray, mixed_ok: bool) -> dict:
     state = _jamming_branch(box, th, mixed_ok)
     if isinstance(state, dict):
         return state
-    J1, _ = state
+    J1, _, clip = state
     case = _anti_jamming_case(box, th, J1)
     if isinstance(case, dict):
         return case
-    return _formula_node(box, th, J1, *case)
+    return _formula_node(box, th, J1, *case, clip=clip)
 
 
 def _expected_node(box: _NodeBox, th: np.ndarray) -> dict:
@@ -350,15 +394,24 @@ def _expected_node(box: _NodeBox, th: np.ndarray) -> dict:
     return {"kind": "relaxed", "hi": min(hi, box.relaxed_hi), "why": "jammer LOS uncertainty"}
 
 
-def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool, theta_jj: np.ndarray) -> dict:
+def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool, theta_jj: np.ndarray,
+            lipschitz: bool = False) -> dict:
     """Decide the branches of P_d for UAV s, target q, step h over the reachable set (module doc).
 
     Returns a dict with ``kind``: "zero" (target surely outside the FOV: P_d = 0), "const" (``value``),
     "expected" (sigma-point P_d, every part decided: ``parts`` [(name, weight, node)], geometric ``th``,
     spreads ``e``, ``lo``/``hi``), "formula" (every branch decided; the pieces ``base``, ``f1kind``, ``J1``,
     ``good``, ``c``, ``case`` and the rigorous interval ``lo``/``hi`` of P_d), "mixed" (binary form; ``th``,
-    ``tj``, ``hi``, ``fov_amb``) or "relaxed" (``hi``: rigorous upper bound of P_d; ``why``)."""
+    ``tj``, ``hi``, ``fov_amb``) or "relaxed" (``hi``: rigorous upper bound of P_d; ``why``).
+
+    ``lipschitz``: with a base M_c/N_c below 0.02 (``detection.pd_model`` law), decide the jamming branches
+    as for any base — (4.34) is then base + (0.02 − base)·(6 − min θ)/4, increasing towards 0.02, and (4.35)
+    min(f2 + c, base) = base — instead of the "mixed" form (the SCIP model's ``_pd_weak_var``); where a
+    jammer's LOS interval straddles ρ1 the node is "relaxed" to (4.34) at the smallest θ it may reach
+    (``solve.ecm_bnb``); where the FOV is undecided, the node is "relaxed" to the upper bound of the in-FOV node
+    (P_d is 0 outside; "zero" when that is 0, e.g. a base 0 with no corruption possible)."""
     box = _node_box(prob, reach, s, q, h, aj_h, theta_jj)
+    box.lipschitz = bool(lipschitz)
     if box.fov_out:
         return {"kind": "zero"}
     if box.R3 >= box.Da:
@@ -366,6 +419,14 @@ def pd_node(prob: StepProblem, reach: Reach, s: int, q: int, h: int, aj_h: bool,
     th = _los_intervals(box)
     if isinstance(th, dict):
         return th
+    if box.lipschitz and not box.fov_in:  # P_d is 0 outside the FOV: the in-FOV node's upper bound holds
+        inside = replace(box, fov_in=True)
+        nd = _decide(inside, th, inside.mixed_ok) if not (prob.expected_pd and prob.jammer_pred.shape[0]) else \
+            _expected_node(inside, th)
+        hi = 0.0 if nd["kind"] == "zero" else float(nd["value"] if nd["kind"] == "const" else nd["hi"])
+        if hi <= 0.0:
+            return {"kind": "zero"}
+        return {"kind": "relaxed", "hi": min(hi, box.relaxed_hi), "why": "fov"}
     if not (prob.expected_pd and prob.jammer_pred.shape[0]):
         return _decide(box, th, box.mixed_ok)
     return _expected_node(box, th)
