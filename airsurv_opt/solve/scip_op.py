@@ -11,7 +11,8 @@ Kobeaga et al. (2023)'s revisited branch-and-cut:
 3. SCIP on the restricted model with the root's tight GSECs as rows and the objective limit
    z* + δ/2: it looks only for better routes; if it finds none, z* is optimal.
 
-SCIP does the branching (pseudo-cost), node LPs, its own cuts and conflict analysis, and prunes by
+SCIP does the branching, node LPs, its own cuts and conflict analysis (lighter settings when the root gap
+is small, :data:`FAST_SETTINGS`), and prunes by
 objective integrality when the scores are integers; the constraint handler separates GSECs on
 fractional LP points at every node and enforces them on integer points, so the tree search is a real
 branch-and-cut.  Measured effect of each step: ``benchmarks/results/oplib.md`` and the note of issue 19.
@@ -41,12 +42,16 @@ if TYPE_CHECKING:
 Y_BRANCH_PRIORITY = 10
 #: Nearest neighbours per point whose edges start the root LP (the rest are priced in).
 SPARSE_NEIGHBOURS = 10
-#: SCIP settings measured on OPLib (benchmarks/results/oplib.md): the aggregation separator (c-MIR, flow
-#: and knapsack covers over row aggregations) and the linear handler's separation cost most of the root
-#: time and moved the bound little; strong branching (reliability branching's default) took over half of
-#: the search's time for fewer nodes than pseudo-cost branching saves (rat99-gen3: 39 s → 15 s).
-SCIP_SETTINGS = {"separating/aggregation/freq": -1, "constraints/linear/sepafreq": -1,
+#: SCIP settings for a small root gap, measured on OPLib (benchmarks/results/oplib.md): the aggregation
+#: separator (c-MIR, flow and knapsack covers over row aggregations) and the linear handler's separation
+#: cost most of the root time and moved the bound little; strong branching (reliability branching's
+#: default) took over half of the search's time for fewer nodes than pseudo-cost branching saves
+#: (rat99-gen3, root gap 6 %: 39 s → 15 s).  With a large root gap SCIP's defaults win: set_64_1_35
+#: (gap 11 %) 983 nodes / 46 s with these, 205 nodes / 15.5 s with the defaults.
+FAST_SETTINGS = {"separating/aggregation/freq": -1, "constraints/linear/sepafreq": -1,
                  "branching/pscost/priority": 100_000}
+#: The largest relative root gap (root bound − incumbent)/incumbent for which FAST_SETTINGS are used.
+FAST_SETTINGS_MAX_GAP = 0.08
 
 
 def _side(value: float) -> float | None:
@@ -129,12 +134,12 @@ def _build(model: OPModel, cuts: list[GSEC]):
     return m, cols
 
 
-def _set_parameters(m, time_left: float, mip_gap: float, verbose: bool) -> None:
+def _set_parameters(m, time_left: float, mip_gap: float, verbose: bool, fast: bool) -> None:
     m.setPresolve(SCIP_PARAMSETTING.OFF)  # keep variables active: the handler's rows use them
     m.setParam("limits/time", max(time_left, 0.1))
     m.setParam("limits/gap", mip_gap)
     m.setParam("parallel/maxnthreads", 1)
-    for name, value in SCIP_SETTINGS.items():
+    for name, value in (FAST_SETTINGS if fast else {}).items():
         m.setParam(name, value)
     if not verbose:
         m.hideOutput()
@@ -166,7 +171,7 @@ def solve_op_scip(
         status=status, bound=bound, time_s=time.perf_counter() - t0, claimed_objective=claimed,
         stats={"edges": len(graph.edges), "points": len(graph.nodes), **stats})
     incumbent = _value(inst, model, warm_start)
-    cuts, limit, stats = [], None, {}
+    cuts, limit, stats, fast = [], None, {}, False
     if incumbent is not None and eliminate:
         root = root_cutting_planes(HighsOP(model, sparse_edges(model, SPARSE_NEIGHBOURS, warm_start)), deadline)
         elim = eliminate_by_bound(model, root, incumbent)
@@ -180,11 +185,13 @@ def solve_op_scip(
             return done(warm_start, "time_limit", max(root.bound, incumbent), {**stats, "nodes": 0})
         model, limit = elim.model, elim.limit
         cuts = carried_cuts(root.cuts, model)
+        fast = root.bound - incumbent <= FAST_SETTINGS_MAX_GAP * max(1.0, abs(incumbent))
+        stats["scip_settings"] = "fast" if fast else "default"
     m, cols = _build(model, cuts)
     hdlr = _GsecHandler(model, cols)
     m.includeConshdlr(hdlr, "gsec", "generalized subtour elimination", sepapriority=100, enfopriority=-10,
                       chckpriority=-10, sepafreq=1, needscons=False)
-    _set_parameters(m, deadline - time.perf_counter(), mip_gap, verbose)
+    _set_parameters(m, deadline - time.perf_counter(), mip_gap, verbose, fast)
     if limit is not None:
         m.setObjlimit(limit - base)  # only routes better than the incumbent: the restricted model's scope
     elif warm_start:
