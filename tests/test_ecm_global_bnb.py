@@ -100,17 +100,22 @@ def test_bound_is_tight_on_small_boxes_and_in_jammed_geometry():
     """Around the exact plan, boxes of 1 % and 0.1 % of the control box: gap ≤ 1e-4 and ≤ 1e-6 — the bound
     converges to second order, also where P_d varies with the geometry (the jammed case)."""
     for prob in (_problem(), jammed(_problem(), passive_now=True)):
-        ex = rhc_ecm.solve(prob, None, **IPOPT)
-        d = ex.decision
-        pat = eb.Pattern.of(prob, d.mode)
-        lo0, hi0 = pat.root()
-        z0 = eb.from_controls(prob, d.bank, d.fpa)[None]
-        cut = eb.cut_at(prob, d.mode, d.bank[None], d.fpa[None])
-        for fr, tol in ((1e-2, 1e-4), (1e-3, 1e-6)):
-            lo, hi = np.maximum(z0 - fr * (hi0 - lo0), lo0), np.minimum(z0 + fr * (hi0 - lo0), hi0)
-            lb = eb.bound_boxes(pat, lo, hi, [cut])[0][0]
-            assert lb <= ex.objective * (1 + 1e-12)
-            assert (ex.objective - lb) / ex.objective <= tol
+        assert_tight_around_exact(prob)
+
+
+def assert_tight_around_exact(prob) -> None:
+    """Boxes of 1 % and 0.1 % of the control box around the exact plan: bound ≤ exact, gap ≤ 1e-4 / 1e-6."""
+    ex = rhc_ecm.solve(prob, None, **IPOPT)
+    d = ex.decision
+    pat = eb.Pattern.of(prob, d.mode)
+    lo0, hi0 = pat.root()
+    z0 = eb.from_controls(prob, d.bank, d.fpa)[None]
+    cut = eb.cut_at(prob, d.mode, d.bank[None], d.fpa[None])
+    for fr, tol in ((1e-2, 1e-4), (1e-3, 1e-6)):
+        lo, hi = np.maximum(z0 - fr * (hi0 - lo0), lo0), np.minimum(z0 + fr * (hi0 - lo0), hi0)
+        lb = eb.bound_boxes(pat, lo, hi, [cut])[0][0]
+        assert lb <= ex.objective * (1 + 1e-12)
+        assert (ex.objective - lb) / ex.objective <= tol
 
 
 @pytest.mark.parametrize("jam", [False, True])

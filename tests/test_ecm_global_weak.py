@@ -12,7 +12,7 @@ from airsurv_opt.evaluation.ecm import evaluate, mode_patterns
 from airsurv_opt.solve import ecm_bnb as eb
 from airsurv_opt.solve import rhc_ecm
 from ecm_geometry import jammed
-from test_ecm_global_bnb import IPOPT, _f, _inside, _problem
+from test_ecm_global_bnb import IPOPT, _f, _inside, _problem, assert_tight_around_exact
 
 
 def _weak(base=(0.0, 0.012), passive_now=True):
@@ -73,18 +73,7 @@ def test_weak_box_bounds_below_the_evaluator(passive_now):
 def test_weak_bound_is_tight_on_small_boxes():
     """Before the weak base was decided, P_d of UAV 0 was held at 0.02 on every box and the gap stayed at the
     size of its information; now it closes to second order."""
-    prob = _weak(passive_now=False)
-    ex = rhc_ecm.solve(prob, None, **IPOPT)
-    d = ex.decision
-    pat = eb.Pattern.of(prob, d.mode)
-    lo0, hi0 = pat.root()
-    z0 = eb.from_controls(prob, d.bank, d.fpa)[None]
-    cut = eb.cut_at(prob, d.mode, d.bank[None], d.fpa[None])
-    for fr, tol in ((1e-2, 1e-4), (1e-3, 1e-6)):
-        lo, hi = np.maximum(z0 - fr * (hi0 - lo0), lo0), np.minimum(z0 + fr * (hi0 - lo0), hi0)
-        lb = eb.bound_boxes(pat, lo, hi, [cut])[0][0]
-        assert lb <= ex.objective * (1 + 1e-12)
-        assert (ex.objective - lb) / ex.objective <= tol
+    assert_tight_around_exact(_weak(passive_now=False))
 
 
 def test_weak_search_bound_below_exact_and_dense_sample():
@@ -114,19 +103,28 @@ def test_weak_law_matches_pd_model():
     assert np.allclose(f3, base)  # θ = 6° is not corrupted: the base too
 
 
+def _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng):
+    """P_d's upper bounds and the box bounds at 40 sampled points of each box: ≥ P_d, ≤ the evaluator.
+    Returns the P_d nodes, the box bounds and the sampled minima."""
+    wp, chis = eb.waypoint_enclosure(prob, lo, hi)
+    Q = prob.target_pred.shape[0]
+    pdh, _, nodes = eb.pd_upper(pat, wp, chis, np.full((lo.shape[0], prob.S, Q, prob.H), np.nan))
+    Z = _inside(lo, hi, rng, 40)
+    b, f = eb.to_controls(prob, Z.reshape((-1,) + Z.shape[-2:]))
+    _, parts = evaluate(prob, b, f, np.broadcast_to(modes, (b.shape[0], prob.H)), return_parts=True)
+    pd = parts["pd"].reshape(Z.shape[:2] + parts["pd"].shape[1:]) * np.asarray(modes, bool)
+    assert (pd <= pdh[:, None] + 1e-12).all()
+    bc, fc = eb.to_controls(prob, 0.5 * (lo + hi))
+    lb = eb.bound_boxes(pat, lo, hi, [eb.cut_at(prob, modes, bc, fc)])[0]
+    vals = _f(prob, modes, Z).min(1)
+    assert (lb <= vals + 1e-9 * np.abs(vals)).all(), np.max((lb - vals) / np.abs(vals))
+    return nodes, lb, vals
+
+
 def _near_thresholds(prob, angles=(6.0, 2.0), passive_now=False):
     """Jammer 0 about ``angles[0]``° off UAV 0's target LOS, jammer 1 about ``angles[1]``° off UAV 1's (the
     thresholds ρ1, ρ2 of (4.34): the LOS intervals of most boxes straddle them)."""
-    tp = prob.target_pred[:, :, [0, 3, 6]][0]
-    for j, (s, ang) in enumerate([(0, angles[0]), (1, angles[1])]):
-        los = tp - prob.pos0[s]
-        perp = np.cross(los, [0, 0, 1.0])
-        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
-        prob.jammer_pred[j] = prob.pos0[s] + 2.0 * los + np.tan(np.deg2rad(ang)) * 2.0 * np.linalg.norm(
-            los, axis=-1, keepdims=True) * perp
-    prob.jammer_angle_error[:] = np.deg2rad(0.5)
-    prob.passive_now = passive_now
-    return prob
+    return jammed(prob, passive_now, angles)
 
 
 @pytest.mark.parametrize("base", [None, (0.0, 0.012)])
@@ -143,20 +141,9 @@ def test_clipped_form_across_thresholds_is_valid_and_tight(base):
         pat = eb.Pattern.of(prob, modes)
         lo, hi = _boxes(pat, rng, 32, centre=eb.from_controls(prob, np.zeros((2, 3)), np.zeros((2, 3)))[None],
                         wmin=1e-4, wmax=0.2)
-        wp, chis = eb.waypoint_enclosure(prob, lo, hi)
-        Q = prob.target_pred.shape[0]
-        pdh, _, nodes = eb.pd_upper(pat, wp, chis, np.full((lo.shape[0], prob.S, Q, prob.H), np.nan))
+        nodes, lb, vals = _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng)
         n_clip += sum(1 for nd in nodes.ravel() if nd is not None and nd["kind"] == "expected"
                       and any(p.get("clip") for _, _, p in nd["parts"]) and eb._smooth_node(nd))
-        Z = _inside(lo, hi, rng, 40)
-        b, f = eb.to_controls(prob, Z.reshape((-1,) + Z.shape[-2:]))
-        _, parts = evaluate(prob, b, f, np.broadcast_to(modes, (b.shape[0], prob.H)), return_parts=True)
-        pd = parts["pd"].reshape(Z.shape[:2] + parts["pd"].shape[1:]) * np.asarray(modes, bool)
-        assert (pd <= pdh[:, None] + 1e-12).all()
-        bc, fc = eb.to_controls(prob, 0.5 * (lo + hi))
-        lb = eb.bound_boxes(pat, lo, hi, [eb.cut_at(prob, modes, bc, fc)])[0]
-        vals = _f(prob, modes, Z).min(1)
-        assert (lb <= vals + 1e-9 * np.abs(vals)).all(), np.max((lb - vals) / np.abs(vals))
         small = (hi - lo).max((1, 2)) <= 2e-3 * (pat.root()[1] - pat.root()[0]).max()
         if small.any():
             assert ((vals[small] - lb[small]) / vals[small]).max() <= 1e-4
@@ -182,17 +169,6 @@ def test_fov_edge_upper_bound_is_the_in_fov_node(base):
     for modes in mode_patterns(prob.H):
         pat = eb.Pattern.of(prob, modes)
         lo, hi = _boxes(pat, rng, 32, wmin=1e-3, wmax=0.3)
-        wp, chis = eb.waypoint_enclosure(prob, lo, hi)
-        Q = prob.target_pred.shape[0]
-        pdh, _, nodes = eb.pd_upper(pat, wp, chis, np.full((lo.shape[0], prob.S, Q, prob.H), np.nan))
+        nodes, _, _ = _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng)
         kinds |= {(nd["kind"], nd.get("why")) for nd in nodes.ravel() if nd is not None}
-        Z = _inside(lo, hi, rng, 40)
-        b, f = eb.to_controls(prob, Z.reshape((-1,) + Z.shape[-2:]))
-        _, parts = evaluate(prob, b, f, np.broadcast_to(modes, (b.shape[0], prob.H)), return_parts=True)
-        pd = parts["pd"].reshape(Z.shape[:2] + parts["pd"].shape[1:]) * np.asarray(modes, bool)
-        assert (pd <= pdh[:, None] + 1e-12).all()
-        bc, fc = eb.to_controls(prob, 0.5 * (lo + hi))
-        lb = eb.bound_boxes(pat, lo, hi, [eb.cut_at(prob, modes, bc, fc)])[0]
-        vals = _f(prob, modes, Z).min(1)
-        assert (lb <= vals + 1e-9 * np.abs(vals)).all(), np.max((lb - vals) / np.abs(vals))
     assert ("relaxed", "fov") in kinds or ("zero", None) in kinds
