@@ -118,20 +118,27 @@ def assert_tight_around_exact(prob) -> None:
         assert (ex.objective - lb) / ex.objective <= tol
 
 
-@pytest.mark.parametrize("jam", [False, True])
-def test_search_bound_below_exact_and_dense_sample(jam):
-    prob = jammed(_problem(), passive_now=True) if jam else _problem()
+def search_below_exact_and_sample(prob, seed: int):
+    """A 200-box search from the exact plan: its bound ≤ the exact RHC and ≤ the best of 4000 random plans
+    per pattern. Returns the search's result and the exact RHC's."""
     ex = rhc_ecm.solve(prob, None, **IPOPT)
     pats = mode_patterns(prob.H)
     hint = {int(np.flatnonzero((pats == ex.decision.mode).all(1))[0]): (ex.decision.bank, ex.decision.fpa)}
     res = eb.solve_step(prob, hints=hint, primal=ex.objective, node_limit=200)
-    rng = np.random.default_rng(2)
+    rng = np.random.default_rng(seed)
     n = 4000
     bank = rng.uniform(-prob.max_bank, prob.max_bank, (n, prob.S, prob.H))
     fpa = rng.uniform(-prob.max_fpa, prob.max_fpa, (n, prob.S, prob.H))
     best = min(float(evaluate(prob, bank, fpa, np.broadcast_to(m, (n, prob.H))).min()) for m in pats)
     assert res.bound <= ex.objective * (1 + 1e-12)
     assert res.bound <= best * (1 + 1e-12)
+    return res, ex
+
+
+@pytest.mark.parametrize("jam", [False, True])
+def test_search_bound_below_exact_and_dense_sample(jam):
+    prob = jammed(_problem(), passive_now=True) if jam else _problem()
+    res, ex = search_below_exact_and_sample(prob, seed=2)
     assert res.objective <= ex.objective * (1 + 1e-12)  # the exact plan is its start
     if not jam:  # the bound is not trivial (in the jammed geometry relaxed P_d nodes keep it loose at 200 boxes)
         assert res.bound > 0.95 * ex.objective

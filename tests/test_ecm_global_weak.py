@@ -10,9 +10,8 @@ import pytest
 from airsurv_opt.estimation import detection
 from airsurv_opt.evaluation.ecm import evaluate, mode_patterns
 from airsurv_opt.solve import ecm_bnb as eb
-from airsurv_opt.solve import rhc_ecm
 from ecm_geometry import jammed
-from test_ecm_global_bnb import IPOPT, _f, _inside, _problem, assert_tight_around_exact
+from test_ecm_global_bnb import _f, _inside, _problem, assert_tight_around_exact, search_below_exact_and_sample
 
 
 def _weak(base=(0.0, 0.012), passive_now=True):
@@ -77,18 +76,7 @@ def test_weak_bound_is_tight_on_small_boxes():
 
 
 def test_weak_search_bound_below_exact_and_dense_sample():
-    prob = _weak(passive_now=False)
-    ex = rhc_ecm.solve(prob, None, **IPOPT)
-    pats = mode_patterns(prob.H)
-    hint = {int(np.flatnonzero((pats == ex.decision.mode).all(1))[0]): (ex.decision.bank, ex.decision.fpa)}
-    res = eb.solve_step(prob, hints=hint, primal=ex.objective, node_limit=200)
-    rng = np.random.default_rng(6)
-    n = 4000
-    bank = rng.uniform(-prob.max_bank, prob.max_bank, (n, prob.S, prob.H))
-    fpa = rng.uniform(-prob.max_fpa, prob.max_fpa, (n, prob.S, prob.H))
-    best = min(float(evaluate(prob, bank, fpa, np.broadcast_to(m, (n, prob.H))).min()) for m in pats)
-    assert res.bound <= ex.objective * (1 + 1e-12)
-    assert res.bound <= best * (1 + 1e-12)
+    search_below_exact_and_sample(_weak(passive_now=False), seed=6)
 
 
 def test_weak_law_matches_pd_model():
