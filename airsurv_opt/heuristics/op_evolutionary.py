@@ -57,6 +57,7 @@ import numpy as np
 
 from airsurv_opt.heuristics.op_moves import (
     EPS,
+    PathContext,
     best_insertion,
     exchange_lengths,
     greedy_insert,
@@ -89,7 +90,7 @@ class EAParams:
     init_frac: float = 0.5  #: random initial subsets take each candidate point with up to this probability
 
 
-class _Ctx:
+class _Ctx(PathContext):
     def __init__(self, inst: OPInstance, P: EAParams):
         self.D = np.ascontiguousarray(inst.dist, dtype=float)
         self.Dflat = self.D.ravel()
@@ -111,14 +112,6 @@ class _Ctx:
         self.nbr[nodes] = nodes[order] if k > 0 else nodes[:, None]
         self.nd = np.full(self.nbr.shape, np.inf)
         self.nd[nodes] = self.D[nodes[:, None], self.nbr[nodes]] if k > 0 else np.inf
-
-    def score(self, path: np.ndarray) -> float:
-        return float(self.s[path[1:-1]].sum())
-
-    def off(self, path: np.ndarray) -> np.ndarray:
-        on = np.zeros(self.n, dtype=bool)
-        on[path] = True
-        return self.pool[~on[self.pool]]
 
     def positions(self, path: np.ndarray) -> np.ndarray:
         pos = np.full(self.n, -1, dtype=np.intp)

@@ -15,6 +15,25 @@ import numpy as np
 EPS = 1e-9
 
 
+class PathContext:
+    """What both OP heuristics' per-instance contexts share: scores ``s``, ``n`` points, the ``pool`` of
+    points worth visiting."""
+
+    s: np.ndarray
+    n: int
+    pool: np.ndarray
+
+    def score(self, path: np.ndarray) -> float:
+        """Score of the points strictly inside ``path`` (start and end excluded)."""
+        return float(self.s[path[1:-1]].sum())
+
+    def off(self, path: np.ndarray) -> np.ndarray:
+        """The pool's points not on ``path``."""
+        on = np.zeros(self.n, dtype=bool)
+        on[path] = True
+        return self.pool[~on[self.pool]]
+
+
 def path_length(D: np.ndarray, path: np.ndarray) -> float:
     """Exact length of ``path`` (the same sum the evaluator computes)."""
     return float(D[path[:-1], path[1:]].sum())

@@ -81,6 +81,7 @@ import numpy as np
 
 from airsurv_opt.heuristics.op_moves import (
     EPS,
+    PathContext,
     best_insertion,
     exchange_lengths,
     greedy_insert,
@@ -111,7 +112,7 @@ class CGWParams:
     restart_prob: float = 0.2  #: chance that a ruin empties the path and reseeds it
 
 
-class _Ctx:
+class _Ctx(PathContext):
     """Per-instance arrays shared by all steps."""
 
     def __init__(self, inst: OPInstance):
@@ -128,14 +129,6 @@ class _Ctx:
         mask &= self.s > 0
         self.pool = np.flatnonzero(mask)
         self.upper = float(self.s[self.pool].sum())
-
-    def score(self, path: np.ndarray) -> float:
-        return float(self.s[path[1:-1]].sum())
-
-    def off(self, path: np.ndarray) -> np.ndarray:
-        on = np.zeros(self.n, dtype=bool)
-        on[path] = True
-        return self.pool[~on[self.pool]]
 
 
 @dataclass
