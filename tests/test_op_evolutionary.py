@@ -5,27 +5,15 @@ from __future__ import annotations
 import pytest
 
 from airsurv_opt.errors import ParameterError
-from airsurv_opt.evaluation.orienteering import evaluate_op
 from airsurv_opt.heuristics.op_evolutionary import EAParams, solve_op_evolutionary
 from airsurv_opt.instances import load, read_op_file
-from airsurv_opt.instances.orienteering import LENGTH_TOLERANCE
 from airsurv_opt.orienteering import METHODS, solve_op
-from airsurv_opt.result import Status
 from op_brute import brute_force_optimum
+from test_op_heuristic import _check
 from test_tsplib_reader import _explicit_file
 
 #: a short search keeps the module fast; feasibility does not depend on the budget
 SHORT = EAParams(iters=30, pop=4)
-
-
-def _check(inst, result):
-    assert result.status is Status.FEASIBLE, result.message
-    route = result.solution["route"]
-    ev = evaluate_op(inst, route)
-    assert ev.feasible, ev.violations
-    assert ev.objective == pytest.approx(result.objective)
-    assert ev.length <= inst.budget + LENGTH_TOLERANCE
-    return route
 
 
 @pytest.mark.parametrize("name", ["gen1/berlin52-gen1-50.oplib", "gen2/eil76-gen2-50.oplib",
