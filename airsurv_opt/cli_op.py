@@ -141,7 +141,8 @@ def bench_op(
                                  help="Folder of op.jsonl (resumable), op.md and op.json; the tracked results only "
                                       "with --out benchmarks/results."),
     time_limit: float = typer.Option(60.0, "--time-limit", help=TIME_LIMIT_HELP + " Per instance and method."),
-    method: str = typer.Option("bc", help=EXACT_METHOD_HELP),
+    method: str = typer.Option("bc", help=EXACT_METHOD_HELP[:-1] + " | none (the heuristic alone; writes "
+                                                                    "op_heuristic.* / oplib_heuristic.*)."),
     seed: int = typer.Option(0, help="Seed of the heuristic and of the exact method's warm start: an integer >= 0."),
     only: Optional[str] = typer.Option(None, help="Only the instances whose path (e.g. set_64_1/set_64_1_35.txt) "
                                                   "contains this text; at least one must."),

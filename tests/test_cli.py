@@ -184,6 +184,19 @@ def test_bench_op_task_is_the_whole_task(tmp_path, op_data):
     assert any("version '0.0.0' -> " in w for w in res["warnings"])
 
 
+def test_bench_op_method_none_runs_the_heuristic_alone(tmp_path, op_data):
+    """``--method none``: no exact solve, the heuristic's row checked against the optimum, own report files."""
+    p = _bench(tmp_path, op_data, "--method", "none", "--time-limit", "5", "--json")
+    summary = json.loads(p.stdout)["summary"]["all"]
+    assert (summary["instances"], summary["exact_optimal"], summary["exact_median_time_s"]) == (1, 0, None)
+    assert summary["heuristic_mean_gap"] is not None and summary["heuristic_median_time_s"] > 0
+    assert not (tmp_path / "op.md").exists()
+    md = (tmp_path / "op_heuristic.md").read_text()
+    assert "`airsurv-opt bench op --method none`" in md and "--method none --time-limit 5" in md
+    (record,) = [json.loads(line) for line in (tmp_path / "op_heuristic.jsonl").read_text().splitlines()]
+    assert record["result"]["exact"] is None and record["result"]["heuristic"]["status"] == "feasible"
+
+
 # --------------------------------------------------------------------------- start-up
 
 HEAVY = ("numpy", "pydantic", "scipy", "pyomo", "pyscipopt", "highspy", "matplotlib", "casadi")

@@ -34,23 +34,32 @@ DEFAULT_OUT = Path("airsurv-runs", "bench")
 #: TSPLIB files; reference = the published EA4OP route's score, not a proven optimum)
 SETS = ("classic", "oplib")
 HEURISTICS = tuple(m for m in METHODS if m not in EXACT_METHODS)
+#: ``method`` value of a heuristic-only run (no exact solve; reports ``<stem>_heuristic.*``)
+NO_EXACT = "none"
+
+
+#: OPLib summaries also show the instances of at most this many nodes (issue 19's targets: ≤ 200 and ≤ 400)
+OPLIB_SMALL = 200
 
 
 def _instances(which: str, data_dir: Path | str | None, max_dimension: int | None
-               ) -> tuple[Path, list[Path], dict[str, float]]:
-    """(folder, files, reference value by key) of one instance set."""
+               ) -> tuple[Path, list[Path], dict[str, float], dict[str, int]]:
+    """(folder, files, reference value by key, nodes by key (OPLib only)) of one instance set."""
     if which == "classic":
         folder = op_data_dir(data_dir)
-        return folder, op_benchmark_files(data_dir), op_optima(data_dir)
+        return folder, op_benchmark_files(data_dir), op_optima(data_dir), {}
     folder = oplib_data_dir(data_dir)
     ref = {k: r for k, r in oplib_reference(data_dir).items()
            if max_dimension is None or int(r["dimension"]) <= max_dimension}
-    return folder, [folder / k for k in sorted(ref)], {k: float(r["ea4op_score"]) for k, r in ref.items()}
+    return (folder, [folder / k for k in sorted(ref)], {k: float(r["ea4op_score"]) for k, r in ref.items()},
+            {k: int(r["dimension"]) for k, r in ref.items()})
 
 
 def _op_task(task: dict) -> dict:
     inst = read_op_file(task["path"], name=task["key"])
     heur = solve_op(inst, task.get("heuristic", "heuristic"), seed=task["seed"], time_limit=task["time_limit"])
+    if task["method"] == NO_EXACT:
+        return {"exact": None, "heuristic": heur.to_dict()}
     exact = solve_op(inst, task["method"], seed=task["seed"], time_limit=task["time_limit"])
     return {"exact": exact.to_dict(), "heuristic": heur.to_dict()}
 
@@ -61,6 +70,7 @@ def _row(rec: dict, optima: dict[str, float]) -> dict:
     if "error" in rec:
         return {"instance": key, "set": key.split("/")[0], "optimum": opt, "error": rec["error"]}
     ex, he = rec["result"]["exact"], rec["result"]["heuristic"]
+    ex = ex or dict.fromkeys(("status", "objective", "bound", "gap", "time_s"))  # a heuristic-only run
     return {
         "instance": key,
         "set": key.split("/")[0],
@@ -78,10 +88,21 @@ def _row(rec: dict, optima: dict[str, float]) -> dict:
     }
 
 
-def _summary(rows: list[dict]) -> dict:
+def _groups(rows: list[dict], nodes: dict[str, int]) -> dict[str, list[dict]]:
+    """Rows by set and all; with OPLib files above OPLIB_SMALL nodes also the sets' files up to it."""
+    ok = [r for r in rows if "error" not in r]
+    sets = sorted({r["set"] for r in rows})
+    groups = {name: [r for r in ok if r["set"] == name] for name in sets} | {"all": ok}
+    small = [r for r in ok if nodes.get(r["instance"], 0) <= OPLIB_SMALL]
+    if nodes and len(small) < len(ok):
+        groups |= {f"{name} ≤ {OPLIB_SMALL}": [r for r in small if r["set"] == name] for name in sets}
+        groups[f"all ≤ {OPLIB_SMALL}"] = small
+    return groups
+
+
+def _summary(rows: list[dict], nodes: dict[str, int] | None = None) -> dict:
     out = {}
-    for name in sorted({r["set"] for r in rows}) + ["all"]:
-        rs = [r for r in rows if (name == "all" or r["set"] == name) and "error" not in r]
+    for name, rs in _groups(rows, nodes or {}).items():
         known = [r for r in rs if r["optimum"] is not None]
         gaps = [r["heuristic_gap"] for r in known]
         out[name] = {
@@ -89,8 +110,9 @@ def _summary(rows: list[dict]) -> dict:
             "with_proven_optimum": len(known),
             "exact_optimal": sum(r["exact_status"] == "optimal" for r in rs),
             "exact_matches_published": sum(r["exact_matches_optimum"] for r in known),
-            "exact_median_time_s": statistics.median(r["exact_time_s"] for r in rs) if rs else None,
-            "exact_max_time_s": max((r["exact_time_s"] for r in rs), default=None),
+            "exact_median_time_s": statistics.median(ts) if (ts := [r["exact_time_s"] for r in rs
+                                                                     if r["exact_time_s"] is not None]) else None,
+            "exact_max_time_s": max(ts, default=None),
             "heuristic_mean_gap": statistics.fmean(gaps) if gaps else None,
             "heuristic_max_gap": max(gaps, default=None),
             "heuristic_above_optimum": sum(r["heuristic_above_optimum"] for r in known),
@@ -120,7 +142,8 @@ _EXPLAIN = {
 def _markdown(meta: dict, summary: dict, rows: list[dict]) -> str:
     m = meta["machine"]
     lines = [
-        f"# OP benchmark (`airsurv-opt bench op{' --set oplib' if meta['set'] == 'oplib' else ''}`)",
+        f"# OP benchmark (`airsurv-opt bench op{' --set oplib' if meta['set'] == 'oplib' else ''}"
+        f"{' --method none' if meta['method'] == NO_EXACT else ''}`)",
         "",
         f"Date {m['date']} · host {m['host']} · {m['cpu']} · {m['cores']} cores · Python {m['python']} · "
         + " · ".join(f"{k} {v}" for k, v in m["versions"].items()),
@@ -154,7 +177,7 @@ def _markdown(meta: dict, summary: dict, rows: list[dict]) -> str:
             lines.append(f"| {r['instance']} | {_fmt(r['optimum'])} | error: {r['error']} |||||||")
             continue
         lines.append(
-            f"| {r['instance']} | {_fmt(r['optimum'], 'g')} | {r['exact_status']} | {_fmt(r['exact_objective'], 'g')} | "
+            f"| {r['instance']} | {_fmt(r['optimum'], 'g')} | {_fmt(r['exact_status'])} | {_fmt(r['exact_objective'], 'g')} | "
             f"{_fmt(r['exact_bound'], '.6g')} | {_fmt(r['exact_gap'], '.2%')} | {_fmt(r['exact_time_s'])} | "
             f"{_fmt(r['heuristic_objective'], 'g')} | {_fmt(r['heuristic_gap'], '.2%')} | {_fmt(r['heuristic_time_s'])} |"
         )
@@ -165,14 +188,15 @@ def _markdown(meta: dict, summary: dict, rows: list[dict]) -> str:
 _RUN_FIELDS = ("command", "version", "method", "time_limit", "seed", "only", "data")
 
 
-def _reports_describe(path: Path, meta: dict, rows: list[dict]) -> bool:
-    """Whether the stored ``op.json`` describes this very run (same parameters, same rows)."""
+def _reports_describe(path: Path, meta: dict, summary: dict, rows: list[dict]) -> bool:
+    """Whether the stored ``op.json`` describes this very run (same parameters, summary and rows)."""
     try:
         stored = json.loads(path.read_text())
     except (OSError, ValueError):
         return False
     return (isinstance(stored, dict) and all(stored.get(k) == meta[k] for k in _RUN_FIELDS)
-            and stored.get("rows") == json.loads(json.dumps(rows)))
+            and stored.get("rows") == json.loads(json.dumps(rows))
+            and stored.get("summary") == json.loads(json.dumps(summary)))
 
 
 def command_line(*, data_dir: Path | str | None, out_dir: Path | str, time_limit: float, method: str, seed: int,
@@ -211,11 +235,12 @@ def run_op_benchmark(
     ``instance_set="oplib"``, the OPLib files of at most ``max_dimension`` nodes).
 
     Every parameter is checked before anything is run or written (:class:`ParameterError`, one line):
-    ``method`` one of :data:`~airsurv_opt.orienteering.EXACT_METHODS`, ``time_limit`` finite > 0,
+    ``method`` one of :data:`~airsurv_opt.orienteering.EXACT_METHODS` or ``"none"`` (the heuristic alone, reports
+    ``op_heuristic.*`` / ``oplib_heuristic.*``), ``time_limit`` finite > 0,
     ``seed`` >= 0, ``out_dir`` a folder (not a file), ``data_dir`` holding the OP set, ``only`` matching
     at least one instance path. Returns ``summary``, ``rows``, ``out``, ``computed``, ``reused``, ``note``
     (one line: what was computed and whether the reports were written) and ``warnings`` (resume notes)."""
-    params.choice(method, "method", EXACT_METHODS)
+    params.choice(method, "method", (*EXACT_METHODS, NO_EXACT))
     time_limit = params.time_limit(time_limit)
     seed = params.seed(seed)
     out_dir = params.output_dir(out_dir, "out_dir")
@@ -225,8 +250,8 @@ def run_op_benchmark(
     heuristic = params.choice(heuristic, "heuristic", HEURISTICS)
     if max_dimension is not None:
         max_dimension = params.integer(max_dimension, "max_dimension", minimum=2)
-    stem = "op" if instance_set == "classic" else "oplib"
-    op_dir, all_files, optima = _instances(instance_set, data_dir, max_dimension)
+    stem = ("op" if instance_set == "classic" else "oplib") + ("_heuristic" if method == NO_EXACT else "")
+    op_dir, all_files, optima, nodes = _instances(instance_set, data_dir, max_dimension)
     files = [f for f in all_files if only is None or only in str(f.relative_to(op_dir))]
     if not files:
         raise ParameterError(f"only: no instance path under {op_dir} contains {only!r}")
@@ -250,8 +275,8 @@ def run_op_benchmark(
             "set": instance_set, "stem": stem, "max_dimension": max_dimension, "heuristic": heuristic,
             "computed": records.computed, "reused": records.reused,
             "method": method, "time_limit": time_limit, "seed": seed, "only": only, "data": str(op_dir)}
-    summary = _summary(rows)
-    if records.computed == 0 and not _reports_describe(out_dir / f"{stem}.json", meta, rows):
+    summary = _summary(rows, nodes)
+    if records.computed == 0 and not _reports_describe(out_dir / f"{stem}.json", meta, summary, rows):
         for name in (f"{stem}.md", f"{stem}.json"):  # every row reused, but the reports there show another run: replace them
             (out_dir / name).unlink(missing_ok=True)
     note = write_reports(out_dir, {f"{stem}.md": _markdown(meta, summary, rows),

@@ -4,7 +4,7 @@ Given an LP point (x on the edges of an :class:`OPGraph`, y on its points), find
 S of customers and k ∈ S with x(δ(S)) < 2 y_k:
 
 * integer or fractional points alike: connected components of the support graph that
-  do not contain the depot (cheap, exact for integer points);
+  do not contain the depot (igraph's; cheap, exact for integer points);
 * fractional points: the minimum depot–k cut of every customer k, with the start and end
   merged into one depot, read off the Gomory–Hu tree of the support graph (igraph's, in C:
   one call instead of a max-flow per customer; each cut's violation re-checked).
@@ -17,8 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from airsurv_opt.models.op_graph import OPGraph
 
@@ -48,23 +46,20 @@ def _support(graph: OPGraph, x: np.ndarray, tol: float) -> tuple[np.ndarray, np.
     return a[keep], b[keep], x[sel][keep]
 
 
-def _best_k(subset: np.ndarray, y: np.ndarray) -> int:
-    return int(subset[np.argmax(y[subset])])
-
-
 def component_cuts(graph: OPGraph, x: np.ndarray, y: np.ndarray, tol: float = EPS) -> list[GSEC]:
     """GSECs from support-graph components that miss the depot."""
-    n = graph.inst.n
+    import igraph
+
     a, b, _ = _support(graph, x, tol)
-    adj = csr_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-    _, labels = connected_components(adj, directed=False)
+    labels = np.asarray(igraph.Graph(n=graph.inst.n, edges=list(zip(a.tolist(), b.tolist())))
+                        .connected_components().membership)
     depot_label = labels[graph.inst.start]
     cuts = []
     for lab in np.unique(labels[graph.customers]):
         if lab == depot_label:
             continue
         subset = graph.customers[labels[graph.customers] == lab]
-        k = _best_k(subset, y)
+        k = int(subset[np.argmax(y[subset])])
         cut = GSEC(tuple(int(v) for v in subset), k)
         if y[k] > tol and cut.violation(graph, x, y) > tol:
             cuts.append(cut)
@@ -80,41 +75,41 @@ def mincut_cuts(graph: OPGraph, x: np.ndarray, y: np.ndarray, *, tol: float = EP
 
     n, depot = graph.inst.n, graph.inst.start
     a, b, w = _support(graph, x, 1e-9)
-    tree = igraph.Graph(n=n, edges=np.stack([a, b], axis=1).tolist()).gomory_hu_tree(capacity=w.tolist())
-    parent, order = _rooted(tree, depot)
-    flow = {frozenset(e.tuple): e["flow"] for e in tree.es}
-    is_customer = np.zeros(n, dtype=bool)
-    is_customer[graph.customers] = True
-    members: dict[int, list[int]] = {v: ([v] if is_customer[v] else []) for v in range(n)}
-    found = []
-    for v in reversed(order):  # children before parents: members[v] is v's subtree (customers only)
+    tree = igraph.Graph(n=n, edges=list(zip(a.tolist(), b.tolist()))).gomory_hu_tree(capacity=w.tolist())
+    order, _, parent = tree.bfs(depot)
+    parent[depot] = -1
+    up_flow = [0.0] * n  # the value of the tree edge from v to its parent
+    for (u, v), f in zip(tree.get_edgelist(), tree.es["flow"]):
+        up_flow[u if parent[u] == v else v] = f
+    customers = set(graph.customers.tolist())
+    yl = y.tolist()
+    best = [(yl[v], v) if v in customers else (-1.0, -1) for v in range(n)]  # the subtree's largest y_k
+    children: list[list[int]] = [[] for _ in range(n)]
+    candidates = []
+    for v in reversed(order):  # children before parents
         p = parent[v]
         if p < 0:
             continue
-        subset = members[v]
-        if subset:
-            k = _best_k(np.asarray(subset), y)
-            if 2 * y[k] - flow[frozenset((v, p))] > tol:
-                cut = GSEC(tuple(sorted(subset)), k)
-                violation = cut.violation(graph, x, y)
-                if violation > tol:
-                    found.append((violation, cut))
-        members[p] = members[p] + subset
+        children[p].append(v)
+        if best[v][1] >= 0 and 2 * best[v][0] - up_flow[v] > tol:
+            candidates.append(v)
+        best[p] = max(best[p], best[v])
+    found = []
+    for v in candidates:
+        subset = sorted(c for c in _subtree(children, v) if c in customers)
+        cut = GSEC(tuple(subset), best[v][1])
+        violation = cut.violation(graph, x, y)  # re-checked on the model's edges (the tree drops x ≤ 1e-9)
+        if violation > tol:
+            found.append((violation, cut))
     found.sort(key=lambda vc: -vc[0])
     return [cut for _, cut in found[:max_cuts]]
 
 
-def _rooted(tree, root: int) -> tuple[np.ndarray, list[int]]:
-    """Parent of every vertex of ``tree`` hung from ``root`` (−1 at the root) and the BFS order."""
-    parent = np.full(tree.vcount(), -1, dtype=np.int64)
-    order, seen = [root], {root}
-    for v in order:
-        for u in tree.neighbors(v):
-            if u not in seen:
-                seen.add(u)
-                parent[u] = v
-                order.append(u)
-    return parent, order
+def _subtree(children: list[list[int]], root: int) -> list[int]:
+    out = [root]
+    for v in out:
+        out.extend(children[v])
+    return out
 
 
 def separate(graph: OPGraph, x: np.ndarray, y: np.ndarray, *, fractional: bool = True, tol: float = EPS) -> list[GSEC]:
