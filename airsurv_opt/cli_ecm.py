@@ -170,29 +170,37 @@ def bench(
 @clean_errors
 def bench_global(
     scenario: str = typer.Option("4.6.1", "--scenario", help="4.6.1 | 4.6.2 | a JSON file of ECM instance fields."),
-    steps: int = typer.Option(12, "--steps", min=1, help="Sampled steps of GA-flown missions."),
-    time_limit: float = typer.Option(90.0, "--time-limit", min=1.0, help="SCIP time per step (s), over both patterns."),
+    steps: int = typer.Option(12, "--steps", min=1, help="Sampled steps of GA-flown missions (shared evenly by "
+                                                         "the seeds)."),
+    time_limit: float = typer.Option(90.0, "--time-limit", min=1.0,
+                                     help="Time of the bound per step (s), over both mode patterns."),
     node_limit: int = typer.Option(None, "--node-limit", min=1,
-                                   help="SCIP branch-and-bound nodes per cut round (also bounds the work)."),
-    seed: int = typer.Option(0, "--seed", help="Mission seed (>= 0) the steps are sampled from."),
+                                   help="Work limit per pattern: boxes of the branch-and-bound (bnb; default 20000), "
+                                        "SCIP nodes per cut round (scip)."),
+    bound: str = typer.Option("bnb", "--bound", help="bnb (branch-and-bound on the path controls, "
+                                                      "solve/ecm_bnb.py) | scip (solve/ecm_scip.py)."),
+    seed: int = typer.Option(None, "--seed", help="One mission seed (>= 0) the steps are sampled from; "
+                                                  "same as --seeds N."),
+    seeds: str = typer.Option("0", "--seeds", help="Comma-separated mission seeds (>= 0) the steps are sampled from."),
     every: int = typer.Option(5, "--every", min=1, help="Sample every N-th step."),
     out_dir: Path = typer.Option(None, "--out", help="Folder for the .md / .json (default: airsurv-runs/bench)."),
     name: str = typer.Option("ecm_global", "--name", help="File stem of the .md / .json."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
 ) -> None:
-    """Global check of the exact RHC: SCIP's certified lower bound of sampled steps (4.30)."""
+    """Global check of the exact RHC: a certified lower bound of (4.30) on sampled steps, next to its value."""
     import json
 
     from airsurv_opt import params
 
     params.output_dir(out_dir, "out_dir")  # checked before importing the benchmark
-    params.seed(seed)
+    params.choice(bound, "bound", ("bnb", "scip"))
+    mission_seeds = (params.seed(seed),) if seed is not None else params.seed_list(seeds, "seeds")
     from airsurv_opt.benchmarks.ecm_global import global_check
 
     out_dir = work_path("bench") if out_dir is None else out_dir
     with json_stdout(as_json) as emit:
-        res = global_check(scenario, steps, time_limit, seeds=(seed,), every=every, out_dir=out_dir, name=name,
-                           progress=not as_json, node_limit=node_limit)
+        res = global_check(scenario, steps, time_limit, seeds=mission_seeds, every=every, out_dir=out_dir, name=name,
+                           progress=not as_json, node_limit=node_limit, bound=bound)
     if as_json:
         emit(json.dumps(res.get("summary", res), default=str))
     else:

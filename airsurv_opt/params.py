@@ -50,6 +50,20 @@ def seed(value: Any, name: str = "seed") -> int:
     return integer(value, name, minimum=0)
 
 
+def seed_list(text: str, name: str = "seeds") -> tuple[int, ...]:
+    """Seeds from a comma list such as ``"0,1,2"``: at least one, each an integer >= 0."""
+    items = [x.strip() for x in str(text).split(",")]
+    if not any(items) or not all(items):
+        raise ParameterError(f"{name}: must be a comma list of integers >= 0, got {text!r}")
+    out = []
+    for x in items:
+        try:
+            out.append(int(x))
+        except ValueError:
+            raise ParameterError(f"{name}: must be a comma list of integers >= 0, got {text!r}") from None
+    return tuple(seed(v, name) for v in out)
+
+
 def time_limit(value: Any, name: str = "time_limit") -> float:
     """A wall-clock limit in seconds: finite and > 0."""
     return number(value, name, minimum=0.0, strict_minimum=True)

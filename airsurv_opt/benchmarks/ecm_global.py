@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import shlex
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -231,10 +232,11 @@ def _write(out_dir: Path, name, scenario, n_steps, time_limit, rows, load0, wall
                 "gradient cuts of the convex predicted-PCRLB traces), valid up to SCIP's tolerances, ~1e-6 relative "
                 "(`airsurv_opt/solve/ecm_scip.py`). \"closed\" = SCIP proved the pattern has no plan below the exact "
                 "value."), ""]
-    md += [("Reproduce: `python -c \"from airsurv_opt.benchmarks.ecm_global import global_check; "
-            f"global_check('{scenario}', {n_steps}, {time_limit!r}, seeds=({seeds_s},), every={every}, "
-            f"name='{name}'{'' if node_limit is None else ', node_limit=' + str(node_limit)}"
-            f"{'' if method == 'bnb' else ', bound=' + repr(method)})\"`"), ""]
+    command = ["airsurv-opt", "bench", "ecm-global", "--scenario", str(scenario), "--steps", str(n_steps),
+               *([] if time_limit is None else ["--time-limit", f"{time_limit:g}"]), "--seeds", ",".join(str(x) for x in seeds), "--every", str(every),
+               *([] if node_limit is None else ["--node-limit", str(node_limit)]),
+               *([] if method == "bnb" else ["--bound", method]), "--name", name, "--out", str(out_dir)]
+    md += [f"Command: `{shlex.join(command)}`", ""]
     (out_dir / f"{name}.md").write_text("\n".join(md) + "\n")
 
 
