@@ -62,18 +62,22 @@ def comma_list(text: str, name: str) -> list[str]:
     return items
 
 
-KAPPA_HELP = "Visit indices per POI and flight: an integer >= 1, or 'auto' (the sufficient bound)."
+KAPPA_HELP = ("Visit indices per POI and flight: 'full' (the caps derived from the data, which hold every feasible "
+              "plan: the bound holds for (2.1)-(2.25)), 'auto' (full when the model stays small, else 2), or an "
+              "integer >= 1 (a restricted model).")
 
 
-def _kappa(value: str) -> int | None:
-    if value in ("auto", "none", "sufficient"):
-        return None
+def _kappa(value: str) -> int | str:
+    if value in ("auto", "full"):
+        return value
+    if value in ("none", "sufficient"):  # older spellings of 'full'
+        return "full"
     try:
         k = int(value)
     except ValueError:
         k = None
     if k is None or k < 1:
-        raise ParameterError(f"kappa: must be an integer >= 1 or 'auto', got {value!r}")
+        raise ParameterError(f"kappa: must be an integer >= 1, 'auto' or 'full', got {value!r}")
     return k
 
 
@@ -136,8 +140,9 @@ def solve(
     time_limit: float = typer.Option(60.0, "--time-limit", help="Wall time of the whole command in seconds, model "
                                      "building included (> 0); on the limit: incumbent, bound and gap if any."),
     mip_gap: float = typer.Option(0.0, "--mip-gap", help="Relative gap in [0, 1) at which the solver may stop."),
-    kappa: str = typer.Option("2", help=KAPPA_HELP),
-    flights: int | None = typer.Option(None, help="Flights per aircraft, >= 1 (default: the sufficient bound)."),
+    kappa: str = typer.Option("auto", help=KAPPA_HELP),
+    flights: int | None = typer.Option(None, help="Flights per aircraft, >= 1 (default: the cap derived from the "
+                                       "data, which holds every feasible plan)."),
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34) | hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan as MIP start."),
@@ -149,6 +154,9 @@ def solve(
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
 ) -> None:
     """Solve the exact MILP; the plan is decoded and scored by the coverage evaluator.
+
+    The Result's stats.bound_scope is "full" when the bound holds for (2.1)-(2.25) as stated, else it names the
+    restriction; status optimal only for full scope (a restricted proof: feasible, stats.restricted_optimal).
 
     Exit status: 0 with a solution (optimal, feasible or time limit with incumbent), 1 without, 2 on bad input."""
     from airsurv_opt.solve.coverage_milp import check_milp_parameters
@@ -176,16 +184,18 @@ def solve(
 
         t = Table(title=f"{inst.name} — MILP max {objective} ({solver}, time limit {time_limit:g} s)")
         for c in ("status", "objective", "bound", "gap", "f1", "f2", "f3 (h)", "time s", "kappa",
-                  "flights per aircraft", "exact bounds"):
+                  "flights per aircraft", "bound scope"):
             t.add_column(c)
         ev, b = res.evaluation or {}, res.stats.get("bounds", {})
         t.add_row(res.status.value, num(res.objective, ".6g"), num(res.bound, ".6g"), num(res.gap, ".6g"),
                   num(ev.get("f1"), ".6g"), num(ev.get("f2"), ".6g"), num(ev.get("f3"), ".6g"), f"{res.time_s:.2f}",
                   str(b.get("kappa_max")), ", ".join(str(f) for f in b.get("flights_per_aircraft") or []) or "–",
-                  str(b.get("bounds_exact")))
+                  str(res.stats.get("bound_scope")) + (" (proven optimal)" if res.stats.get("restricted_optimal")
+                                                       else ""))
         console().print(t)
         console().print("objective: the evaluator's value of the decoded plan; bound: the solver's proven upper "
-                        "bound (for the kappa/flights-restricted model unless 'exact bounds' is True); "
+                        "bound for the problem named by 'bound scope' (full = (2.1)-(2.25) as stated; otherwise a "
+                        "restricted model, and status optimal is then reported as feasible); "
                         "gap = (bound - objective) / |objective|. " + legend(inst, feasible=False),
                         markup=False, highlight=False)
         if res.message:
@@ -231,7 +241,7 @@ def crossval(
     time_limit: float = typer.Option(60.0, "--time-limit", help="MILP time limit per instance (s, > 0; the whole "
                                                                 "solve, model building included)."),
     solver: str = typer.Option("highs", help="highs | scip."),
-    kappa: str = typer.Option("2", help=KAPPA_HELP),
+    kappa: str = typer.Option("auto", help=KAPPA_HELP),
     ea_seeds: int = typer.Option(1, "--ea-seeds", help="EA seeds per instance (>= 1; best weighted sum kept)."),
     pop_size: int = typer.Option(128, "--pop", help="EA population size (>= 4)."),
     max_gen: int = typer.Option(100, "--max-gen", help="EA generation cap (>= 1)."),

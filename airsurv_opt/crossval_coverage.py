@@ -50,6 +50,7 @@ from airsurv_opt.solve.coverage_milp import (
     pareto_front,
     solve_coverage_milp,
 )
+from airsurv_opt.solve.coverage_milp import proven as proven_for_model
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -69,7 +70,7 @@ def suite_specs(suite: str, seeds: int) -> list[str]:
 
 
 def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limit: float = 60.0,
-                              solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1, pop_size: int = 128,
+                              solver: str = "highs", kappa: int | str | None = "auto", ea_seeds: int = 1, pop_size: int = 128,
                               max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0,
                               out: Path | str | None = None, ea_space: bool = False, warm_start: bool = False,
                               first_wait: str = "downtime") -> None:
@@ -85,7 +86,7 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
     params.output_file(out, "out")
 
 
-def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | None = 2,
+def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | str | None = "auto",
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, ea_space: bool = False,
                           warm_start: bool = False, first_wait: str = "downtime") -> dict[str, Any]:
@@ -138,9 +139,11 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
     if ea_space:
         sub = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
                                   ea_schedule_space=True, first_wait=first_wait, warm_start=start)
-        row.update({"ea_space_status": sub.status.value, "ea_space_objective": sub.objective,
-                    "ea_space_bound": sub.bound, "ea_space_time_s": sub.time_s})
-        if sub.status.value == "optimal" and ea_obj is not None:
+        # a proof over the EA's space is a restricted one (status feasible, stats.restricted_optimal)
+        row.update({"ea_space_status": sub.status.value, "ea_space_proven": proven_for_model(sub),
+                    "ea_space_objective": sub.objective, "ea_space_bound": sub.bound, "ea_space_time_s": sub.time_s,
+                    "ea_space_scope": sub.stats.get("bound_scope")})
+        if proven_for_model(sub) and ea_obj is not None:
             row["ea_space_gap_abs"] = sub.objective - ea_obj
             row["ea_space_gap_rel"] = (sub.objective - ea_obj) / max(abs(sub.objective), 1e-9)
     if front:
@@ -186,7 +189,7 @@ def _task(task: dict) -> dict:
 
 
 def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "small", seeds: int = 5,
-                          time_limit: float = 60.0, solver: str = "highs", kappa: int | None = 2, ea_seeds: int = 1,
+                          time_limit: float = 60.0, solver: str = "highs", kappa: int | str | None = "auto", ea_seeds: int = 1,
                           pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, out: Path | str | None = None,
                           progress: bool = False, ea_space: bool = False,
@@ -228,7 +231,7 @@ def summarise(rows: list[dict]) -> dict:
     sub = [r["ea_space_gap_rel"] for r in rows if r.get("ea_space_gap_rel") is not None]
     sub_abs = [r["ea_space_gap_abs"] for r in rows if r.get("ea_space_gap_abs") is not None]
     rep_gap = [r["exact_objective"] - r["ea_space_objective"] for r in proven
-               if r.get("ea_space_status") == "optimal"]
+               if r.get("ea_space_proven") or r.get("ea_space_status") == "optimal"]
     rep_hv = [hypervolume(nondominated(r["front_ea_space"]), np.array(r["hv_ref"])) / r["hv_exact"]
               for r in rows if r.get("front_ea_space") and r.get("front_ea_space_proven") and r.get("hv_exact")]
     return {

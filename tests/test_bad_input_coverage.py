@@ -82,14 +82,20 @@ CASES = [
     (["coverage", "solve", "small/one-cell", "--time-limit", "0"], r"--time-limit: must be a finite number > 0"),
     (["coverage", "solve", "small/one-cell", "--time-limit", "inf"], r"--time-limit: .*got inf"),
     (["coverage", "solve", "small/one-cell", "--time-limit", "abc"], r"Invalid value for '--time-limit'"),
+    (["coverage", "solve", "small/one-cell", "--time-limit", "nan"], r"--time-limit: must be a finite number > 0, got nan"),
+    (["coverage", "solve", "small/one-cell", "--time-limit", "-0.5"], r"--time-limit: must be a finite number > 0"),
+    (["coverage", "solve", "small/one-cell", "--method", "foo"], r"No such option: --method"),
     (["coverage", "solve", "small/one-cell", "--objective", "f9"], r"--objective: must be one of ws, f1, f2, f3"),
     (["coverage", "solve", "small/one-cell", "--solver", "foo"], r"--solver: must be one of highs, scip"),
     (["coverage", "solve", "small/one-cell", "--revisit", "foo"], r"--revisit: must be one of soft, hard"),
     (["coverage", "solve", "small/one-cell", "--mip-gap", "1"], r"--mip-gap: must be a number in \[0, 1\)"),
-    (["coverage", "solve", "small/one-cell", "--mip-gap", "-0.5"], r"--mip-gap: must be"),
+    (["coverage", "solve", "small/one-cell", "--mip-gap", "-0.5"], r"--mip-gap: must be a number in \[0, 1\)"),
+    (["coverage", "solve", "small/one-cell", "--mip-gap", "1.5"], r"--mip-gap: must be a number in \[0, 1\), got 1.5"),
+    (["coverage", "solve", "small/one-cell", "--mip-gap", "nan"], r"--mip-gap: must be a number in \[0, 1\), got nan"),
+    (["coverage", "solve", "small/one-cell", "--mip-gap", "inf"], r"--mip-gap: must be a number in \[0, 1\), got inf"),
     (["coverage", "solve", "small/one-cell", "--flights", "0"], r"--flights: must be an integer >= 1, got 0"),
-    (["coverage", "solve", "small/one-cell", "--kappa", "0"], r"--kappa: must be an integer >= 1 or 'auto'"),
-    (["coverage", "solve", "small/one-cell", "--kappa", "many"], r"--kappa: must be an integer >= 1 or 'auto'"),
+    (["coverage", "solve", "small/one-cell", "--kappa", "0"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
+    (["coverage", "solve", "small/one-cell", "--kappa", "many"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
     (["coverage", "solve", "small/one-cell", "--warm-start", "foo"], r"--warm-start: must be one of none, ea"),
     (["coverage", "solve", "small/one-cell", "--ea-space", "--first-wait", "late"], r"--first-wait: must be one of"),
     (["coverage", "solve", "small/one-cell", "--out", "{folder}"], r"--out: .*folder is a folder, not a file"),
@@ -104,7 +110,7 @@ CASES = [
     (["crossval", "coverage", "--front-time-limit", "-1"], r"--front-time-limit: must be a finite number > 0"),
     (["crossval", "coverage", "--suite", "foo"], r"--suite: must be one of small, fixtures, got 'foo'"),
     (["crossval", "coverage", "--solver", "foo"], r"--solver: must be one of highs, scip"),
-    (["crossval", "coverage", "--kappa", "0"], r"--kappa: must be an integer >= 1 or 'auto'"),
+    (["crossval", "coverage", "--kappa", "0"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
     (["crossval", "coverage", "--first-wait", "late"], r"--first-wait: must be one of downtime, horizon"),
     (["crossval", "coverage", "--out", "{folder}"], r"--out: .*folder is a folder, not a file"),
     (["crossval", "coverage", "--instance", "small/one-cell", "--instance", "small/nope"], r"small/nope"),
@@ -200,11 +206,16 @@ def test_path_library_refuses_a_negative_seed(s1):
     ({"time_limit": -1}, r"^time_limit: must be a finite number > 0"),
     ({"time_limit": 0}, r"^time_limit: must be a finite number > 0"),
     ({"time_limit": math.inf}, r"^time_limit: .*got inf"),
+    ({"time_limit": math.nan}, r"^time_limit: must be a finite number > 0, got nan"),
     ({"objective": "f9"}, r"^objective: must be one of ws, f1, f2, f3"),
     ({"solver": "gurobi"}, r"^solver: must be one of highs, scip"),
     ({"mip_gap": 1.0}, r"^mip_gap: must be a number in \[0, 1\)"),
-    ({"mip_gap": -0.1}, r"^mip_gap: must be"),
+    ({"mip_gap": -0.1}, r"^mip_gap: must be a number in \[0, 1\)"),
+    ({"mip_gap": math.nan}, r"^mip_gap: must be a number in \[0, 1\), got nan"),
+    ({"mip_gap": math.inf}, r"^mip_gap: must be a number in \[0, 1\), got inf"),
     ({"kappa": 0}, r"^kappa: must be an integer >= 1"),
+    ({"kappa": "many"}, r"^kappa: must be an integer >= 1, 'auto' or 'full', got 'many'"),
+    ({"kappa": 1.5}, r"^kappa: must be an integer >= 1"),
     ({"flights": 0}, r"^flights: must be an integer >= 1"),
     ({"revisit": "maybe"}, r"^revisit: must be one of soft, hard"),
     ({"threads": 0}, r"^threads: must be an integer >= 1"),
@@ -217,6 +228,33 @@ def test_solve_coverage_milp_refuses(s1, no_work, kw, match):
 
     with pytest.raises(ParameterError, match=match):
         solve_coverage_milp(s1, **kw)
+
+
+@pytest.mark.parametrize("args", [["--time-limit", "nan"], ["--time-limit", "-1"], ["--mip-gap", "1"],
+                                  ["--mip-gap", "nan"], ["--objective", "f9"], ["--solver", "gurobi"],
+                                  ["--revisit", "x"], ["--kappa", "0"], ["--warm-start", "ga"], ["--method", "foo"]],
+                         ids=" ".join)
+def test_cli_solve_refuses_before_any_work(monkeypatch, args):
+    """`coverage solve` checks its options before it opens the instance (scenario 1: its no-fly-zone
+    distances), builds a model or runs the EA: none of them may start."""
+    import typer
+    from typer.testing import CliRunner
+
+    import airsurv_opt.instances.library as lib
+    import airsurv_opt.solve.coverage_milp as cm
+    from airsurv_opt import cli_coverage_exact as X
+
+    def boom(*a, **k):
+        raise AssertionError("work started before the options were checked")
+
+    for mod, name in ((lib, "open_instance"), (cm, "solve_coverage_milp"), (cm, "ea_plan")):
+        monkeypatch.setattr(mod, name, boom)
+    app, cov = typer.Typer(), typer.Typer()
+    cov.command("solve")(X.solve)
+    cov.command("noop")(lambda: None)
+    app.add_typer(cov, name="coverage")
+    r = CliRunner().invoke(app, ["coverage", "solve", S1, *args])
+    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), (r.exception, r.output)
 
 
 @pytest.mark.parametrize("kw,match", [
@@ -324,6 +362,7 @@ def test_time_limit_strikes_while_building_scenario_1(s1):
     assert "struck while building the model" in r.message and "no incumbent" in r.message
     assert r.stats["time_limit_phase"].startswith("building the model")
     assert r.stats["bounds"]["flights_per_aircraft"]  # the index-set bounds are known before any constraint
+    assert r.stats["bound_scope"] == "kappa-restricted model"  # every Result says for which problem it holds
     assert r.time_s <= 0.2 + 30  # generous: a loaded machine; without the deadline the build alone takes ~30 s
     assert phases and phases[0].startswith("building the model")
 

@@ -47,7 +47,9 @@ def test_exact_benchmark_rerun_computes_nothing(tmp_path):
     kw = dict(sizes=(1,), budgets=(20.0,), starts=("cold",), scenarios=(), kappa=1, flights=1, out_dir=tmp_path)
     first = run_coverage_exact_benchmark(**kw)
     md = (tmp_path / "coverage_exact.md").read_bytes()
-    assert first["computed"] == 1 and first["summary"]["ladder"][0]["status"] == "optimal"
+    row = first["summary"]["ladder"][0]
+    # flights=1 is below the derived cap: a proof for that restricted model is not status optimal
+    assert first["computed"] == 1 and row["status"] == "feasible" and row["bound_scope"] == "flights-restricted model"
     again = run_coverage_exact_benchmark(**kw)
     assert (again["computed"], again["reused"]) == (0, 1) and "left unchanged" in again["note"]
     assert (tmp_path / "coverage_exact.md").read_bytes() == md

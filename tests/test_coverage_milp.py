@@ -146,7 +146,10 @@ def test_symmetry_breaking_keeps_optimum_seeded():
     kw = dict(objective="f2", kappa=1, flights=2, time_limit=60)
     a = solve_coverage_milp(inst, symmetry=True, **kw)
     b = solve_coverage_milp(inst, symmetry=False, **kw)
-    assert a.status.value == b.status.value == "optimal"
+    # kappa=1, flights=2 are below the derived caps: a proof for that restricted model, not status optimal
+    assert a.status.value == b.status.value == "feasible"
+    assert a.stats["restricted_optimal"] and b.stats["restricted_optimal"]
+    assert a.stats["bound_scope"] == "kappa/flights-restricted model"
     assert a.objective == pytest.approx(b.objective)
 
 
@@ -241,7 +244,8 @@ def test_ea_schedule_space_bounds_the_first_takeoff_and_never_beats_the_full_pro
     inst = small_instance(6)
     full = solve_coverage_milp(inst, time_limit=60)
     sub = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True)
-    assert full.status.value == sub.status.value == "optimal"
+    assert full.status.value == "optimal" and full.stats["bound_scope"] == "full"
+    assert sub.status.value == "feasible" and sub.stats["restricted_optimal"]  # proven for the EA space only
     lmax, Th, dmin = int(inst.ac_max_slots[0]), float(inst.slot_h), float(inst.ac_dmin[0])
     durs = iter(sub.evaluation["flight_time_h"])
     for takeoffs in sub.evaluation["takeoff_h"]:  # every take-off on the chromosome's grid (Fig. 2.4, (2.25))
@@ -261,7 +265,8 @@ def test_ea_space_with_the_horizon_first_wait_lies_between():
     full = solve_coverage_milp(inst, time_limit=60)
     thesis = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True)
     ext = solve_coverage_milp(inst, time_limit=60, ea_schedule_space=True, first_wait="horizon")
-    assert full.status.value == thesis.status.value == ext.status.value == "optimal"
+    assert full.status.value == "optimal"
+    assert thesis.stats["restricted_optimal"] and ext.stats["restricted_optimal"]
     assert thesis.objective < ext.objective - 1e-3 and ext.objective <= full.objective + 1e-9
     t0 = ext.evaluation["takeoff_h"][0][0]
     assert t0 > float(inst.ac_max_slots[0] * inst.slot_h) and abs(t0 / inst.slot_h - round(t0 / inst.slot_h)) < 1e-5

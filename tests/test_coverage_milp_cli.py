@@ -36,6 +36,7 @@ def test_solve_json_is_only_json():
     d = json.loads(r.stdout)
     assert d["status"] == "optimal" and abs(d["objective"] - 0.4) < 1e-9
     assert d["stats"]["bounds"]["bounds_exact"] and d["stats"]["agree"]
+    assert d["stats"]["bound_scope"] == "full" and d["stats"]["restricted_optimal"] is False
     assert d["solution"]["aircraft"][0]["flights"]
 
 
@@ -43,6 +44,7 @@ def test_solve_time_limit_and_bad_input():
     r = _run("solve", "small/seed-3", "--time-limit", "1", "--json")
     d = json.loads(r.stdout)
     assert d["status"] in ("time_limit", "optimal")
+    assert d["stats"]["bound_scope"] == "full"  # the default caps ("auto") are the derived ones here
     if d["status"] == "time_limit":
         assert d["objective"] is None or d["bound"] >= d["objective"] - 1e-9
     r = CliRunner().invoke(_app(), ["coverage", "solve", "small/nope"])
@@ -88,7 +90,9 @@ def test_crossval_warm_start_and_ea_space(tmp_path):
                                  warm_start=True, ea_space=True)
     r = rows[0]
     assert r["exact_warm_start"]["used"] and not r["issues"]
-    assert r["exact_status"] == "optimal" and r["ea_space_status"] == "optimal"
+    assert r["exact_status"] == "optimal"
+    # the EA's space is a restriction: proven there, reported as feasible (never optimal for a restricted model)
+    assert r["ea_space_status"] == "feasible" and r["ea_space_proven"] and "EA schedule space" in r["ea_space_scope"]
     # the EA's space is a subset of the problem's: optimum over it <= optimum; the EA <= both
     assert r["ea_space_objective"] <= r["exact_objective"] + 1e-9
     assert r["ea_objective"] <= r["ea_space_objective"] + 1e-9

@@ -12,10 +12,12 @@ constraint family, with the objectives in MILP form:
   the evaluator (:mod:`airsurv_opt.evaluation.coverage`). ``revisit="hard"`` imposes
   (2.20) instead (all violations zero, every POI visited).
 
-Bounded index sets (parameters, recorded in ``m.meta``): per aircraft at most
+Bounded index sets (recorded in ``m.meta["bounds"]``, :class:`Bounds`): per aircraft at most
 ``flights`` flights W_a; per flight and POI i at most ``kappa_i`` visit indices F_iaw.
-:func:`sufficient_bounds` computes bounds that no feasible plan can exceed (so the
-MILP with them is exactly the thesis's problem and its bound is certified for it).
+:func:`sufficient_bounds` derives caps from the data that no feasible plan can exceed (so the
+MILP with them is exactly the thesis's problem and its bound holds for it: ``Bounds.scope ==
+"full"``); smaller caps (``kappa``, ``flights``, or ``kappa="auto"`` on a large instance) give a
+restricted model, named by ``Bounds.scope``.
 
 Modelling choices made here (the thesis leaves them open):
 
@@ -51,6 +53,8 @@ import numpy as np
 import pyomo.environ as pyo
 
 from airsurv_opt import params
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.evaluation.coverage import TOL as EVAL_TOL
 from airsurv_opt.evaluation.coverage import MissionPlan
 from airsurv_opt.instances.coverage import CoverageInstance, max_wait_slots
 
@@ -64,78 +68,223 @@ class DecodeError(ValueError):
     """MILP arcs do not form one base-to-base path per used flight (subtour or broken path)."""
 
 
+#: slack (hours) on T^f and Tm in the derived caps, the reach of a POI and the arc filter: the evaluator's
+#: tolerance, so that no plan the evaluator accepts is cut off (and none it rejects is let in)
+CAP_TOL = EVAL_TOL
+#: ``kappa="auto"``: the derived caps when the model has at most this many arcs (:func:`model_size`), else
+#: visit indices capped at AUTO_KAPPA (then the bound holds for that restricted model only)
+AUTO_MAX_ARCS = 30_000
+AUTO_KAPPA = 2
+KAPPA_RULES = ("auto", "full")
+
+
+def check_kappa(kappa: int | str | None) -> int | str | None:
+    """``kappa``: an integer >= 1 (cap), ``"full"`` or None (the derived caps) or ``"auto"``."""
+    if isinstance(kappa, str) and kappa not in KAPPA_RULES:
+        raise ParameterError(f"kappa: must be an integer >= 1, 'auto' or 'full', got {kappa!r}")
+    if kappa is None or isinstance(kappa, str):
+        return kappa
+    return params.integer(kappa, "kappa", minimum=1)
+
+
 @dataclass
 class Bounds:
-    """Index-set bounds: flights per aircraft, visit indices per (aircraft, POI), visits per flight."""
+    """Index-set caps of the model: flights per aircraft |W_a|, visit indices |F_iaw| per (aircraft, POI)
+    and visits per flight N_aw (the MTZ constant of (2.21)); ``sufficient_*`` the caps of
+    :func:`sufficient_bounds` that hold every feasible plan (None: no finite cap does, degenerate data).
+    ``rule`` says how the caps were chosen (``full`` | ``auto`` | ``kappa=K`` / ``flights=W``);
+    ``held`` that they were widened to hold a given plan (a MIP start)."""
 
     flights: list[int]
     kappa: list[list[int]]
     visits_per_flight: list[int]
-    sufficient_flights: list[int] = field(default_factory=list)
-    sufficient_kappa: list[list[int]] = field(default_factory=list)
+    sufficient_flights: list[int | None] = field(default_factory=list)
+    sufficient_kappa: list[list[int | None]] = field(default_factory=list)
+    rule: str = "full"
+    held: bool = False
+
+    @property
+    def flights_exact(self) -> bool:
+        return all(s is not None and f >= s for f, s in zip(self.flights, self.sufficient_flights))
+
+    @property
+    def kappa_exact(self) -> bool:
+        return all(s is not None and k >= s
+                   for ka, sa in zip(self.kappa, self.sufficient_kappa) for k, s in zip(ka, sa))
 
     @property
     def exact(self) -> bool:
-        """True when no feasible plan is cut off by the bounds."""
-        return (all(f >= s for f, s in zip(self.flights, self.sufficient_flights))
-                and all(k >= s for ka, sa in zip(self.kappa, self.sufficient_kappa) for k, s in zip(ka, sa)))
+        """True when no feasible plan is cut off by the caps (the model is (2.1)-(2.25) as stated)."""
+        return self.flights_exact and self.kappa_exact
+
+    @property
+    def scope(self) -> str:
+        """``"full"`` when :attr:`exact`, else the name of the restriction."""
+        if self.exact:
+            return "full"
+        names = [n for n, ok in (("kappa", self.kappa_exact), ("flights", self.flights_exact)) if not ok]
+        return "/".join(names) + "-restricted model"
 
     def to_dict(self) -> dict:
-        return {"flights_per_aircraft": self.flights, "kappa_max": max(max(k) for k in self.kappa),
+        finite = [s for row in self.sufficient_kappa for s in row if s is not None]
+        return {"flights_per_aircraft": self.flights, "kappa_max": max((max(k) for k in self.kappa if k), default=0),
                 "kappa": self.kappa, "visits_per_flight": self.visits_per_flight,
                 "sufficient_flights": self.sufficient_flights,
-                "sufficient_kappa_max": max(max(k) for k in self.sufficient_kappa),
-                "bounds_exact": self.exact}
+                "sufficient_kappa_max": max(finite, default=0),
+                "sufficient_kappa": self.sufficient_kappa,
+                "finite_caps": all(s is not None for s in self.sufficient_flights)
+                and all(s is not None for row in self.sufficient_kappa for s in row),
+                "bounds_exact": self.exact, "scope": self.scope, "rule": self.rule, "held_plan": self.held}
+
+
+def _reach(inst: CoverageInstance) -> np.ndarray:
+    """(|A|, |S|): 2 C_bia <= T^f_a (+ CAP_TOL): POI i can be in a flight of aircraft a at all (2.16)."""
+    d = inst.dist[inst.ac_base_node][:, : inst.n_pois]
+    return 2 * d / inst.ac_speed[:, None] <= inst.ac_max_flight[:, None] + CAP_TOL
+
+
+def _shortest_flight(inst: CoverageInstance, a: int) -> float:
+    """r_a / v_a: the shortest leg between b_a and a POI aircraft a can reach (h); inf if none."""
+    reach = _reach(inst)[a]
+    if not reach.any():
+        return math.inf
+    return float(inst.dist[int(inst.ac_base_node[a]), : inst.n_pois][reach].min() / inst.ac_speed[a])
+
+
+def _floor(x: float) -> int:
+    """floor(x), generous by 1e-6 (the evaluator's tolerances add up over the legs and flights of a plan)."""
+    return int(math.floor(x + 1e-6))
 
 
 def sufficient_bounds(inst: CoverageInstance) -> Bounds:
-    """Bounds no feasible plan exceeds (evaluator rules: flights non-empty, no i->i leg).
+    """Caps that no feasible plan exceeds, derived from the data (so the model with them is exactly
+    (2.1)-(2.25) and its bound holds for the problem as stated). Facts used: d is a shortest-path
+    metric (symmetric, triangle inequality); a visit takes no time (2.3), so only legs cost time; a
+    flight visits >= 1 POI (2.13), never the same POI twice in a row (2.1: i != j), and lasts at most
+    T^f_a (2.16), i.e. flies at most L_a = T^f_a v_a (+ CAP_TOL, the evaluator's tolerance).
+    With r_a = min_i d(b_a, i) over the POIs within reach (2 d(b_a, i) <= L_a), d_min = min_{i != j} d_ij
+    and d_i = min_{j != i} d_ij:
 
-    * visits per flight: the first leg is >= r_a = min_i d(b_a, i), every next leg
-      >= d_min, the return >= r_a: n <= 1 + (T^f v - 2 r_a) / d_min;
-    * visits of POI i per flight: between two visits of i the aircraft leaves and comes
-      back (>= 2 d_i, d_i its nearest other POI): kappa_i <= 1 + (T^f v - 2 d(b,i)) / (2 d_i);
-    * flights: each lasts >= 2 r_a / v and is followed by >= T^dmin:
-      N <= (Tm + T^dmin) / (2 r_a / v + T^dmin).
-    """
-    S = inst.n_pois
-    D = inst.dist
+    * visits per flight N_a (the n_aw of (2.4)): the first and the last leg are >= r_a, each of the
+      n - 1 legs between POIs >= d_min (2.1), so 2 r_a + (n - 1) d_min <= L_a (2.16):
+      N_a = 1 + floor((L_a - 2 r_a) / d_min);
+    * visit indices |F_iaw| of POI i per flight: between two visits of i the aircraft flies to another
+      POI and back (2.1), >= 2 d_i; the first visit is >= d(b, i) after take-off, the last >= d(i, b)
+      before landing (triangle inequality), so d(b, i) + 2 (k - 1) d_i + d(i, b) <= L_a (2.16):
+      k <= 1 + floor((L_a - 2 d(b, i)) / (2 d_i)); k = 0 when i is out of reach; and k <= ceil(N_a / 2)
+      (i never twice in a row among at most N_a visits); then also N_a <= sum_i k_ai;
+    * flights per aircraft |W_a|: each flight lasts >= 2 r_a / v_a ((2.13), (2.16)), successive flights
+      are >= T^dmin_a apart (2.17), the first takes off at >= 0 (2.23), the last lands by Tm (2.19):
+      W (2 r_a / v_a) + (W - 1) T^dmin_a <= Tm, W <= (Tm + T^dmin_a) / (2 r_a / v_a + T^dmin_a).
+
+    Degenerate data (two POIs at one point, d = 0; a POI at the base with T^dmin = 0) admit plans with
+    any number of visits or flights (f2 (2.11) is unbounded): the entry is None (no finite cap holds every
+    plan) and the model uses a fallback (chosen here): AUTO_KAPPA visit indices, the flights that fit at
+    full length (ceil(Tm / (T^f + T^dmin))), and N_a = sum_i k_ai."""
+    S, D = inst.n_pois, inst.dist
     DP = D[:S, :S] + np.diag(np.full(S, np.inf))
-    d_near = DP.min(axis=1) if S > 1 else np.array([np.inf])
-    d_min = float(d_near.min())
+    d_near = DP.min(axis=1) if S > 1 else np.full(S, np.inf)
+    reach = _reach(inst)
+    flights, kappa, npf, s_flights, s_kappa = [], [], [], [], []
+    for a in range(inst.n_aircraft):
+        b, v = int(inst.ac_base_node[a]), float(inst.ac_speed[a])
+        L = (float(inst.ac_max_flight[a]) + CAP_TOL) * v
+        r = _shortest_flight(inst, a) * v
+        d_min = float(d_near[reach[a]].min()) if reach[a].any() else math.inf
+        if not reach[a].any():
+            n_cap = 0
+        elif math.isinf(d_min):  # one POI in reach: one visit per flight (2.1)
+            n_cap = 1
+        elif d_min > 0:
+            n_cap = 1 + _floor((L - 2 * r) / d_min)
+        else:
+            n_cap = None
+        ka, ska = [], []
+        for i in range(S):
+            if not reach[a, i]:
+                k = 0
+            elif math.isinf(d_near[i]):
+                k = 1
+            elif d_near[i] > 0:
+                k = 1 + _floor((L - 2 * D[b, i]) / (2 * d_near[i]))
+            else:
+                k = None
+            if k is not None and n_cap is not None:
+                k = min(k, (n_cap + 1) // 2)
+            ska.append(k)
+            ka.append(AUTO_KAPPA if k is None else k)
+        if n_cap is not None:
+            n_cap = min(n_cap, sum(ka))
+        npf.append(sum(ka) if n_cap is None else n_cap)
+        kappa.append(ka)
+        s_kappa.append(ska)
+        fmin, dmin, Tm = 2 * r / v, float(inst.ac_dmin[a]), float(inst.horizon_h)
+        if not reach[a].any():
+            w = 0
+        elif fmin + dmin > 0:
+            w = _floor((Tm + CAP_TOL + dmin) / (fmin + dmin))
+        else:
+            w = None
+        s_flights.append(w)
+        flights.append(w if w is not None else
+                       max(1, math.ceil(Tm / (float(inst.ac_max_flight[a]) + dmin))))
+    return Bounds(flights, kappa, npf, s_flights, s_kappa, "full")
+
+
+def plan_needs(inst: CoverageInstance, plan: MissionPlan) -> tuple[list[int], list[list[int]], list[int]]:
+    """The index sets ``plan`` uses: per aircraft its non-empty flights, per (aircraft, POI) the most
+    visits of the POI in one flight, per aircraft the most visits in one flight."""
+    S = inst.n_pois
     flights, kappa, npf = [], [], []
     for a in range(inst.n_aircraft):
-        b, v, tf = int(inst.ac_base_node[a]), float(inst.ac_speed[a]), float(inst.ac_max_flight[a])
-        reach = inst.poi_reach[a]
-        r = float(D[b, :S][reach].min()) if reach.any() else math.inf
-        L = tf * v
-        npf.append(int(1 + math.floor((L - 2 * r) / d_min + 1e-9)) if math.isfinite(d_min) else 1)
-        ka = []
-        for i in range(S):
-            if not reach[i]:
-                ka.append(0)
-            elif not math.isfinite(d_near[i]):
-                ka.append(1)
-            else:
-                ka.append(int(1 + math.floor((L - 2 * D[b, i]) / (2 * d_near[i]) + 1e-9)))
-        kappa.append(ka)
-        fmin = 2 * r / v
-        flights.append(int(math.floor((inst.horizon_h + inst.ac_dmin[a]) / (fmin + inst.ac_dmin[a]) + 1e-9))
-                       if math.isfinite(r) else 0)
-    return Bounds(flights, kappa, npf, list(flights), [list(k) for k in kappa])
+        paths = [p for p in plan.paths[a] if p]
+        flights.append(len(paths))
+        kappa.append([max((p.count(i) for p in paths), default=0) for i in range(S)])
+        npf.append(max((len(p) for p in paths), default=0))
+    return flights, kappa, npf
 
 
-def model_bounds(inst: CoverageInstance, kappa: int | None = None, flights: int | None = None) -> Bounds:
-    """The sufficient bounds, capped by the parameters ``kappa`` (visit indices per POI
-    and flight) and ``flights`` (flights per aircraft) when given."""
-    if kappa is not None:
-        params.integer(kappa, "kappa", minimum=1)
+def model_size(bnd: Bounds) -> int:
+    """An upper estimate of the arcs of the model with caps ``bnd``: per flight, with V visit nodes,
+    V (V - 1) arcs between visits and 2 V to and from the base (2.1)."""
+    return sum(f * (sum(k) ** 2 + sum(k)) for f, k in zip(bnd.flights, bnd.kappa))
+
+
+def model_bounds(inst: CoverageInstance, kappa: int | str | None = "auto", flights: int | None = None,
+                 hold: MissionPlan | None = None) -> Bounds:
+    """The model's caps: the derived ones (:func:`sufficient_bounds`; ``kappa`` None or ``"full"``),
+    capped at ``kappa`` visit indices per POI and flight (an integer) and ``flights`` flights per aircraft
+    when given; ``kappa="auto"``: the derived caps when the model stays within AUTO_MAX_ARCS arcs
+    (:func:`model_size`), else capped at AUTO_KAPPA. ``hold``: a plan the caps are widened to hold (for
+    each group of interchangeable aircraft alike, so that symmetry breaking stays valid)."""
+    kappa = check_kappa(kappa)
     if flights is not None:
         params.integer(flights, "flights", minimum=1)
     suff = sufficient_bounds(inst)
     fl = [min(f, flights) if flights is not None else f for f in suff.flights]
-    ka = [[min(k, kappa) if kappa is not None else k for k in row] for row in suff.kappa]
-    return Bounds(fl, ka, list(suff.visits_per_flight), suff.sufficient_flights, suff.sufficient_kappa)
+    rules = [] if flights is None else [f"flights={flights}"]
+    cap = kappa if isinstance(kappa, int) else None
+    if kappa == "auto":
+        full = Bounds(fl, suff.kappa, suff.visits_per_flight)
+        cap = None if model_size(full) <= AUTO_MAX_ARCS else AUTO_KAPPA
+        rules.insert(0, "auto" if cap is None else f"auto: kappa={AUTO_KAPPA} (model > {AUTO_MAX_ARCS} arcs)")
+    elif cap is not None:
+        rules.insert(0, f"kappa={cap}")
+    ka = [[min(k, cap) if cap is not None else k for k in row] for row in suff.kappa]
+    npf = [min(n, sum(row)) for n, row in zip(suff.visits_per_flight, ka)]  # N_aw <= visit nodes of a flight
+    held = False
+    if hold is not None:
+        need_f, need_k, need_n = plan_needs(inst, hold)
+        for group in interchangeable_groups(inst):
+            gf = max(need_f[a] for a in group)
+            gk = [max(need_k[a][i] for a in group) for i in range(inst.n_pois)]
+            gn = max(need_n[a] for a in group)
+            for a in group:
+                held |= gf > fl[a] or gn > npf[a] or any(g > k for g, k in zip(gk, ka[a]))
+                fl[a] = max(fl[a], gf)
+                ka[a] = [max(k, g) for k, g in zip(ka[a], gk)]
+                npf[a] = max(npf[a], gn)
+    return Bounds(fl, ka, npf, suff.sufficient_flights, suff.sufficient_kappa, ", ".join(rules) or "full", held)
 
 
 def _C(inst, a, i, j):
@@ -165,12 +314,13 @@ def identical_aircraft(inst: CoverageInstance) -> list[tuple[int, int]]:
 # ------------------------------------------------------------------------------ build
 
 
-def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, flights: int | None = None,
+def build_coverage_model(inst: CoverageInstance, *, kappa: int | str | None = "auto", flights: int | None = None,
                          objective: str = "ws", weights: Sequence[float] | None = None, revisit: str = "soft",
                          symmetry: bool = True, eps: dict | None = None, need: tuple[str, ...] = (),
                          f1_form: str = "bigm", ea_schedule_space: bool = False,
                          first_wait: str = "downtime", deadline: float | None = None,
-                         on_phase: Callable[[str], None] | None = None) -> pyo.ConcreteModel:
+                         on_phase: Callable[[str], None] | None = None,
+                         hold: MissionPlan | None = None) -> pyo.ConcreteModel:
     """The visit-indexed MILP (2.1)-(2.25) with objective ``objective`` (ws (2.36) | f1 |
     f2 | f3, maximised) and optional epsilon constraints ``eps = {"f1": lo, "f2": lo,
     "f3": lo}`` (f_k >= lo). ``need`` forces building f1/f3 machinery (for reporting).
@@ -178,6 +328,11 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     §2.5.3): see :func:`add_ea_schedule_space` (a diagnostic model); ``first_wait`` the
     chromosome's bound of the first wait (``instances.coverage.max_wait_slots``).
     Metadata for decoding and reporting in ``m.meta``.
+
+    Index-set caps (:func:`model_bounds`): ``kappa`` "auto" (the derived caps of :func:`sufficient_bounds`
+    when the model stays small, else AUTO_KAPPA visit indices), "full"/None (always the derived caps) or
+    an integer; ``flights`` a cap on flights per aircraft; ``hold`` a plan the caps are widened to hold
+    (a MIP start in its :func:`~airsurv_opt.solve.coverage_milp.canonical_plan` labelling).
 
     ``deadline`` (a ``time.perf_counter()`` instant): checked between the constraint families and
     every few hundred rows inside each, :class:`BuildDeadline` when it has passed (the model of a
@@ -187,7 +342,7 @@ def build_coverage_model(inst: CoverageInstance, *, kappa: int | None = 2, fligh
     params.choice(revisit, "revisit", ("soft", "hard"))
     eps = dict(eps or {})
     w = tuple(float(x) for x in (weights if weights is not None else inst.weights))
-    bnd = model_bounds(inst, kappa, flights)
+    bnd = model_bounds(inst, kappa, flights, hold)
     uses = set(need) | set(eps)
     if objective == "ws":
         uses |= {k for k, wk in zip(("f1", "f2", "f3"), w) if wk > 0}
@@ -226,7 +381,8 @@ def _build(inst, objective, w, revisit, symmetry, eps, bnd, uses, f1_form, ea_sc
             arcs.append((a, wf, BASE, 1, i, k))
             arcs.append((a, wf, i, k, BASE, 2))
             for (j, mu) in vis_of[a, wf]:
-                if i != j and _C(inst, a, b, i) + _C(inst, a, i, j) + _C(inst, a, j, b) <= tf + 1e-9:
+                # the legs b -> i -> j -> b are a lower bound on any flight using i -> j (triangle inequality)
+                if i != j and _C(inst, a, b, i) + _C(inst, a, i, j) + _C(inst, a, j, b) <= tf + CAP_TOL:
                     arcs.append((a, wf, i, k, j, mu))
     m.ARC = pyo.Set(initialize=arcs, dimen=6, ordered=True)
     m.out_arcs, m.in_arcs = defaultdict(list), defaultdict(list)
@@ -459,8 +615,7 @@ def add_time_bounds(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
         return m.t[a, w, i, k] <= h + (Tm - h) * (1 - m.v[a, w, i, k])
 
     def t0(m, a, w):
-        b = int(inst.ac_base_node[a])
-        r = float(inst.dist[b, : inst.n_pois][inst.poi_reach[a]].min()) / inst.ac_speed[a]
+        r = _shortest_flight(inst, a)
         return m.T0[a, w] >= w * (2 * r + float(inst.ac_dmin[a])) * m.z[a, w]
 
     m.c_time_lo = _constraint(m, m.VIS, rule=lo)
@@ -482,8 +637,7 @@ def add_symmetry_breaking(m: pyo.ConcreteModel, inst: CoverageInstance) -> None:
 def _time_window(inst, a, w, i):
     """[earliest, latest] possible time of a visit of POI i in flight w of aircraft a."""
     b = int(inst.ac_base_node[a])
-    reach = inst.poi_reach[a]
-    r = float(inst.dist[b, : inst.n_pois][reach].min()) / inst.ac_speed[a]
+    r = _shortest_flight(inst, a)
     lo = w * (2 * r + float(inst.ac_dmin[a])) + _C(inst, a, b, i)
     hi = float(inst.horizon_h) - _C(inst, a, i, b)
     return lo, hi

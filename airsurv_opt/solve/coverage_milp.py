@@ -10,10 +10,13 @@ evaluator's value of the optimised objective; the MILP's own value is in
 the status ``error`` (:func:`airsurv_opt.result.checked_status`), also flagged in
 ``stats["agree"]`` (a test fails on it).
 
-Status: ``optimal`` only with the solver's proof; a time limit gives ``time_limit``
-with incumbent, bound and gap. The bound is certified for the thesis's problem only
-when the index-set bounds are sufficient (``stats["bounds"]["bounds_exact"]``),
-otherwise for the kappa/flights-restricted model.
+Scope and status: ``stats["bound_scope"]`` is ``"full"`` when the bound holds for (2.1)-(2.25)
+as stated (the index caps are the derived ones of
+:func:`~airsurv_opt.models.coverage.sufficient_bounds`, no ``ea_schedule_space``), else the
+name of the restriction (``"kappa-restricted model"``, ``"EA schedule space (...)"``, ...).
+``optimal`` only with the solver's proof and full scope: a proof for a restricted model is
+status ``feasible`` with ``stats["restricted_optimal"] = True``; a time limit gives
+``time_limit`` with incumbent, bound and gap.
 
 :func:`pareto_front` enumerates the exact Pareto front of (f1, f2, f3) of a small
 instance by the epsilon-constraint method; :func:`hypervolume` measures fronts.
@@ -22,6 +25,7 @@ instance by the epsilon-constraint method; :func:`hypervolume` measures fronts.
 from __future__ import annotations
 
 import itertools
+import numbers
 import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
@@ -36,12 +40,15 @@ from airsurv_opt.result import Result, Status, checked_status, relative_gap
 if TYPE_CHECKING:
     import pyomo.environ as pyo
 
+    from airsurv_opt.models.coverage import Bounds
+
 # Pyomo, the model and the backend are imported where they are used: checking parameters (the CLI
 # refuses bad input before any work) does not pay for importing Pyomo.
 
 AGREE_TOL = 1e-6
 SOLVERS = ("highs", "scip")
 OBJECTIVES = ("ws", "f1", "f2", "f3")  # = models.coverage.OBJECTIVES (a test checks)
+KAPPA_RULES = ("auto", "full")  # = models.coverage.KAPPA_RULES (a test checks)
 
 
 def _polish(m, solver: str, time_limit: float = 30.0, deadline: float | None = None) -> dict:
@@ -107,9 +114,10 @@ def load_mip_start(m: pyo.ConcreteModel, inst: CoverageInstance, plan: MissionPl
 
     The routing (x, z, v) and take-offs are fixed to the plan (:func:`fix_plan`), the
     remaining MILP (visit times, MTZ positions, window and chain binaries, violations)
-    is solved, and everything is unfixed again. A plan the model cannot represent (more
-    flights or visit indices than its bounds) or rejects (infeasible with the plan fixed)
-    gives ``used=False`` with the reason: the exact model then starts cold."""
+    is solved, and everything is unfixed again. A feasible plan always fits a model with the derived
+    caps, or one built with ``hold=canonical_plan(inst, plan)`` (:func:`solve_coverage_milp` does);
+    a plan the model cannot represent (more flights or visit indices than its caps) or rejects
+    (infeasible with the plan fixed) gives ``used=False`` with the reason: the model then starts cold."""
     import pyomo.environ as pyo
 
     from airsurv_opt.models.coverage import fix_plan
@@ -159,7 +167,7 @@ def polish_reserve(time_limit: float) -> float:
 
 
 def check_milp_parameters(*, objective: str = "ws", solver: str = "highs", time_limit: float = 60.0,
-                          mip_gap: float = 0.0, kappa: int | None = 2, flights: int | None = None,
+                          mip_gap: float = 0.0, kappa: int | str | None = "auto", flights: int | None = None,
                           revisit: str = "soft", threads: int = 1, f1_form: str = "bigm",
                           first_wait: str = "downtime") -> None:
     """Refuse a bad parameter of :func:`solve_coverage_milp` (one-line :class:`ParameterError` naming it)."""
@@ -169,10 +177,12 @@ def check_milp_parameters(*, objective: str = "ws", solver: str = "highs", time_
     params.choice(objective, "objective", OBJECTIVES)
     params.choice(solver, "solver", SOLVERS)
     params.time_limit(time_limit)
-    gap = params.number(mip_gap, "mip_gap", minimum=0.0, maximum=1.0)
-    if gap >= 1.0:
+    ok = isinstance(mip_gap, numbers.Real) and not isinstance(mip_gap, bool) and 0.0 <= mip_gap < 1.0
+    if not ok:  # also NaN (every comparison false) and inf
         raise ParameterError(f"mip_gap: must be a number in [0, 1), got {mip_gap!r}")
-    if kappa is not None:
+    if isinstance(kappa, str) and kappa not in KAPPA_RULES:
+        raise ParameterError(f"kappa: must be an integer >= 1, 'auto' or 'full', got {kappa!r}")
+    if kappa is not None and not isinstance(kappa, str):
         params.integer(kappa, "kappa", minimum=1)
     if flights is not None:
         params.integer(flights, "flights", minimum=1)
@@ -182,8 +192,42 @@ def check_milp_parameters(*, objective: str = "ws", solver: str = "highs", time_
     params.choice(first_wait, "first_wait", FIRST_WAITS)
 
 
+def bound_scope(bounds: Bounds, ea_schedule_space: bool = False, first_wait: str = "downtime") -> str:
+    """``"full"`` when a bound of the model holds for (2.1)-(2.25) as stated (derived index caps, no
+    EA schedule space), else the name of the restriction(s)."""
+    parts = []
+    if ea_schedule_space:
+        parts.append(f"EA schedule space (integer wait slots of T_h, first wait bound: {first_wait}, §2.5.3)")
+    if bounds.scope != "full":
+        parts.append(bounds.scope)
+    return ", ".join(parts) or "full"
+
+
+def scoped_status(status: Status, scope: str, message: str = "") -> tuple[Status, str, dict]:
+    """``optimal`` only for full scope: a proof for a restricted model becomes ``feasible`` with
+    ``restricted_optimal``; ``infeasible`` of a restricted model is flagged ``restricted_infeasible``
+    (the full problem may have plans). Returns (status, message, flags for ``stats``)."""
+    flags = {"restricted_optimal": False}
+    if scope == "full":
+        return status, message, flags
+    if status is Status.OPTIMAL:
+        flags["restricted_optimal"] = True
+        note = f"optimal for the {scope} only; the bound does not hold for (2.1)-(2.25) as stated"
+        return Status.FEASIBLE, "; ".join(x for x in (message, note) if x), flags
+    if status is Status.INFEASIBLE:
+        flags["restricted_infeasible"] = True
+        note = f"infeasible within the {scope}; the problem (2.1)-(2.25) as stated may have plans"
+        return status, "; ".join(x for x in (message, note) if x), flags
+    return status, message, flags
+
+
+def proven(result: Result) -> bool:
+    """The solver proved ``result`` optimal for the model it solved (full scope or a named restriction)."""
+    return result.status is Status.OPTIMAL or bool(result.stats.get("restricted_optimal"))
+
+
 def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver: str = "highs",
-                        time_limit: float = 60.0, mip_gap: float = 0.0, kappa: int | None = 2,
+                        time_limit: float = 60.0, mip_gap: float = 0.0, kappa: int | str | None = "auto",
                         flights: int | None = None, revisit: str = "soft", symmetry: bool = True,
                         eps: dict | None = None, weights: Sequence[float] | None = None, threads: int = 1,
                         f1_form: str = "bigm",
@@ -198,20 +242,33 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     and bound if the solver had them (else neither) and a message saying in which phase it struck.
     ``on_phase(text)`` hears the phases as they start (and HiGHS's incumbent, bound and gap).
 
+    ``kappa``, ``flights``: the index caps (:func:`~airsurv_opt.models.coverage.model_bounds`; default
+    "auto": the derived caps, which hold every feasible plan, when the model stays small).
+    ``stats["bound_scope"]`` says for which problem the bound holds (:func:`bound_scope`); ``optimal``
+    only for ``"full"`` (:func:`scoped_status`).
+
     ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first (its time
-    counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`).
-    The proof of optimality stays the solver's: a start only supplies an incumbent.
+    counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`); the caps are
+    widened to hold a feasible start (``stats["bounds"]["held_plan"]``), so it is never refused for
+    want of an index. The proof of optimality stays the solver's: a start only supplies an incumbent.
     ``ea_schedule_space``: solve over the chromosome's schedules only, integer wait slots
     (see :func:`~airsurv_opt.models.coverage.add_ea_schedule_space`); the bound then holds for
     that restricted problem, which ``stats["bound_scope"]`` says; ``first_wait`` is the
     chromosome's bound of the first wait ("downtime" | "horizon", ``heuristics.moea.chromosome``)."""
-    from airsurv_opt.models.coverage import BuildDeadline, DecodeError, build_coverage_model, decode_plan, milp_values
-    from airsurv_opt.solve.pyomo_backend import solve_pyomo
-
     check_milp_parameters(objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap, kappa=kappa,
                           flights=flights, revisit=revisit, threads=threads, f1_form=f1_form, first_wait=first_wait)
     if warm_start is not None and not isinstance(warm_start, MissionPlan) and warm_start != "ea":
         raise ParameterError(f"warm_start: must be a MissionPlan, 'ea' or None, got {warm_start!r}")
+    from airsurv_opt.models.coverage import (
+        BuildDeadline,
+        DecodeError,
+        build_coverage_model,
+        decode_plan,
+        milp_values,
+        model_bounds,
+    )
+    from airsurv_opt.solve.pyomo_backend import solve_pyomo
+
     say = on_phase or (lambda text: None)
     t0 = time.perf_counter()
     deadline = t0 + float(time_limit)
@@ -220,29 +277,40 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     common = {"kappa_param": kappa, "flights_param": flights, "objective": objective, "revisit": revisit,
               "symmetry": symmetry, "time_limit_s": float(time_limit)}
 
+    def scoped(bnd) -> dict:
+        return {"bounds": bnd.to_dict(), "bound_scope": bound_scope(bnd, ea_schedule_space, first_wait),
+                "restricted_optimal": False}
+
     def struck(phase: str, stats: dict, bound: float | None = None, version: str = "") -> Result:
         return Result(**base, solver_version=version, status=Status.TIME_LIMIT, bound=bound,
                       time_s=time.perf_counter() - t0, stats={**stats, "time_limit_phase": phase},
                       message=f"the time limit ({time_limit:g} s) struck while {phase}; no incumbent"
                               + ("" if bound is None else ", bound only"))
 
-    try:
-        m = build_coverage_model(inst, kappa=kappa, flights=flights, objective=objective, weights=weights,
-                                 revisit=revisit, symmetry=symmetry, eps=eps, need=("f1", "f3"),
-                                 f1_form=f1_form, ea_schedule_space=ea_schedule_space, first_wait=first_wait,
-                                 deadline=deadline, on_phase=say)
-    except BuildDeadline as exc:
-        return struck(f"building the model ({exc.phase})", {**common, "bounds": exc.bounds.to_dict()})
-    t_build = time.perf_counter() - t0
-    start = None
+    # the start first: the model's caps are widened to hold it (a feasible plan is then always representable)
+    hold, src = None, None
     if warm_start is not None:
         src = {"source": "plan"}
         if isinstance(warm_start, str):
             say("computing the EA warm start (NSGA-II)")
             warm_start, src = ea_plan(inst)
             if time.perf_counter() > deadline:
-                return struck("computing the EA warm start", {**common, "bounds": m.meta["bounds"].to_dict(),
-                                                              "warm_start": src})
+                return struck("computing the EA warm start",
+                              {**common, **scoped(model_bounds(inst, kappa, flights)), "warm_start": src})
+        warm_start = canonical_plan(inst, warm_start)
+        if evaluate_plan(inst, warm_start)["feasible"]:
+            hold = warm_start
+    try:
+        m = build_coverage_model(inst, kappa=kappa, flights=flights, objective=objective, weights=weights,
+                                 revisit=revisit, symmetry=symmetry, eps=eps, need=("f1", "f3"),
+                                 f1_form=f1_form, ea_schedule_space=ea_schedule_space, first_wait=first_wait,
+                                 deadline=deadline, on_phase=say, hold=hold)
+    except BuildDeadline as exc:
+        return struck(f"building the model ({exc.phase})", {**common, **scoped(exc.bounds),
+                                                             **({"warm_start": src} if src else {})})
+    t_build = time.perf_counter() - t0
+    start = None
+    if warm_start is not None:
         say("completing the MIP start")
         start = {**src, **load_mip_start(m, inst, warm_start, deadline=deadline)}
     reserve = polish_reserve(float(time_limit))
@@ -251,12 +319,10 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
                       warmstart=bool(start and start["used"]), deadline=deadline, on_phase=say,
                       keep_back=lambda translation_s: max(reserve, 2.5 * translation_s))
     meta = m.meta
-    stats = {**out.stats, **common, "bounds": meta["bounds"].to_dict(), "weights": list(meta["weights"]),
+    stats = {**out.stats, **common, **scoped(meta["bounds"]), "weights": list(meta["weights"]),
              "eps": meta["eps"], "f1_form": meta["f1_form"], "time_build_s": t_build, "time_solve_s": out.time_s,
-             "bound_scope": (f"EA schedule space (integer wait slots of T_h, first wait bound: {first_wait}, §2.5.3)"
-                             if ea_schedule_space
-                             else "problem" if meta["bounds"].exact else "kappa/flights-restricted model"),
              "warm_start": start}
+    scope = stats["bound_scope"]
     if out.stats.get("deadline_phase"):
         return struck(out.stats["deadline_phase"], stats, version=out.solver_version)
     base["solver_version"] = out.solver_version
@@ -269,6 +335,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
             message = phase_note + "; no incumbent" + ("" if out.bound is None else ", bound only")
         else:
             message = out.message
+        status, message, flags = scoped_status(status, scope, message)
+        stats.update(flags)
         return Result(**base, status=status, bound=out.bound, time_s=time.perf_counter() - t0, stats=stats,
                       message=message)
     say("polishing the incumbent")
@@ -302,6 +370,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
                                      evaluated=True, feasible=ev["feasible"], violations=ev["violations"],
                                      objective=val, claimed_objective=mv["objective"], bound=out.bound,
                                      message=message)
+    status, message, flags = scoped_status(status, scope, message)  # optimal only for full scope
+    stats.update(flags)
     bound = None if out.bound is None else out.bound + 0.0  # + 0.0: no -0.0 in reports
     val += 0.0
     return Result(**base, status=status, objective=val, bound=bound, gap=relative_gap(val, bound),
@@ -309,11 +379,12 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
                   message=message)
 
 
-def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa: int | None = 2,
+def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa: int | str | None = "auto",
                         flights: int | None = None, time_limit: float = 300.0,
                         weights: Sequence[float] | None = None) -> dict:
     """LP relaxation of the MILP (binaries relaxed to [0, 1]): an upper bound on ``objective``
-    for the (kappa, flights)-bounded model (for the problem when the bounds are sufficient)."""
+    for the model with the caps ``kappa``, ``flights``; ``bound_scope`` says for which problem
+    (``"full"``: (2.1)-(2.25) as stated)."""
     import pyomo.environ as pyo
 
     from airsurv_opt.models.coverage import build_coverage_model
@@ -329,7 +400,8 @@ def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa:
             v.setub(1 if ub is None else ub)
     out = solve_pyomo(m, "highs", time_limit)
     return {"objective": objective, "bound": out.objective if out.status == "optimal" else out.bound,
-            "status": out.status, "bounds": m.meta["bounds"].to_dict(), "time_s": time.perf_counter() - t0,
+            "status": out.status, "bounds": m.meta["bounds"].to_dict(), "bound_scope": m.meta["bounds"].scope,
+            "time_s": time.perf_counter() - t0,
             "n_vars": out.stats.get("n_vars"), "n_constraints": out.stats.get("n_constraints")}
 
 
@@ -337,7 +409,7 @@ def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa:
 
 
 def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: float = 60.0,
-                 kappa: int | None = 2, flights: int | None = None, f3_levels: int = 4,
+                 kappa: int | str | None = "auto", flights: int | None = None, f3_levels: int = 4,
                  ea_schedule_space: bool = False, first_wait: str = "downtime") -> dict:
     """Exact Pareto front of max (f1, f2, f3) by the epsilon-constraint method.
 
@@ -346,7 +418,8 @@ def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: f
     maximises f2, then f1 and f3 are lexicographically pushed (f1 at f2 fixed, f3 at
     both fixed) so every point is non-dominated within its box. The f3 grid makes the
     front exact in f1 and f2 and a sample in f3 (f3 is continuous). Returns the
-    non-dominated points (evaluator values), whether every sub-MILP was proven optimal,
+    non-dominated points (evaluator values), whether every sub-MILP was proven optimal or
+    infeasible (``exact``) for the model of ``bound_scope`` (``"full"``: (2.1)-(2.25) as stated),
     and the runs. ``ea_schedule_space``: the front of the EA's schedule space (see
     :func:`solve_coverage_milp`)."""
     t0 = time.perf_counter()
@@ -357,14 +430,16 @@ def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: f
     def run(obj, eps):
         r = solve_coverage_milp(inst, objective=obj, eps=eps, **kw)
         runs.append({"objective": obj, "eps": eps, "status": r.status.value, "value": r.objective,
-                     "bound": r.bound, "time_s": r.time_s,
+                     "bound": r.bound, "time_s": r.time_s, "proven": proven(r) or r.status is Status.INFEASIBLE,
+                     "bound_scope": r.stats.get("bound_scope"),
                      "f": None if r.evaluation is None else [r.evaluation[k] for k in ("f1", "f2", "f3")]})
         return r
 
     f1max = run("f1", None)
     f3max = run("f3", None)
+    scope = f1max.stats.get("bound_scope")
     if f1max.evaluation is None or f3max.evaluation is None:
-        return {"points": [], "exact": False, "runs": runs, "time_s": time.perf_counter() - t0}
+        return {"points": [], "exact": False, "bound_scope": scope, "runs": runs, "time_s": time.perf_counter() - t0}
     hi3 = f3max.evaluation["f3"]
     lo3 = min(r["f"][2] for r in runs if r["f"])
     points = []
@@ -383,8 +458,10 @@ def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: f
             best = r3 if r3.evaluation is not None else best
             points.append([best.evaluation[k] for k in ("f1", "f2", "f3")])
     nd = nondominated(points)
-    exact = all(r["status"] in ("optimal", "infeasible") for r in runs)
-    return {"points": nd, "exact": exact, "runs": runs, "time_s": time.perf_counter() - t0}
+    exact = all(r["proven"] for r in runs)
+    if any(r["bound_scope"] != scope for r in runs):  # the caps are the same for every sub-MILP; never mixed
+        scope = "mixed: " + ", ".join(sorted({str(r["bound_scope"]) for r in runs}))
+    return {"points": nd, "exact": exact, "bound_scope": scope, "runs": runs, "time_s": time.perf_counter() - t0}
 
 
 def nondominated(points: Sequence[Sequence[float]] | np.ndarray) -> list[list[float]]:
