@@ -104,7 +104,7 @@ def _ladder_task(task: dict) -> dict:
             "status": r.status.value, "objective": r.objective, "bound": r.bound, "gap": r.gap, "time_s": r.time_s,
             "n_vars": r.stats.get("n_vars"), "n_constraints": r.stats.get("n_constraints"),
             "nodes": r.stats.get("nodes"), "bounds": r.stats.get("bounds"), "agree": r.stats.get("agree"),
-            "bound_scope": r.stats.get("bound_scope")}
+            "bound_scope": r.stats.get("bound_scope"), "restricted_optimal": r.stats.get("restricted_optimal")}
 
 
 #: default output folder (the CLI's work_path("bench")); the tracked benchmarks/results/ only when asked
@@ -178,8 +178,8 @@ def run_coverage_exact_benchmark(*, sizes: Sequence[int] = (4, 6, 8, 10, 12), bu
     largest = {}
     for start in starts:
         for budget in budgets:
-            solved = [r["n_cells"] for r in ladder if r.get("budget_s") == budget and r.get("status") == "optimal"
-                      and r.get("start", "cold") == start]
+            solved = [r["n_cells"] for r in ladder if r.get("budget_s") == budget and r.get("start", "cold") == start
+                      and (r.get("status") == "optimal" or r.get("restricted_optimal"))]  # proven for its scope
             largest[f"{budget:g}" + ("" if start == "cold" else f" ({start} start)")] = max(solved) if solved else None
     ea_bench = {}
     bj = out / "coverage.json"
@@ -242,8 +242,9 @@ def _markdown(meta: dict, s: dict) -> str:
     lines += ["", "`max gap` = (bound - EA) / bound: the EA is at most this far from the optimum "
               "(the bounds are not tight, so the true gap is smaller).", "",
               "## Largest size proven optimal per time budget", "",
-              f"Ladder: {s['ladder_setup']}; weighted sum (2.36); status `optimal` only with the solver's proof "
-              "(for the flights/kappa-restricted model, see `bound scope`).", "",
+              f"Ladder: {s['ladder_setup']}; weighted sum (2.36); proven = the solver's proof for the model in the "
+              "`bound scope` column: status `optimal` for the full problem (2.1)-(2.25), `feasible` with "
+              "`restricted_optimal` for a restricted model (smaller kappa or flight caps).", "",
               "Start `ea`: the NSGA-II plan (pop 128, seed 0) is given to HiGHS as a MIP start "
               "(`solve_coverage_milp(..., warm_start=\"ea\")`); its time is included. The proof stays HiGHS's.", "",
               "| instance | cells | start | budget s | status | ws | bound | gap | time s | vars | cons | nodes | agree | bound scope |",
@@ -255,6 +256,6 @@ def _markdown(meta: dict, s: dict) -> str:
         lines.append(f"| {r['instance']} | {r['n_cells']} | {r.get('start', 'cold')} | {r['budget_s']:g} | {r['status']} | {_f(r['objective'])} | "
                      f"{_f(r['bound'])} | {_f(r['gap'])} | {r['time_s']:.1f} | {r['n_vars']} | {r['n_constraints']} | "
                      f"{r['nodes']} | {r['agree']} | {r['bound_scope']} |")
-    lines += ["", "Largest number of cells proven optimal per budget (s): "
+    lines += ["", "Largest number of cells proven optimal (for the row's bound scope) per budget (s): "
               + ", ".join(f"{k} s: {v}" for k, v in s["largest_proven_cells_per_budget_s"].items()), ""]
     return "\n".join(lines)
