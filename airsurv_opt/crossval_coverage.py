@@ -26,8 +26,10 @@ the optimum minus the EA-space optimum (weighted sum), and the hypervolume of th
 EA-space front over the exact front's: no search over the EA's representation can get closer.
 
 Hypervolume reference point (chosen here): the componentwise minimum over both fronts
-minus (1, 1, 1 h). Because the exact front samples f3 on a grid, the ratio is also given
-against the union of both fronts (``hv_ratio_union`` <= 1 always).
+minus (1, 1, 1 h). The exact front is complete when every sub-MILP is proven
+(``front_exact_proven``; :func:`~airsurv_opt.solve.coverage_milp.pareto_front` enumerates the integer
+levels of f1 and f2); the ratio is also given against the union of both fronts (``hv_ratio_union`` <= 1
+always, = ``hv_ratio`` for a complete front).
 
 An issue is recorded when the EA exceeds a proven bound (it never may) or when the
 MILP and the evaluator disagree.

@@ -273,3 +273,16 @@ def test_ea_space_with_the_horizon_first_wait_lies_between():
     assert "horizon" in ext.stats["bound_scope"]
     with pytest.raises(ParameterError, match="first_wait"):
         solve_coverage_milp(inst, ea_schedule_space=True, first_wait="late")
+
+
+def test_complete_front_of_one_cell_tight_is_the_hand_derived_one():
+    """one-cell-tight (Tr = 0.5 h, windows [tau, tau + 2], tau = 0..4): one flight, visit at 1 h: f1 = 0
+    (windows from tau = 2 unseen), f2 = 1, f3 = -0.5; two flights, visits at t1 >= 1 and t2 >= t1 + 3
+    (2 h flight + 1 h downtime): t1 = 1, t2 = 4 see every window (f1 = 1), violations 0.5 + 2.5: f3 = -3.
+    The f2 sweep per f1 level finds both and nothing else (every sub-MILP proven)."""
+    from airsurv_opt.solve.coverage_milp import pareto_front
+
+    pf = pareto_front(fixture("one-cell-tight"), time_limit=30)
+    assert pf["exact"] and pf["bound_scope"] == "full"
+    assert np.allclose(pf["points"], [[0.0, 1.0, -0.5], [1.0, 2.0, -3.0]], atol=1e-6)
+    assert pf["n_milps"] == len(pf["runs"]) == 6  # (f1 >= 0: f2 >= 0, 2, 3), (f1 >= 1: f2 >= 0, 3), f1 >= 2

@@ -409,59 +409,63 @@ def lp_relaxation_bound(inst: CoverageInstance, *, objective: str = "ws", kappa:
 
 
 def pareto_front(inst: CoverageInstance, *, solver: str = "highs", time_limit: float = 60.0,
-                 kappa: int | str | None = "auto", flights: int | None = None, f3_levels: int = 4,
-                 ea_schedule_space: bool = False, first_wait: str = "downtime") -> dict:
-    """Exact Pareto front of max (f1, f2, f3) by the epsilon-constraint method.
+                 kappa: int | str | None = "auto", flights: int | None = None,
+                 ea_schedule_space: bool = False, first_wait: str = "downtime",
+                 total_time_limit: float | None = None) -> dict:
+    """The complete exact Pareto front of max (f1, f2, f3) by the epsilon-constraint method on the two
+    integer objectives: f1 (2.9) and f2 (2.11) take integer values, f3 (2.34) is continuous.
 
-    f1 takes the integer values 0..f1_max (solved); for each f1 >= e1, f3 is either
-    free or bounded below by levels between its range ends; per (e1, e3) the MILP
-    maximises f2, then f1 and f3 are lexicographically pushed (f1 at f2 fixed, f3 at
-    both fixed) so every point is non-dominated within its box. The f3 grid makes the
-    front exact in f1 and f2 and a sample in f3 (f3 is continuous). Returns the
-    non-dominated points (evaluator values), whether every sub-MILP was proven optimal or
-    infeasible (``exact``) for the model of ``bound_scope`` (``"full"``: (2.1)-(2.25) as stated),
-    and the runs. ``ea_schedule_space``: the front of the EA's schedule space (see
-    :func:`solve_coverage_milp`)."""
+    For every level e1 = 0, 1, ... of f1 (until f1 >= e1 is infeasible), e2 sweeps upwards: the MILP
+    maximises f3 subject to f1 >= e1, f2 >= e2, gives the plan p, and the next level is e2 = f2(p) + 1,
+    until infeasible.  Every non-dominated point q is found: at the last e2 <= q2 of the sweep with
+    e1 = q1, p has f1 >= q1, f2 >= q2 (else the sweep would go on to f2(p) + 1 <= q2) and f3 >= q3 (q is
+    feasible there), so p weakly dominates q and has q's values.  The points found are filtered for
+    dominance.  Complete only if every sub-MILP was proven optimal or infeasible (``exact``) for the model
+    of ``bound_scope`` (``"full"``: (2.1)-(2.25) as stated) within ``time_limit`` s each and, if given,
+    ``total_time_limit`` s in all (then ``exact`` is False when it struck).  ``ea_schedule_space``: the front
+    of the EA's schedule space (see :func:`solve_coverage_milp`)."""
+    from airsurv_opt import params
+
     t0 = time.perf_counter()
+    if total_time_limit is not None:
+        total_time_limit = params.time_limit(total_time_limit, "total_time_limit")
     runs = []
-    kw = dict(solver=solver, time_limit=time_limit, kappa=kappa, flights=flights, ea_schedule_space=ea_schedule_space,
-              first_wait=first_wait)
+    kw = dict(solver=solver, kappa=kappa, flights=flights, ea_schedule_space=ea_schedule_space, first_wait=first_wait)
 
-    def run(obj, eps):
-        r = solve_coverage_milp(inst, objective=obj, eps=eps, **kw)
-        runs.append({"objective": obj, "eps": eps, "status": r.status.value, "value": r.objective,
+    def run(eps: dict) -> Result | None:
+        left = None if total_time_limit is None else total_time_limit - (time.perf_counter() - t0)
+        if left is not None and left <= 0.5:
+            return None
+        r = solve_coverage_milp(inst, objective="f3", eps=eps, time_limit=time_limit if left is None
+                                else min(time_limit, left), **kw)
+        runs.append({"objective": "f3", "eps": eps, "status": r.status.value, "value": r.objective,
                      "bound": r.bound, "time_s": r.time_s, "proven": proven(r) or r.status is Status.INFEASIBLE,
                      "bound_scope": r.stats.get("bound_scope"),
                      "f": None if r.evaluation is None else [r.evaluation[k] for k in ("f1", "f2", "f3")]})
         return r
 
-    f1max = run("f1", None)
-    f3max = run("f3", None)
-    scope = f1max.stats.get("bound_scope")
-    if f1max.evaluation is None or f3max.evaluation is None:
-        return {"points": [], "exact": False, "bound_scope": scope, "runs": runs, "time_s": time.perf_counter() - t0}
-    hi3 = f3max.evaluation["f3"]
-    lo3 = min(r["f"][2] for r in runs if r["f"])
-    points = []
-    for e1 in range(int(round(f1max.evaluation["f1"])) + 1):
-        levels = sorted({None, *[float(x) for x in np.linspace(lo3, hi3, f3_levels)]}, key=lambda x: -np.inf if x is None else x)
-        for e3 in levels:
-            eps = {"f1": e1} if e3 is None else {"f1": e1, "f3": e3 - 1e-6}
-            r2 = run("f2", eps)
-            if r2.evaluation is None:
-                continue
-            f2v = r2.evaluation["f2"]
-            r1 = run("f1", {**eps, "f2": f2v - 1e-6})
-            best = r1 if r1.evaluation is not None else r2
-            f1v = best.evaluation["f1"]
-            r3 = run("f3", {**eps, "f2": f2v - 1e-6, "f1": f1v - 1e-6})
-            best = r3 if r3.evaluation is not None else best
-            points.append([best.evaluation[k] for k in ("f1", "f2", "f3")])
-    nd = nondominated(points)
-    exact = all(r["proven"] for r in runs)
-    if any(r["bound_scope"] != scope for r in runs):  # the caps are the same for every sub-MILP; never mixed
-        scope = "mixed: " + ", ".join(sorted({str(r["bound_scope"]) for r in runs}))
-    return {"points": nd, "exact": exact, "bound_scope": scope, "runs": runs, "time_s": time.perf_counter() - t0}
+    points, complete, e1 = [], True, 0
+    while True:
+        e2, level_points = 0, 0
+        while True:
+            r = run({"f1": e1 - 1e-6, "f2": e2 - 1e-6})  # f1, f2 integers: the margin only absorbs round-off
+            if r is None:
+                complete = False
+                break
+            if r.evaluation is None:  # infeasible (proven or not: runs[-1]["proven"] says)
+                break
+            f = [r.evaluation[k] for k in ("f1", "f2", "f3")]
+            points.append(f)
+            level_points += 1
+            e2 = int(round(f[1])) + 1
+        if r is None or level_points == 0:
+            break
+        e1 += 1
+    scope = runs[0]["bound_scope"] if runs else None
+    if any(x["bound_scope"] != scope for x in runs):  # the caps are the same for every sub-MILP; never mixed
+        scope = "mixed: " + ", ".join(sorted({str(x["bound_scope"]) for x in runs}))
+    return {"points": nondominated(points) if points else [], "exact": complete and all(x["proven"] for x in runs),
+            "bound_scope": scope, "runs": runs, "n_milps": len(runs), "time_s": time.perf_counter() - t0}
 
 
 def nondominated(points: Sequence[Sequence[float]] | np.ndarray) -> list[list[float]]:
