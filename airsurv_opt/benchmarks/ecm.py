@@ -123,7 +123,9 @@ def gap_study(scenario: str, seeds: list[int], every: int = 5, global_every: int
                       "max": float(ga_ms.max())},
             "exact_ms": {"median": float(np.median(ex_ms)), "p95": float(np.percentile(ex_ms, 95)),
                          "max": float(ex_ms.max())},
-            "loadavg": os.getloadavg()[0], "rows": rows, "computed": recs.computed, "reused": recs.reused}
+            # the load while the steps were computed (None when every step was reused: not measured now)
+            "loadavg": os.getloadavg()[0] if recs.computed else None, "rows": rows, "computed": recs.computed,
+            "reused": recs.reused}
 
 
 def monte_carlo(scenario: str, method: str, runs: int, out_dir: Path, executor: str = "local",
@@ -337,8 +339,8 @@ def render(gap: list[dict], mc_rows: list[dict], name: str = "ecm") -> tuple[dic
                "coarse points + compass-search polish of the 2 best distinct plans. Global check (a statistical check, not a certificate): best of "
                "20 000 uniform random candidates and of a long GA (200 × 100, 1001 levels) on the same step; gap = "
                "(best sampled − exact)/|exact| (≥ 0: nothing sampled beats the exact plan). The global certificate "
-               "(SCIP lower bound of the step, solve/ecm_scip.py) is `airsurv-opt bench ecm-global` → "
-               "ecm_global.md.", ""]
+               "(a certified lower bound of the step: branch-and-bound on the path controls, solve/ecm_bnb.py) "
+               "is `airsurv-opt bench ecm-global` → ecm_global.md, ecm_global_4.6.2.md.", ""]
         ld = [g.get("loadavg") for g in gap if g.get("loadavg")]
         if ld:
             md += [f"Load average during the gap study: {', '.join(f'{x:.1f}' for x in ld)} (2 cores shared).", ""]
