@@ -16,7 +16,7 @@ import typer
 from airsurv_opt import cli_coverage_exact, params
 from airsurv_opt.cli_common import FIRST_WAIT_OPTION, clean_errors, command_group, console, json_stdout, work_path
 from airsurv_opt.cli_coverage_exact import INSTANCE_HELP, comma_list, legend, num
-from airsurv_opt.errors import InstanceError
+from airsurv_opt.errors import InstanceError, ParameterError
 
 app = command_group("Multi-period coverage path planning and scheduling (thesis Ch. 2).")
 
@@ -41,7 +41,9 @@ def _table(title: str, inst: Any, ev: dict, time_s: float | None = None) -> None
 def plan(
     instance: str = typer.Argument(..., help=INSTANCE_HELP),
     method: str = typer.Option("nsga2", help="nsga2 | weighted | nsga3 | method1 | method2 | method3 | method4 | "
-                                             "obj13 | obj23 (§2.6.4-§2.6.6)."),
+                                             "obj13 | obj23 (§2.6.4-§2.6.6) | memetic (beyond the thesis: the "
+                                             "EA up to --max-gen, then generations with local search and MILP "
+                                             "fix-and-optimize steps; see --time-limit)."),
     seed: int = typer.Option(0, help="Seed of Algorithm 1 and of the EA (an integer >= 0)."),
     pop_size: int = typer.Option(1024, "--pop", help="Population size (>= 4)."),
     max_gen: int = typer.Option(200, "--max-gen", help="Generation cap (>= 1; termination: (2.36) stalls < 1e-5 "
@@ -51,6 +53,9 @@ def plan(
                                "then largest (2.36)) | min-violation (least revisit violation when no plan "
                                "meets (2.20)) | ws (largest (2.36), ignoring (2.20))."),
     first_wait: str = FIRST_WAIT_OPTION,
+    time_limit: float | None = typer.Option(None, "--time-limit", help="Wall time (s, > 0) of the whole command "
+                                            "(--method memetic only; default: none, the run ends on its "
+                                            "generation and stall budgets)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Folder for plan.json, result.json, pareto.json and "
                                                             "the plots (created; checked before the run)."),
     plots: bool = typer.Option(True, help="With --out: write map, Gantt, Pareto and convergence plots."),
@@ -59,10 +64,19 @@ def plan(
     """Plan a multi-period coverage mission (Algorithm 1 + EA) and score it with the evaluator.
 
     Exit status: 0 when the plan meets the hard constraints, 1 when it does not, 2 on bad input."""
-    from airsurv_opt.heuristics.moea.methods import check_plan_parameters
+    import time
 
+    from airsurv_opt.heuristics.moea.methods import PLAN_METHODS, check_plan_parameters
+
+    t_start = time.perf_counter()
+    memetic = method == "memetic"
     check_plan_parameters(method=method, seed=seed, pop_size=pop_size, max_gen=max_gen, p_c=p_c, select=select,
-                          first_wait=first_wait)
+                          first_wait=first_wait, methods=PLAN_METHODS)
+    if time_limit is not None:
+        if not memetic:
+            raise ParameterError(f"time_limit: only --method memetic takes a time limit (method {method!r} ends on "
+                                 "its generation budget)")
+        params.time_limit(time_limit)
     params.output_dir(out_dir, "out_dir")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -79,10 +93,17 @@ def plan(
             task = prog.add_task("ea", total=max_gen, ws="–")
 
             def on_gen(g, ws):
-                prog.update(task, completed=g, ws=f"{ws:.5f}")
+                prog.update(task, completed=g, total=max(max_gen, g), ws=f"{ws:.5f}")
 
-            res = plan_coverage(inst, method, seed=seed, pop_size=pop_size, max_gen=max_gen, p_c=p_c,
-                                on_generation=on_gen, select=select, first_wait=first_wait)
+            if memetic:
+                from airsurv_opt.solve.coverage_memetic import plan_memetic
+
+                res = plan_memetic(inst, seed=seed, pop_size=pop_size, max_gen=max_gen, p_c=p_c, select=select,
+                                   first_wait=first_wait, time_limit=time_limit, on_generation=on_gen,
+                                   t_start=t_start)
+            else:
+                res = plan_coverage(inst, method, seed=seed, pop_size=pop_size, max_gen=max_gen, p_c=p_c,
+                                    on_generation=on_gen, select=select, first_wait=first_wait)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             (out_dir / "result.json").write_text(res.to_json(indent=1))

@@ -211,7 +211,10 @@ def score(inst: CoverageInstance, fl: Flat) -> dict:
         tau = top - k
         ok = (tau >= 0) & (tau < NT) & (t >= tau * d - 1e-9) & (t <= tau * d + Tc + 1e-9)
         Y[vp[ok], tau[ok], poi[ok]] = True  # (2.8) y(i, tau)
-    f1 = Y.sum(axis=2).min(axis=1).astype(float)  # (2.9)
+    cover = Y.sum(axis=2)  # distinct POIs visited per window
+    f1 = cover.min(axis=1).astype(float)  # (2.9)
+    # windows at the minimum: a search guide (fewer is closer to a larger f1), not an objective
+    n_f1_windows = (cover == cover.min(axis=1, keepdims=True)).sum(axis=1)
     # (2.6), (2.34)
     order = np.lexsort((t, poi, vp))
     ts, ps, vs = t[order], poi[order], vp[order]
@@ -227,6 +230,7 @@ def score(inst: CoverageInstance, fl: Flat) -> dict:
     f4 = np.bincount(fl.f_plan, weights=tt["dist"], minlength=N)  # (2.37)
     ws = weighted_sum(inst, f1, f2, f3)
     return {"f1": f1, "f2": f2, "f3": f3, "f4": f4, "ws": ws, "feasible": n_bad == 0, "n_bad": n_bad,
+            "n_f1_windows": n_f1_windows,
             "n_unvisited": n_unvisited, "revisit_ok": (f3 >= -1e-9), "bad": bad, "tt": tt}
 
 

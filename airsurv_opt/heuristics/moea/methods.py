@@ -47,6 +47,9 @@ from airsurv_opt.instances.coverage import FIRST_WAITS, CoverageInstance
 from airsurv_opt.result import Result, Status
 
 METHODS = ("nsga2", "weighted", "nsga3", "method1", "method2", "method3", "method4", "obj13", "obj23")
+#: every method of ``coverage plan``: the EA's and "memetic" (beyond the thesis), which needs the MILP
+#: (a layer above the heuristics) and so runs from :func:`airsurv_opt.solve.coverage_memetic.plan_memetic`
+PLAN_METHODS = (*METHODS, "memetic")
 _OBJECTIVES = {"nsga2": ("f1", "f2", "f3"), "weighted": ("ws",), "nsga3": ("f1", "f2", "f3", "f4"),
                "method1": ("f1", "f2", "f3"), "method3": ("f1", "f2", "f3"), "method4": ("f1", "f2"),
                "obj13": ("f1", "f3"), "obj23": ("f2", "f3")}
@@ -134,10 +137,10 @@ MIN_POP = 4
 
 def check_plan_parameters(*, method: str = "nsga2", seed: int = 0, pop_size: int = 1024, max_gen: int = 200,
                           n_last: int = 10, tol: float = 1e-5, p_c: float = 0.7, select: str = "feasible-ws",
-                          first_wait: str = "downtime") -> None:
+                          first_wait: str = "downtime", methods: Sequence[str] = METHODS) -> None:
     """Refuse a bad parameter of :func:`plan_coverage` before any work (one-line :class:`ParameterError`
-    naming it and the allowed range)."""
-    params.choice(method, "method", METHODS)
+    naming it and the allowed range); ``methods``: the accepted names (``PLAN_METHODS`` for ``coverage plan``)."""
+    params.choice(method, "method", methods)
     params.seed(seed)
     params.integer(pop_size, "pop_size", minimum=MIN_POP)
     params.integer(max_gen, "max_gen", minimum=1)
@@ -173,35 +176,13 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
         stats.update({"n_gen": 0, "pop_size": 0, "objectives": [], "best_ws_history": [], "pareto_front": []})
         return _result(inst, method, seed, plan, time.perf_counter() - t0, stats, weights)
 
-    from pymoo.algorithms.moo.nsga2 import NSGA2
-    from pymoo.algorithms.moo.nsga3 import NSGA3
-    from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.core.callback import Callback
     from pymoo.optimize import minimize
-    from pymoo.util.ref_dirs import get_reference_directions
 
-    from airsurv_opt.heuristics.moea import pymoo_glue as G
-
-    lib_stats: dict = {}
-    if library is None:
-        library = path_library(inst, seed, sp_params, lib_stats)
-    elif len(library) != inst.n_aircraft:
-        raise ParameterError(f"library: has {len(library)} aircraft, instance has {inst.n_aircraft}")
-    stats["library"] = {"paths_per_aircraft": [len(l) for l in library], **lib_stats}
-    ctx = Context(inst, library, p_c=p_c, wait=method != "method3", mutate=method != "method1",
-                  first_wait=first_wait)
-    objectives = _OBJECTIVES[method]
-    problem = G.CoverageProblem(ctx, objectives, weights)
-    common = dict(pop_size=pop_size, sampling=G.PlanSampling(), crossover=G.PlanCrossover(),
-                  mutation=G.PlanMutation(), repair=G.PlanRepair(), eliminate_duplicates=G.duplicate_elimination())
-    if method == "weighted":
-        algo = GA(**common)
-    elif method == "nsga3":
-        ref = get_reference_directions("das-dennis", 4, n_partitions=6)
-        algo = NSGA3(ref_dirs=ref, **common)
-    else:
-        algo = NSGA2(**common)
-    term = G.WeightedSumTermination(n_last=n_last, tol=tol, n_max_gen=max_gen)
+    ctx, problem, algo, term = ea_components(inst, method, seed=seed, pop_size=pop_size, max_gen=max_gen,
+                                             n_last=n_last, tol=tol, p_c=p_c, sp_params=sp_params, library=library,
+                                             first_wait=first_wait, weights=weights, stats=stats)
+    objectives = problem.objectives
     t_lib = time.perf_counter() - t0
     gen_times: list[float] = []
 
@@ -239,6 +220,41 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
                    "m": ctx.m, "Th_h": inst.slot_h, "first_wait": first_wait, "max_gen": max_gen, "n_last": n_last, "tol": tol},
     })
     return _result(inst, method, seed, plans[k], time.perf_counter() - t0, stats, weights)
+
+
+def ea_components(inst: CoverageInstance, method: str, *, seed: int, pop_size: int, max_gen: int, n_last: int,
+                  tol: float, p_c: float, sp_params: SPParams | None, library: list[list[list[int]]] | None,
+                  first_wait: str, weights: Sequence[float], stats: dict):
+    """The EA of ``method`` as :func:`plan_coverage` runs it: Algorithm 1's library (into ``stats``),
+    the operators' :class:`Context`, pymoo's Problem, algorithm and the §2.6.2 termination, not yet
+    set up. Shared with the memetic method (``heuristics.moea.memetic``), whose first stage is this EA."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.algorithms.moo.nsga3 import NSGA3
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.util.ref_dirs import get_reference_directions
+
+    from airsurv_opt.heuristics.moea import pymoo_glue as G
+
+    lib_stats: dict = {}
+    if library is None:
+        library = path_library(inst, seed, sp_params, lib_stats)
+    elif len(library) != inst.n_aircraft:
+        raise ParameterError(f"library: has {len(library)} aircraft, instance has {inst.n_aircraft}")
+    stats["library"] = {"paths_per_aircraft": [len(l) for l in library], **lib_stats}
+    ctx = Context(inst, library, p_c=p_c, wait=method != "method3", mutate=method != "method1",
+                  first_wait=first_wait)
+    problem = G.CoverageProblem(ctx, _OBJECTIVES[method], weights)
+    common = dict(pop_size=pop_size, sampling=G.PlanSampling(), crossover=G.PlanCrossover(),
+                  mutation=G.PlanMutation(), repair=G.PlanRepair(), eliminate_duplicates=G.duplicate_elimination())
+    if method == "weighted":
+        algo = GA(**common)
+    elif method == "nsga3":
+        ref = get_reference_directions("das-dennis", 4, n_partitions=6)
+        algo = NSGA3(ref_dirs=ref, **common)
+    else:
+        algo = NSGA2(**common)
+    term = G.WeightedSumTermination(n_last=n_last, tol=tol, n_max_gen=max_gen)
+    return ctx, problem, algo, term
 
 
 def _result(inst, method, seed, plan, elapsed, stats, weights) -> Result:

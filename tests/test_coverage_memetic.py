@@ -1,0 +1,188 @@
+"""The memetic method (``coverage plan --method memetic``, beyond the thesis): never worse than its EA
+stage (which is the plain EA), real improvements (local search and MILP steps), exact line search on
+take-offs, reproducibility, the exact step's neighbourhoods, input errors. Small populations only."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.evaluation.coverage import MissionPlan, decode, evaluate_plan, evaluate_population
+from airsurv_opt.heuristics.moea import plan_coverage
+from airsurv_opt.heuristics.moea.chromosome import Context
+from airsurv_opt.heuristics.moea.local_search import Scorer, best_shift, local_search, plan_from_mission, takeoffs
+from airsurv_opt.heuristics.moea.memetic import MemeticParams, run_memetic
+from airsurv_opt.heuristics.single_period import path_library
+from airsurv_opt.instances import load
+from airsurv_opt.instances.coverage_small import fixture, small_instance
+from airsurv_opt.result import Result
+from airsurv_opt.solve.coverage_memetic import MilpImprover, plan_memetic
+
+QUICK = MemeticParams(mem_gen=10, stall=3)
+EA = dict(pop_size=8, max_gen=5, select="ws")
+
+
+@pytest.fixture(scope="module")
+def seed0():
+    return small_instance(0)
+
+
+def _ctx(inst, seed=0):
+    return Context(inst, path_library(inst, seed))
+
+
+def test_ea_stage_is_the_plain_ea_and_the_result_is_never_worse(seed0):
+    """Without a time limit the first stage is ``plan_coverage(nsga2)`` with the same seed; the memetic
+    plan is the §2.5.6 choice over a superset, so never worse (here strictly better)."""
+    for inst in (seed0, small_instance(6)):
+        ea = plan_coverage(inst, "nsga2", seed=1, **EA)
+        me = plan_memetic(inst, seed=1, exact=False, memetic=QUICK, **EA)
+        assert me.stats["ea_stage"]["ws"] == pytest.approx(ea.objective, abs=1e-12)
+        assert me.objective >= ea.objective - 1e-12
+        assert me.objective > ea.objective + 1e-3  # the local search alone improves on these
+        assert me.stats["memetic"]["ls_improved"] >= 1
+        # the Result is the EA's kind: same problem, plan form, evaluator verdict
+        assert isinstance(me, Result) and me.method == "memetic" and me.problem == "coverage"
+        ev = evaluate_plan(inst, MissionPlan.from_dict(inst, me.solution))
+        assert ev["feasible"] and ev["ws"] == pytest.approx(me.objective, abs=1e-12)
+        assert Result.from_json(me.to_json()).objective == me.objective
+
+
+def test_milp_step_reaches_the_proven_optimum(seed0):
+    """small/seed-0: HiGHS proves the full model (derived caps) optimal; the memetic method (MILP
+    steps with a node limit) reaches that optimum and never exceeds the bound; the plain EA at the same
+    population and generations does not."""
+    from airsurv_opt.solve.coverage_milp import solve_coverage_milp
+
+    exact = solve_coverage_milp(seed0, kappa=None, time_limit=60)
+    assert exact.status.value == "optimal"
+    ea = plan_coverage(seed0, "nsga2", seed=1, **EA)
+    me = plan_memetic(seed0, seed=1, node_limit=50, memetic=QUICK, **EA)
+    assert me.objective == pytest.approx(exact.objective, abs=1e-7)
+    assert me.objective <= exact.bound + 1e-7
+    assert ea.objective < exact.objective - 1e-3
+    steps = me.stats["memetic"]["exact_steps"]
+    assert any(s["accepted"] for s in steps) and me.stats["memetic"]["deterministic"]
+    assert me.solver == "pymoo+highs"
+
+
+def test_seeded_and_reproducible(seed0):
+    a = plan_memetic(seed0, seed=3, node_limit=30, memetic=QUICK, **EA)
+    b = plan_memetic(seed0, seed=3, node_limit=30, memetic=QUICK, **EA)
+    assert a.solution == b.solution and a.evaluation == b.evaluation
+    assert a.stats["best_ws_history"] == b.stats["best_ws_history"]
+    assert [s.get("objective") for s in a.stats["memetic"]["exact_steps"]] == \
+        [s.get("objective") for s in b.stats["memetic"]["exact_steps"]]
+
+
+def test_line_search_on_a_take_off_is_exact(seed0):
+    """The best shift over the breakpoints (f1 window ends, f3 kinks, interval ends) is at least the
+    best of a fine grid of shifts over the same feasible interval."""
+    from airsurv_opt.heuristics.moea.local_search import _retime_candidates, _shifted
+
+    ctx = _ctx(seed0)
+    ea = plan_coverage(seed0, "nsga2", seed=2, **EA)
+    plan = plan_from_mission(ctx, MissionPlan.from_dict(seed0, ea.solution))
+    scorer = Scorer(seed0, seed0.weights, "ws")
+    tried = 0
+    for w in range(len(plan.paths[0])):
+        for mode in ("tail", "one"):
+            cand = _retime_candidates(ctx, plan, 0, w, mode, 10**6, np.random.default_rng(0))
+            q, _ = best_shift(ctx, scorer, plan, 0, w, mode, np.random.default_rng(0))
+            if q is None:
+                continue
+            tried += 1
+            grid = np.linspace(min(cand.min(), 0.0), max(cand.max(), 0.0), 2001)
+            r = evaluate_population(seed0, [_shifted(ctx, plan, 0, w, mode, float(d)) for d in grid])
+            assert r["feasible"].all()  # the interval is feasible throughout
+            assert evaluate_plan(seed0, decode(seed0, q))["ws"] >= r["ws"].max() - 1e-9, (w, mode)
+    assert tried
+
+
+def test_take_offs_leave_the_grid_and_plans_round_trip(seed0):
+    ctx = _ctx(seed0)
+    ea = plan_coverage(seed0, "nsga2", seed=1, **EA)
+    mp = MissionPlan.from_dict(seed0, ea.solution)
+    plan = plan_from_mission(ctx, mp)
+    assert evaluate_plan(seed0, decode(seed0, plan))["ws"] == pytest.approx(ea.objective, abs=1e-12)
+    q, _, _ = local_search(ctx, Scorer(seed0, seed0.weights, "ws"), plan, np.random.default_rng(0), 2000)
+    ev = evaluate_plan(seed0, decode(seed0, q))
+    assert ev["feasible"] and ev["ws"] > ea.objective
+    off = [t / seed0.slot_h for t in takeoffs(ctx, q, 0)]
+    assert any(abs(s - round(s)) > 1e-6 for s in off)  # some take-off is off the T_h grid
+
+
+def test_aircraft_neighbourhood_keeps_the_other_aircraft():
+    inst = fixture("two-aircraft")
+    ea = plan_coverage(inst, "nsga2", seed=0, **EA)
+    from airsurv_opt.solve.coverage_milp import canonical_plan
+
+    inc = canonical_plan(inst, MissionPlan.from_dict(inst, ea.solution))
+    imp = MilpImprover(inst, seed=0, node_limit=20)
+    for step in (0, 1):  # aircraft 0, then aircraft 1 free
+        cand, info = imp(inc, step, None)
+        assert info["neighbourhood"] == f"aircraft {step}" and cand is not None, info
+        other = 1 - step
+        assert cand.paths[other] == inc.paths[other]
+        assert np.allclose(cand.takeoff[other], inc.takeoff[other], atol=1e-6)
+        assert evaluate_plan(inst, cand)["ws"] >= evaluate_plan(inst, inc)["ws"] - 1e-7
+
+
+def test_the_exact_step_switches_off_on_a_large_model():
+    s1 = load("coverage/scenario-1")
+    imp = MilpImprover(s1)
+    plan = MissionPlan([[0.0], [0.0]], [[[0]], [[1]]])
+    cand, info = imp(plan, 0, None)
+    assert cand is None and info["disabled"] and "too large" in info["skipped"]
+
+
+def test_time_limit_is_honoured_and_reported(seed0):
+    r = plan_memetic(seed0, seed=0, time_limit=0.5, pop_size=8, max_gen=200, select="ws")
+    assert r.evaluation["feasible"]
+    assert r.stats["params"]["time_limit_s"] == 0.5
+    st = r.stats["memetic"]
+    assert not (st["time_limit_struck"] and st["deterministic"])  # a struck limit is reported
+
+
+def test_bad_parameters(seed0):
+    with pytest.raises(ParameterError, match="^time_limit"):
+        plan_memetic(seed0, time_limit=math.nan)
+    with pytest.raises(ParameterError, match="^time_limit"):
+        plan_memetic(seed0, time_limit=-1.0)
+    with pytest.raises(ParameterError, match="^pop_size"):
+        plan_memetic(seed0, pop_size=2)
+    with pytest.raises(ParameterError, match="^mem_gen"):
+        run_memetic(seed0, memetic=MemeticParams(mem_gen=-1))
+    with pytest.raises(ParameterError, match="^node_limit"):
+        plan_memetic(seed0, node_limit=0)
+    with pytest.raises(ParameterError, match="^method"):
+        plan_coverage(seed0, "memetic")  # the EA entry does not run it: the MILP lives a layer above
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "airsurv_opt.cli", "coverage", "plan", *args],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_cli_memetic_json_is_the_python_result():
+    p = _cli("small/two-aircraft", "--method", "memetic", "--seed", "1", "--pop", "8", "--max-gen", "5", "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    assert res["method"] == "memetic" and res["status"] == "feasible"
+    py = plan_memetic(fixture("two-aircraft"), seed=1, pop_size=8, max_gen=5)
+    assert res["solution"] == py.solution and res["objective"] == py.objective
+
+
+@pytest.mark.parametrize("args,name", [(["--method", "bogus"], "--method"),
+                                       (["--method", "memetic", "--time-limit", "nan"], "--time-limit"),
+                                       (["--time-limit", "5"], "--time-limit")])
+def test_cli_bad_input_exits_2_with_one_line(args, name):
+    p = _cli("small/seed-0", *args)
+    assert p.returncode == 2
+    assert p.stderr.strip().count("\n") == 0 and p.stderr.startswith(f"error: {name}")
