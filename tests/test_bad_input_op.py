@@ -55,8 +55,8 @@ def test_op_solve_refuses(op_files, args, match):
 
 
 @pytest.mark.parametrize("args, match", [
-    (["--method", "foo"], r"^error: --method: must be one of bc, highs, mtz, scip, got 'foo'$"),
-    (["--method", "heuristic"], r"^error: --method: must be one of bc, highs, mtz, scip, got 'heuristic'$"),
+    (["--method", "foo"], r"^error: --method: must be one of bc, highs, mtz, scip, none, got 'foo'$"),
+    (["--method", "heuristic"], r"^error: --method: must be one of bc, highs, mtz, scip, none, got 'heuristic'$"),
     (["--time-limit", "-1"], TIME_LIMIT + r"-1\.0$"),
     (["--time-limit", "inf"], TIME_LIMIT + "inf$"),
     (["--seed", "-1"], r"^error: --seed: must be an integer >= 0, got -1$"),
@@ -195,7 +195,7 @@ def test_read_op_file_names_a_folder(tmp_path):
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"method": "foo"}, r"^method: must be one of bc, highs, mtz, scip, got 'foo'$"),
+    ({"method": "foo"}, r"^method: must be one of bc, highs, mtz, scip, none, got 'foo'$"),
     ({"time_limit": -1}, r"^time_limit: must be a finite number > 0"),
     ({"time_limit": math.inf}, r"^time_limit: must be a finite number > 0"),
     ({"seed": -1}, r"^seed: must be an integer >= 0"),
