@@ -46,6 +46,7 @@ import numpy as np
 
 from airsurv_opt.evaluation.coverage import MissionPlan, flatten, score, weighted_sum
 from airsurv_opt.heuristics.moea.chromosome import TOL, Context, Plan
+from airsurv_opt.instances.coverage import CoverageInstance
 
 #: per-column tolerances of the keys (feasible, [revisit met, [f3]], ws, -f4)
 _TOL_WS, _TOL_F3, _TOL_F4 = 1e-10, 1e-9, 1e-7
@@ -58,7 +59,8 @@ def _never() -> bool:
 # ------------------------------------------------------------------ acceptance (§2.5.6 decision rule)
 
 
-def select_keys(r: dict, weights: Sequence[float], select: str, inst) -> tuple[np.ndarray, np.ndarray]:
+def select_keys(r: dict, weights: Sequence[float], select: str,
+                inst: CoverageInstance) -> tuple[np.ndarray, np.ndarray]:
     """Lexicographic keys (larger is better) of scored plans ``r`` (:func:`score`'s dict) for the
     decision rule ``select`` of :func:`~airsurv_opt.heuristics.moea.methods.choose_plan`, and their
     column tolerances. Infeasible plans get -inf everywhere but the first column."""

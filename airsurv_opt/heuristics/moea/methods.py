@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,6 +46,11 @@ from airsurv_opt.heuristics.moea.chromosome import Context, Plan
 from airsurv_opt.heuristics.single_period import SPParams, path_library
 from airsurv_opt.instances.coverage import FIRST_WAITS, CoverageInstance
 from airsurv_opt.result import Result, Status
+
+if TYPE_CHECKING:
+    from pymoo.core.algorithm import Algorithm
+    from pymoo.core.problem import Problem
+    from pymoo.core.termination import Termination
 
 METHODS = ("nsga2", "weighted", "nsga3", "method1", "method2", "method3", "method4", "obj13", "obj23")
 #: every method of ``coverage plan``: the EA's and "memetic" (beyond the thesis), which needs the MILP
@@ -224,7 +230,8 @@ def plan_coverage(inst: CoverageInstance, method: str = "nsga2", *, seed: int = 
 
 def ea_components(inst: CoverageInstance, method: str, *, seed: int, pop_size: int, max_gen: int, n_last: int,
                   tol: float, p_c: float, sp_params: SPParams | None, library: list[list[list[int]]] | None,
-                  first_wait: str, weights: Sequence[float], stats: dict):
+                  first_wait: str, weights: Sequence[float], stats: dict
+                  ) -> tuple[Context, Problem, Algorithm, Termination]:
     """The EA of ``method`` as :func:`plan_coverage` runs it: Algorithm 1's library (into ``stats``),
     the operators' :class:`Context`, pymoo's Problem, algorithm and the §2.6.2 termination, not yet
     set up. Shared with the memetic method (``heuristics.moea.memetic``), whose first stage is this EA."""
