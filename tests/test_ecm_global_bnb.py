@@ -36,6 +36,25 @@ def _f(prob, modes, Z):
     return evaluate(prob, b, f, np.broadcast_to(modes, (b.shape[0], prob.H))).reshape(Z.shape[:-2])
 
 
+def random_boxes(pat, rng, n, centre=None, wmin=1e-4, wmax=0.6):
+    """n boxes in the pattern's control box: centres uniform (or ``centre``), half-widths log-uniform in
+    [wmin, wmax] of the box, clipped to it."""
+    lo0, hi0 = pat.root()
+    c = rng.uniform(lo0, hi0, (n,) + lo0.shape[1:]) if centre is None else np.broadcast_to(centre, (n,) + lo0.shape[1:])
+    w = np.exp(rng.uniform(np.log(wmin), np.log(wmax), (n, 1, 1))) * (hi0 - lo0)
+    return np.maximum(c - w, lo0), np.minimum(c + w, hi0)
+
+
+def assert_box_bounds_below_evaluator(prob, pat, modes, lo, hi, rng) -> None:
+    """The box bounds (cuts at the first box's centre and at every box's centre) are ≤ the objective at 40
+    sampled points of each box."""
+    b, f = eb.to_controls(prob, 0.5 * (lo + hi))
+    cuts = [eb.cut_at(prob, modes, b[:1], f[:1]), eb.cut_at(prob, modes, b, f)]
+    lb, _, _, _ = eb.bound_boxes(pat, lo, hi, cuts)
+    vals = _f(prob, modes, _inside(lo, hi, rng, 40)).min(1)
+    assert (lb <= vals + 1e-9 * np.abs(vals)).all(), np.max((lb - vals) / np.abs(vals))
+
+
 def test_interval_waypoints_contain_trajectories_and_derivatives():
     prob = _problem()
     pat = eb.Pattern.of(prob, mode_patterns(prob.H)[1])
@@ -85,15 +104,8 @@ def test_box_bounds_below_the_evaluator(case):
     rng = np.random.default_rng(1)
     for modes in mode_patterns(prob.H):
         pat = eb.Pattern.of(prob, modes)
-        lo0, hi0 = pat.root()
-        c = rng.uniform(lo0, hi0, (24,) + lo0.shape[1:])
-        w = np.exp(rng.uniform(np.log(1e-4), np.log(0.6), (24, 1, 1))) * (hi0 - lo0)
-        lo, hi = np.maximum(c - w, lo0), np.minimum(c + w, hi0)
-        b, f = eb.to_controls(prob, 0.5 * (lo + hi))
-        cuts = [eb.cut_at(prob, modes, b[:1], f[:1]), eb.cut_at(prob, modes, b, f)]
-        lb, _, _, _ = eb.bound_boxes(pat, lo, hi, cuts)
-        vals = _f(prob, modes, _inside(lo, hi, rng, 40)).min(1)
-        assert (lb <= vals + 1e-9 * np.abs(vals)).all(), np.max((lb - vals) / np.abs(vals))
+        lo, hi = random_boxes(pat, rng, 24)
+        assert_box_bounds_below_evaluator(prob, pat, modes, lo, hi, rng)
 
 
 def test_bound_is_tight_on_small_boxes_and_in_jammed_geometry():

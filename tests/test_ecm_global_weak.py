@@ -11,7 +11,15 @@ from airsurv_opt.estimation import detection
 from airsurv_opt.evaluation.ecm import evaluate, mode_patterns
 from airsurv_opt.solve import ecm_bnb as eb
 from ecm_geometry import jammed
-from test_ecm_global_bnb import _f, _inside, _problem, assert_tight_around_exact, search_below_exact_and_sample
+from test_ecm_global_bnb import (
+    _f,
+    _inside,
+    _problem,
+    assert_box_bounds_below_evaluator,
+    assert_tight_around_exact,
+    random_boxes,
+    search_below_exact_and_sample,
+)
 
 
 def _weak(base=(0.0, 0.012), passive_now=True):
@@ -19,13 +27,6 @@ def _weak(base=(0.0, 0.012), passive_now=True):
     prob = jammed(_problem(), passive_now=passive_now)
     prob.pd_track = np.array(base, float).reshape(prob.S, -1)
     return prob
-
-
-def _boxes(pat, rng, n, centre=None, wmin=1e-4, wmax=0.6):
-    lo0, hi0 = pat.root()
-    c = rng.uniform(lo0, hi0, (n,) + lo0.shape[1:]) if centre is None else np.broadcast_to(centre, (n,) + lo0.shape[1:])
-    w = np.exp(rng.uniform(np.log(wmin), np.log(wmax), (n, 1, 1))) * (hi0 - lo0)
-    return np.maximum(c - w, lo0), np.minimum(c + w, hi0)
 
 
 @pytest.mark.parametrize("passive_now", [True, False])
@@ -36,18 +37,10 @@ def test_weak_pd_upper_bounds_hold_at_sampled_waypoints(passive_now):
     for modes in mode_patterns(prob.H):
         pat = eb.Pattern.of(prob, modes)
         ex_z = eb.from_controls(prob, np.zeros((prob.S, prob.H)), np.zeros((prob.S, prob.H)))[None]
-        lo, hi = _boxes(pat, rng, 24, centre=None)
-        lo2, hi2 = _boxes(pat, rng, 24, centre=ex_z, wmin=1e-4, wmax=1e-2)
+        lo, hi = random_boxes(pat, rng, 24, centre=None)
+        lo2, hi2 = random_boxes(pat, rng, 24, centre=ex_z, wmin=1e-4, wmax=1e-2)
         lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
-        wp, chis = eb.waypoint_enclosure(prob, lo, hi)
-        Q = prob.target_pred.shape[0]
-        pdh, _, nodes = eb.pd_upper(pat, wp, chis, np.full((lo.shape[0], prob.S, Q, prob.H), np.nan))
-        Z = _inside(lo, hi, rng, 40)
-        b, f = eb.to_controls(prob, Z.reshape((-1,) + Z.shape[-2:]))
-        _, parts = evaluate(prob, b, f, np.broadcast_to(modes, (b.shape[0], prob.H)), return_parts=True)
-        pd = parts["pd"].reshape(Z.shape[:2] + parts["pd"].shape[1:])  # (M, n, S, Q, H)
-        pd = pd * np.asarray(modes, bool)  # the bounds are those of the active steps (passive: no radar FIM)
-        assert (pd <= pdh[:, None] + 1e-12).all(), float((pd - pdh[:, None]).max())
+        nodes, _, _ = _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng)
         for nd in nodes[:, 0].ravel():  # UAV 0 has the weak base: no "mixed" part any more
             if nd is not None and nd["kind"] == "expected":
                 n_decided += 1
@@ -61,12 +54,8 @@ def test_weak_box_bounds_below_the_evaluator(passive_now):
     rng = np.random.default_rng(5)
     for modes in mode_patterns(prob.H):
         pat = eb.Pattern.of(prob, modes)
-        lo, hi = _boxes(pat, rng, 24)
-        b, f = eb.to_controls(prob, 0.5 * (lo + hi))
-        cuts = [eb.cut_at(prob, modes, b[:1], f[:1]), eb.cut_at(prob, modes, b, f)]
-        lb, _, _, _ = eb.bound_boxes(pat, lo, hi, cuts)
-        vals = _f(prob, modes, _inside(lo, hi, rng, 40)).min(1)
-        assert (lb <= vals + 1e-9 * np.abs(vals)).all(), np.max((lb - vals) / np.abs(vals))
+        lo, hi = random_boxes(pat, rng, 24)
+        assert_box_bounds_below_evaluator(prob, pat, modes, lo, hi, rng)
 
 
 def test_weak_bound_is_tight_on_small_boxes():
@@ -100,8 +89,9 @@ def _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng):
     Z = _inside(lo, hi, rng, 40)
     b, f = eb.to_controls(prob, Z.reshape((-1,) + Z.shape[-2:]))
     _, parts = evaluate(prob, b, f, np.broadcast_to(modes, (b.shape[0], prob.H)), return_parts=True)
+    # (M, n, S, Q, H); the bounds are those of the active steps (passive: no radar FIM)
     pd = parts["pd"].reshape(Z.shape[:2] + parts["pd"].shape[1:]) * np.asarray(modes, bool)
-    assert (pd <= pdh[:, None] + 1e-12).all()
+    assert (pd <= pdh[:, None] + 1e-12).all(), float((pd - pdh[:, None]).max())
     bc, fc = eb.to_controls(prob, 0.5 * (lo + hi))
     lb = eb.bound_boxes(pat, lo, hi, [eb.cut_at(prob, modes, bc, fc)])[0]
     vals = _f(prob, modes, Z).min(1)
@@ -127,7 +117,7 @@ def test_clipped_form_across_thresholds_is_valid_and_tight(base):
     n_clip = 0
     for modes in mode_patterns(prob.H):
         pat = eb.Pattern.of(prob, modes)
-        lo, hi = _boxes(pat, rng, 32, centre=eb.from_controls(prob, np.zeros((2, 3)), np.zeros((2, 3)))[None],
+        lo, hi = random_boxes(pat, rng, 32, centre=eb.from_controls(prob, np.zeros((2, 3)), np.zeros((2, 3)))[None],
                         wmin=1e-4, wmax=0.2)
         nodes, lb, vals = _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng)
         n_clip += sum(1 for nd in nodes.ravel() if nd is not None and nd["kind"] == "expected"
@@ -156,7 +146,7 @@ def test_fov_edge_upper_bound_is_the_in_fov_node(base):
     kinds = set()
     for modes in mode_patterns(prob.H):
         pat = eb.Pattern.of(prob, modes)
-        lo, hi = _boxes(pat, rng, 32, wmin=1e-3, wmax=0.3)
+        lo, hi = random_boxes(pat, rng, 32, wmin=1e-3, wmax=0.3)
         nodes, _, _ = _pd_and_box_bounds_hold(prob, pat, modes, lo, hi, rng)
         kinds |= {(nd["kind"], nd.get("why")) for nd in nodes.ravel() if nd is not None}
     assert ("relaxed", "fov") in kinds or ("zero", None) in kinds
