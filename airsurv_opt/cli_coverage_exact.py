@@ -86,21 +86,6 @@ def _warm(value: str) -> str | None:
     return None if value == "none" else value
 
 
-def _number_list(text: str, name: str, kind: type, minimum: float, strict: bool = False) -> tuple:
-    items = [x.strip() for x in text.split(",")]
-    try:
-        values = tuple(kind(x) for x in items)
-    except ValueError:
-        values = ()
-    ok = values and all((v > minimum if strict else v >= minimum) and v == v and abs(v) != float("inf")
-                        for v in values)
-    if not ok:
-        what = "integers" if kind is int else "numbers"
-        raise ParameterError(f"{name}: must be a comma list of {what} {'>' if strict else '>='} {minimum:g}, "
-                             f"got {text!r}")
-    return values
-
-
 @contextlib.contextmanager
 def phase_display(enabled: bool) -> Iterator[Callable[[str], None]]:
     """A one-line progress display on the terminal (phase and elapsed time) when ``enabled``; yields
@@ -323,7 +308,8 @@ def bench(
     st = [x.strip() for x in starts.split(",")]
     for x in st:
         params.choice(x, "starts", ("cold", "ea"))
-    kw = dict(sizes=_number_list(sizes, "sizes", int, 1), budgets=_number_list(budgets, "budgets", float, 0, True),
+    kw = dict(sizes=params.number_list(sizes, "sizes", int, 1),
+              budgets=params.number_list(budgets, "budgets", float, 0, True),
               aircraft=aircraft, flights=flights, kappa=kappa, solver=solver, ea_pop=ea_pop, starts=tuple(st),
               out_dir=out_dir, resume=resume)
     check_exact_benchmark_parameters(**kw)

@@ -194,7 +194,7 @@ def bench_global(
 
     params.output_dir(out_dir, "out_dir")  # checked before importing the benchmark
     params.choice(bound, "bound", ("bnb", "scip"))
-    mission_seeds = (params.seed(seed),) if seed is not None else params.seed_list(seeds, "seeds")
+    mission_seeds = (params.seed(seed),) if seed is not None else params.number_list(seeds, "seeds", int, 0)
     from airsurv_opt.benchmarks.ecm_global import global_check
 
     out_dir = work_path("bench") if out_dir is None else out_dir

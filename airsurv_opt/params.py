@@ -50,18 +50,20 @@ def seed(value: Any, name: str = "seed") -> int:
     return integer(value, name, minimum=0)
 
 
-def seed_list(text: str, name: str = "seeds") -> tuple[int, ...]:
-    """Seeds from a comma list such as ``"0,1,2"``: at least one, each an integer >= 0."""
-    items = [x.strip() for x in str(text).split(",")]
-    if not any(items) or not all(items):
-        raise ParameterError(f"{name}: must be a comma list of integers >= 0, got {text!r}")
-    out = []
-    for x in items:
-        try:
-            out.append(int(x))
-        except ValueError:
-            raise ParameterError(f"{name}: must be a comma list of integers >= 0, got {text!r}") from None
-    return tuple(seed(v, name) for v in out)
+def number_list(text: str, name: str, kind: type = float, minimum: float = 0.0, strict: bool = False) -> tuple:
+    """Values of ``kind`` (int or float) from a comma list such as ``"0,1,2"``: at least one, each finite and
+    >= ``minimum`` (> with ``strict``)."""
+    try:
+        values = tuple(kind(x.strip()) for x in str(text).split(","))
+    except ValueError:
+        values = ()
+    ok = values and all((v > minimum if strict else v >= minimum) and v == v and abs(v) != float("inf")
+                        for v in values)
+    if not ok:
+        what = "integers" if kind is int else "numbers"
+        raise ParameterError(f"{name}: must be a comma list of {what} {'>' if strict else '>='} {minimum:g}, "
+                             f"got {text!r}")
+    return values
 
 
 def time_limit(value: Any, name: str = "time_limit") -> float:

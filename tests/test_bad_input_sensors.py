@@ -101,7 +101,7 @@ CASES = [
     (("bench", "ecm", "--scenarios", "9.9"), r"unknown ECM scenario '9.9'"),
     (("bench", "ecm-global", "--seed", "-1"), r"--seed: must be an integer >= 0, got -1"),
     (("bench", "ecm-global", "--seeds", "0,x"), r"--seeds: must be a comma list of integers >= 0, got '0,x'"),
-    (("bench", "ecm-global", "--seeds", "0,-2"), r"--seeds: must be an integer >= 0, got -2"),
+    (("bench", "ecm-global", "--seeds", "0,-2"), r"--seeds: must be a comma list of integers >= 0, got '0,-2'"),
     (("bench", "ecm-global", "--bound", "cplex"), r"--bound: must be one of bnb, scip, got 'cplex'"),
     (("bench", "ecm-global", "--out", FILE), r"--out: .* exists and is not a folder"),
     (("bench", "ecm-global", "--name", "a/b"), r"--name: must be a file stem"),
