@@ -233,5 +233,5 @@ def bench(
 
 # the exact MILP's commands join this group
 app.command("solve")(cli_coverage_exact.solve)
-BENCHES = {"coverage": bench, "coverage-exact": cli_coverage_exact.bench}
+BENCHES = {"coverage": bench, "coverage-exact": cli_coverage_exact.bench, "coverage-bound": cli_coverage_exact.bench_bound}
 CROSSVAL = cli_coverage_exact.crossval

@@ -82,7 +82,7 @@ def _kappa(value: str) -> int | str:
 
 
 def _warm(value: str) -> str | None:
-    params.choice(value, "warm_start", ("none", "ea"))
+    params.choice(value, "warm_start", ("none", "ea", "patrol"))
     return None if value == "none" else value
 
 
@@ -130,7 +130,12 @@ def solve(
                                        "data, which holds every feasible plan)."),
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34) | hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
-    warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan as MIP start."),
+    warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan | patrol: the cyclic "
+                                   "patrol plan, as MIP start."),
+    method: str = typer.Option("auto", help="milp: the MILP | bound: the patrol heuristic for the whole time limit "
+                               "with the relaxation bound (for instances whose MILP is too large) | auto: milp "
+                               "when the full model stays small or caps are given, else bound."),
+    seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound, --warm-start patrol)."),
     ea_schedule_space: bool = typer.Option(False, "--ea-space", help="Restrict the schedule to the EA's: integer "
                                            "wait slots of T_h, at most l_max (§2.5.3)."),
     first_wait: str = FIRST_WAIT_OPTION,
@@ -138,7 +143,8 @@ def solve(
                                                              "(checked before the run)."),
     as_json: bool = typer.Option(False, "--json", help="Print only the Result as JSON."),
 ) -> None:
-    """Solve the exact MILP; the plan is decoded and scored by the coverage evaluator.
+    """Solve the exact MILP, or for instances whose MILP is too large (thesis scenarios) run the patrol heuristic
+    against the relaxation bound; the plan is decoded and scored by the coverage evaluator.
 
     The Result's stats.bound_scope is "full" when the bound holds for (2.1)-(2.25) as stated, else it names the
     restriction; status optimal only for full scope (a restricted proof: feasible, stats.restricted_optimal).
@@ -150,15 +156,18 @@ def solve(
     check_milp_parameters(objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap, kappa=k,
                           flights=flights, revisit=revisit, first_wait=first_wait)
     warm = _warm(warm_start)
+    params.choice(method, "method", ("auto", "milp", "bound"))
+    params.seed(seed)
     params.output_file(out_file, "out_file")
     from airsurv_opt.instances.library import open_instance
-    from airsurv_opt.solve.coverage_milp import solve_coverage_milp
+    from airsurv_opt.solve.coverage_solve import solve_coverage
 
     inst = open_instance("coverage", instance)
     with json_stdout(as_json) as emit, phase_display(sys.stderr.isatty() and not as_json) as say:
-        res = solve_coverage_milp(inst, objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap,
-                                  kappa=k, flights=flights, revisit=revisit, symmetry=symmetry, warm_start=warm,
-                                  ea_schedule_space=ea_schedule_space, first_wait=first_wait, on_phase=say)
+        res = solve_coverage(inst, method=method, seed=seed, objective=objective, solver=solver, time_limit=time_limit,
+                             mip_gap=mip_gap, kappa=k, flights=flights, revisit=revisit, symmetry=symmetry,
+                             warm_start=warm, ea_schedule_space=ea_schedule_space, first_wait=first_wait,
+                             on_phase=say)
     if out_file is not None:
         out_file.parent.mkdir(parents=True, exist_ok=True)
         out_file.write_text(res.to_json(indent=1))
@@ -319,6 +328,33 @@ def bench(
         emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
     else:
         console().print((Path(res["out"]) / "coverage_exact.md").read_text(), markup=False, highlight=False)
+        console().print(res["note"], markup=False, highlight=False)
+
+
+@clean_errors
+def bench_bound(
+    instances: str = typer.Option(",".join(("coverage/scenario-1", "coverage/scenario-1-tr4", "coverage/realworld")),
+                                  help="Comma list of coverage instances (names or JSON files)."),
+    time_limit: float = typer.Option(600.0, "--time-limit", help="Wall time of each `coverage solve` (s, > 0)."),
+    seed: int = typer.Option(0, help="Seed of the patrol heuristic (>= 0)."),
+    workers: int = typer.Option(1, help="Rows run at once (>= 1; each is single-threaded)."),
+    out_dir: Path = typer.Option(work_path("bench"), "--out", help="Folder of coverage_bound.jsonl/.json/.md (the "
+                                                                   "tracked tables only with --out benchmarks/results)."),
+    resume: bool = typer.Option(True, help="Reuse the rows already in coverage_bound.jsonl whose whole task matches."),
+    as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
+) -> None:
+    """Certified gaps at the thesis's scale: `coverage solve NAME --time-limit S` on the scenarios."""
+    from airsurv_opt.benchmarks.coverage_bound import check_bound_benchmark_parameters, run_coverage_bound_benchmark
+
+    kw = dict(instances=tuple(x.strip() for x in instances.split(",") if x.strip()), time_limit=time_limit,
+              seed=seed, workers=workers, out_dir=out_dir, resume=resume)
+    check_bound_benchmark_parameters(**{k: kw[k] for k in ("instances", "time_limit", "seed", "workers")})
+    with json_stdout(as_json) as emit:
+        res = run_coverage_bound_benchmark(**kw, progress=not as_json and sys.stderr.isatty())
+    if as_json:
+        emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
+    else:
+        console().print((Path(res["out"]) / "coverage_bound.md").read_text(), markup=False, highlight=False)
         console().print(res["note"], markup=False, highlight=False)
 
 

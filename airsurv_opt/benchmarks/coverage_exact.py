@@ -19,55 +19,13 @@ Records stream to ``<out>/coverage_exact.jsonl`` (resumable); ``coverage_exact.j
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from airsurv_opt.benchmarks.machine import machine_info
-from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.runner import run_many
-
-
-def relaxation_bounds(inst: CoverageInstance) -> dict:
-    """Certified upper bounds on f2, f1 and the weighted sum (2.36) (f3 <= 0).
-
-    f2: aircraft a with N flights; a flight with n visits lasts >= (2 r_a + (n - 1) d_min) / v_a
-    (r_a: nearest POI to the base, d_min: smallest POI-POI distance), <= T^f_a (2.16),
-    flights separated by >= T^dmin (2.17) within Tm (2.19): sum_w n_w <= min(N n_max,
-    N + ((Tm - (N - 1) T^dmin) v - 2 N r) / d_min); maximised over N.
-    f1: a window of length Tc holds at most 1 + (Tc - r/v) v / d_min visits of one
-    aircraft in the first window (nothing before the first leg) and 1 + Tc v / d_min in
-    any window; f1 <= min(|S|, min over windows of the sum over aircraft)."""
-    S, D = inst.n_pois, inst.dist
-    dmin = float((D[:S, :S] + np.diag(np.full(S, np.inf))).min()) if S > 1 else math.inf
-    f2b, f1_first, f1_any = 0, 0, 0
-    per = []
-    for a in range(inst.n_aircraft):
-        b, v, tf = int(inst.ac_base_node[a]), float(inst.ac_speed[a]), float(inst.ac_max_flight[a])
-        td, Tm = float(inst.ac_dmin[a]), float(inst.horizon_h)
-        r = float(D[b, :S][inst.poi_reach[a]].min())
-        nmax = 1 + math.floor((tf * v - 2 * r) / dmin + 1e-9)
-        best, bestN = 0, 0
-        for N in range(1, int((Tm + td) / (2 * r / v + td)) + 2):
-            room = (Tm - (N - 1) * td) * v - 2 * N * r
-            if room < 0:
-                break
-            tot = min(N * nmax, N + math.floor(room / dmin + 1e-9))
-            if tot > best:
-                best, bestN = tot, N
-        per.append({"aircraft": inst.aircraft[a].name, "f2_bound": best, "flights_at_bound": bestN,
-                    "visits_per_flight_max": nmax})
-        f2b += best
-        f1_first += 1 + math.floor(max(inst.window_h - r / v, 0.0) * v / dmin + 1e-9)
-        f1_any += 1 + math.floor(inst.window_h * v / dmin + 1e-9)
-    f1b = min(S, f1_first, f1_any)
-    w = inst.weights
-    ws = w[0] * f1b / S + w[1] * f2b / inst.f2_norm
-    return {"f1_bound": f1b, "f2_bound": f2b, "f3_bound": 0.0, "ws_bound": ws, "per_aircraft": per,
-            "d_min_km": dmin, "n_pois": S}
+from airsurv_opt.solve.coverage_bounds import relaxation_bounds
 
 
 def _scenario_task(task: dict) -> dict:

@@ -151,6 +151,17 @@ def ea_plan(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 128, max_g
                                                      "ea_ws": r.objective, "ea_time_s": r.time_s}
 
 
+def patrol_start(inst: CoverageInstance, *, seed: int = 0, time_limit: float = 10.0) -> tuple[MissionPlan, dict]:
+    """The cyclic patrol plan (:mod:`airsurv_opt.heuristics.coverage_patrol`) used as a MIP start."""
+    from airsurv_opt.heuristics.coverage_patrol import plan_patrol
+
+    r = plan_patrol(inst, seed=seed, time_limit=time_limit)
+    return MissionPlan.from_dict(inst, r.solution), {"source": "patrol", "seed": seed, "patrol_ws": r.objective,
+                                                     "patrol_time_s": r.time_s}
+
+
+WARM_STARTS = ("ea", "patrol")
+PATROL_START_SHARE, PATROL_START_MAX_S = 0.2, 30.0  # time of the patrol warm start: this share, at most so long
 F1_FORMS = ("bigm", "slots")
 REVISITS = ("soft", "hard")
 #: time kept back from the solver for polishing the incumbent: this share of the time limit, at least
@@ -247,8 +258,9 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     ``stats["bound_scope"]`` says for which problem the bound holds (:func:`bound_scope`); ``optimal``
     only for ``"full"`` (:func:`scoped_status`).
 
-    ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first (its time
-    counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`); the caps are
+    ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first, ``"patrol"`` the
+    cyclic patrol heuristic for ``PATROL_START_SHARE`` of the time limit (at most
+    ``PATROL_START_MAX_S``; their time counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`); the caps are
     widened to hold a feasible start (``stats["bounds"]["held_plan"]``), so it is never refused for
     want of an index. The proof of optimality stays the solver's: a start only supplies an incumbent.
     ``ea_schedule_space``: solve over the chromosome's schedules only, integer wait slots
@@ -257,8 +269,8 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     chromosome's bound of the first wait ("downtime" | "horizon", ``heuristics.moea.chromosome``)."""
     check_milp_parameters(objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap, kappa=kappa,
                           flights=flights, revisit=revisit, threads=threads, f1_form=f1_form, first_wait=first_wait)
-    if warm_start is not None and not isinstance(warm_start, MissionPlan) and warm_start != "ea":
-        raise ParameterError(f"warm_start: must be a MissionPlan, 'ea' or None, got {warm_start!r}")
+    if warm_start is not None and not isinstance(warm_start, MissionPlan) and warm_start not in WARM_STARTS:
+        raise ParameterError(f"warm_start: must be a MissionPlan, 'ea', 'patrol' or None, got {warm_start!r}")
     from airsurv_opt.models.coverage import (
         BuildDeadline,
         DecodeError,
@@ -292,10 +304,11 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
     if warm_start is not None:
         src = {"source": "plan"}
         if isinstance(warm_start, str):
-            say("computing the EA warm start (NSGA-II)")
-            warm_start, src = ea_plan(inst)
+            say(f"computing the {warm_start} warm start")
+            warm_start, src = ea_plan(inst) if warm_start == "ea" else \
+                patrol_start(inst, time_limit=min(PATROL_START_SHARE * float(time_limit), PATROL_START_MAX_S))
             if time.perf_counter() > deadline:
-                return struck("computing the EA warm start",
+                return struck(f"computing the {src['source']} warm start",
                               {**common, **scoped(model_bounds(inst, kappa, flights)), "warm_start": src})
         warm_start = canonical_plan(inst, warm_start)
         if evaluate_plan(inst, warm_start)["feasible"]:

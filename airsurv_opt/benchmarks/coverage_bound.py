@@ -1,0 +1,116 @@
+"""Benchmark ``bench coverage-bound``: certified gaps on the thesis's own scenarios (issue 17).
+
+Each row is the Result of ``airsurv-opt coverage solve NAME --time-limit S --json`` (same call,
+:func:`~airsurv_opt.solve.coverage_solve.solve_coverage`, method ``auto``): for the scenarios the
+MILP is too large, so the patrol heuristic runs for the whole limit against the relaxation bound
+(bound scope ``full``). The thesis's EA (mean of ``bench coverage``, ``coverage.json`` in the
+same folder, when present) is shown beside it.
+
+Records stream to ``<out>/coverage_bound.jsonl`` (resumable); ``coverage_bound.json`` and
+``coverage_bound.md`` hold the summary.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from airsurv_opt import __version__, params
+from airsurv_opt.benchmarks.machine import machine_info, write_reports
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.runner import run_many
+
+SCENARIOS = ("coverage/scenario-1", "coverage/scenario-1-tr4", "coverage/realworld")
+DEFAULT_OUT = "airsurv-runs/bench"
+#: table of bench coverage (coverage.json) holding the thesis EA's mean per scenario
+EA_TABLES = {"coverage/scenario-1": "2.2", "coverage/scenario-1-tr4": "2.4"}
+
+
+def _task(task: dict) -> dict:
+    from airsurv_opt.instances.library import open_instance
+    from airsurv_opt.solve.coverage_solve import solve_coverage
+
+    inst = open_instance("coverage", task["instance"])
+    r = solve_coverage(inst, time_limit=task["time_limit"], seed=task["seed"])
+    ev = r.evaluation or {}
+    return {"instance": inst.name, "n_cells": inst.n_pois, "n_aircraft": inst.n_aircraft, "status": r.status.value,
+            "objective": r.objective, "bound": r.bound, "gap": r.gap, "time_s": r.time_s,
+            "f1": ev.get("f1"), "f2": ev.get("f2"), "f3": ev.get("f3"), "method": r.stats.get("method", "milp"),
+            "bound_scope": r.stats.get("bound_scope"), "bound_source": r.stats.get("bound_source"),
+            "kicks": len(r.stats.get("kicks", [])), "solution": r.solution}
+
+
+def check_bound_benchmark_parameters(*, instances: Sequence[str] = SCENARIOS, time_limit: float = 600.0,
+                                     seed: int = 0, workers: int = 1) -> None:
+    """Refuse a bad parameter before any work (one line naming it)."""
+    if not instances:
+        raise ParameterError("instances: give at least one")
+    params.time_limit(time_limit)
+    params.seed(seed)
+    params.integer(workers, "workers", minimum=1)
+
+
+def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_limit: float = 600.0, seed: int = 0,
+                                 workers: int = 1, out_dir: Path | str = DEFAULT_OUT, resume: bool = True,
+                                 progress: bool = True) -> dict:
+    """Run the rows (module docstring), write the reports; returns summary, out folder and counts."""
+    check_bound_benchmark_parameters(instances=instances, time_limit=time_limit, seed=seed, workers=workers)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = [{"key": f"{name}|{time_limit:g}s|seed={seed}", "instance": name, "time_limit": float(time_limit),
+              "seed": seed, "version": __version__} for name in instances]
+    recs = run_many(tasks, _task, out=out / "coverage_bound.jsonl", executor="serial" if workers == 1 else "local",
+                    workers=workers, progress=progress, resume=resume)
+    rows = [r.get("result", {"error": r.get("error"), "instance": r["task"]["instance"]}) for r in recs]
+    ea = {}
+    bench = out / "coverage.json"
+    if bench.exists():
+        try:
+            d = json.loads(bench.read_text())["summary"]
+            ea = {name: d[table]["nsga2"] for name, table in EA_TABLES.items()}
+        except (KeyError, ValueError):
+            ea = {}
+    summary = {"rows": [{k: v for k, v in r.items() if k != "solution"} for r in rows],
+               "ea_bench": {k: {"f1": v["f1"], "f2": v["f2"], "n": v["n"]} for k, v in ea.items()}}
+    meta = {"machine": machine_info(), "version": __version__, "rows_computed": recs.computed,
+            "rows_reused": recs.reused,
+            "command": f"airsurv-opt bench coverage-bound --time-limit {time_limit:g} --seed {seed} "
+                       f"--instances {','.join(instances)}"}
+    note = write_reports(out, {"coverage_bound.json": json.dumps({**meta, "summary": summary,
+                                                                  "plans": {r.get("instance"): r.get("solution")
+                                                                            for r in rows}}, indent=1, default=str),
+                               "coverage_bound.md": _markdown(meta, summary)},
+                         computed=recs.computed, reused=recs.reused)
+    return {"summary": summary, "out": str(out), "note": note, "computed": recs.computed, "reused": recs.reused}
+
+
+def _f(x, spec: str = ".4g") -> str:
+    return "–" if x is None else format(x, spec)
+
+
+def _markdown(meta: dict, s: dict) -> str:
+    m = meta["machine"]
+    lines = ["# bench coverage bound (thesis Ch. 2: certified gaps at the thesis's scale)", "",
+             f"Machine: {m.get('cpu', m)}; date {m.get('date', '')}. Shared 2-core machine: times are indicative.",
+             f"Command: `{meta['command']}` (resumable from coverage_bound.jsonl); each row is "
+             "`airsurv-opt coverage solve NAME --time-limit S --json`.",
+             f"Rows: {meta['rows_computed']} computed in this run, {meta['rows_reused']} reused.", "",
+             "Plan: the cyclic patrol heuristic with local search and kicks "
+             "(`heuristics.coverage_patrol`) for the whole time limit. Bound: the relaxation of (2.16)-(2.19) "
+             "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`); it holds for "
+             "every feasible plan of (2.1)-(2.25) (bound scope `full`). Gap = (bound - ws) / ws.", "",
+             "| instance | cells | aircraft | status | ws | bound | gap | f1 | f2 | f3 (h) | time s | kicks | "
+             "bound source | thesis EA f1 / f2 (bench coverage) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in s["rows"]:
+        if "error" in r and r["error"]:
+            lines.append(f"| {r['instance']} | error: {r['error']} |")
+            continue
+        eb = s["ea_bench"].get(r["instance"])
+        ebs = "–" if not eb else f"{eb['f1'][0]:.1f} / {eb['f2'][0]:.1f} (n={eb['n']})"
+        lines.append(f"| {r['instance']} | {r['n_cells']} | {r['n_aircraft']} | {r['status']} | {_f(r['objective'])} | "
+                     f"{_f(r['bound'])} | {_f(r['gap'], '.2%')} | {_f(r['f1'], '.0f')} | {_f(r['f2'], '.0f')} | "
+                     f"{_f(r['f3'], '.2f')} | {r['time_s']:.1f} | {r['kicks']} | {r['bound_source']} | {ebs} |")
+    lines.append("")
+    return "\n".join(lines)

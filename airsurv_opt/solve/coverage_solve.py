@@ -1,0 +1,128 @@
+"""``coverage solve``'s one call: the best plan found and a bound that holds for (2.1)-(2.25).
+
+=======  ====================================================================================
+method   what runs
+=======  ====================================================================================
+milp     the MILP (:func:`~airsurv_opt.solve.coverage_milp.solve_coverage_milp`); its bound is
+         then also compared with the relaxation bound (:mod:`~airsurv_opt.solve.coverage_bounds`)
+         and the smaller one reported (the relaxation's only when the MILP's scope is full)
+bound    the cyclic patrol heuristic with local search
+         (:func:`~airsurv_opt.heuristics.coverage_patrol.plan_patrol`) for the whole time limit,
+         and the relaxation bound: for instances whose MILP is too large to build
+auto     ``milp`` when the model with the derived caps (full scope) stays within
+         ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``
+=======  ====================================================================================
+
+Both give one :class:`~airsurv_opt.result.Result` scored by the one evaluator. Status
+``optimal`` needs a proof: the solver's for the full model, or a plan whose value reaches the
+relaxation bound; otherwise ``time_limit`` (the time was used up) or ``feasible``, with the
+bound and the gap. ``stats["bound_source"]`` names where the bound comes from.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+
+from airsurv_opt import params
+from airsurv_opt.instances.coverage import CoverageInstance
+from airsurv_opt.result import Result, Status, relative_gap
+
+METHODS = ("auto", "milp", "bound")
+PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
+BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
+
+
+def choose_method(inst: CoverageInstance, method: str = "auto", kappa: int | str | None = "auto",
+                  flights: int | None = None) -> str:
+    """``milp`` or ``bound`` for ``method`` (module docstring)."""
+    params.choice(method, "method", METHODS)
+    if method != "auto":
+        return method
+    if flights is not None or not (kappa is None or kappa in ("auto", "full")):
+        return "milp"  # caps asked for: the user wants that model
+    from airsurv_opt.models.coverage import AUTO_MAX_ARCS, model_bounds, model_size
+
+    return "milp" if model_size(model_bounds(inst, "full")) <= AUTO_MAX_ARCS else "bound"
+
+
+def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
+                          weights: Sequence[float] | None) -> Result:
+    """``res`` with the smaller of its bound and the relaxation bound (full scope only), and the status
+    ``optimal`` when the plan reaches that bound (the proof is the bound's)."""
+    from airsurv_opt.solve.coverage_bounds import objective_bound
+
+    if res.stats.get("bound_scope") != "full":
+        return res
+    rb = objective_bound(inst, objective, weights)
+    stats = {**res.stats, "relaxation_bound": rb, "bound_source": res.stats.get("bound_source", "milp")}
+    bound = res.bound
+    if rb is not None and (bound is None or rb < bound):
+        bound, stats["bound_source"] = rb, "relaxation (2.16)-(2.19)"
+    status, message = res.status, res.message
+    if res.objective is not None and bound is not None and status is not Status.ERROR \
+            and res.objective >= bound - PROOF_TOL * max(1.0, abs(bound)):
+        if status is not Status.OPTIMAL:
+            message = "; ".join(x for x in (message, "optimal: the plan reaches the relaxation bound") if x)
+        status = Status.OPTIMAL
+    gap = None if res.objective is None else relative_gap(res.objective, bound)
+    return res.model_copy(update={"bound": bound, "gap": gap, "status": status, "message": message,
+                                  "stats": stats})
+
+
+def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0, objective: str = "ws",
+                t_start: float | None = None, on_phase: Callable[[str], None] | None = None) -> Result:
+    """``bound`` mode: the patrol heuristic for the time limit (wall time from ``t_start``), the
+    relaxation bound, the gap (module docstring)."""
+    from airsurv_opt.heuristics.coverage_patrol import plan_patrol
+
+    t0 = time.perf_counter() if t_start is None else t_start
+    say = on_phase or (lambda text: None)
+    say("patrol heuristic and local search")
+    budget = max(float(time_limit) - BOUND_RESERVE_S - (time.perf_counter() - t0), 0.0)
+    res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3),
+                      on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
+    stats = {**res.stats, "bound_scope": "full", "bound_source": "relaxation (2.16)-(2.19)",
+             "time_limit_s": float(time_limit), "objective": objective, "method": "bound"}
+    if objective != "ws" and res.evaluation is not None:
+        value = float(res.evaluation[objective])
+    else:
+        value = res.objective
+    status = Status.TIME_LIMIT if res.objective is not None else res.status
+    out = Result(problem="coverage", instance=inst.name, method=f"bound-{objective}", solver="patrol",
+                 status=status, objective=value, seed=seed, sense="max", time_s=time.perf_counter() - t0,
+                 solution=res.solution, evaluation=res.evaluation, stats=stats,
+                 message="the MILP is too large to build here; bound: the relaxation of (2.16)-(2.19) "
+                         "(solve.coverage_bounds)")
+    return with_relaxation_bound(inst, out, objective, None)
+
+
+def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: str = "ws",
+                   time_limit: float = 60.0, seed: int = 0, kappa: int | str | None = "auto",
+                   flights: int | None = None, weights: Sequence[float] | None = None,
+                   on_phase: Callable[[str], None] | None = None, **milp: object) -> Result:
+    """The Result of ``coverage solve`` (module docstring); ``milp``: further arguments of
+    :func:`~airsurv_opt.solve.coverage_milp.solve_coverage_milp`. ``time_limit`` is the wall time
+    of the whole call."""
+    from airsurv_opt.solve.coverage_milp import check_milp_parameters, solve_coverage_milp
+
+    t0 = time.perf_counter()
+    check_milp_parameters(objective=objective, time_limit=time_limit, kappa=kappa, flights=flights,
+                          **{k: v for k, v in milp.items() if k in ("solver", "mip_gap", "revisit", "threads",
+                                                                      "f1_form", "first_wait")})
+    params.seed(seed)
+    chosen = choose_method(inst, method, kappa, flights)
+    if chosen == "bound":
+        if weights is not None or milp.get("eps") or milp.get("ea_schedule_space") or \
+                milp.get("revisit", "soft") != "soft":
+            from airsurv_opt.errors import ParameterError
+
+            raise ParameterError("method: 'bound' solves the problem as stated (soft revisit, default weights, "
+                                 "no eps, no --ea-space); use --method milp for those")
+        return solve_bound(inst, time_limit=time_limit, seed=seed, objective=objective, t_start=t0,
+                           on_phase=on_phase)
+    res = solve_coverage_milp(inst, objective=objective, time_limit=time_limit, kappa=kappa, flights=flights,
+                              weights=weights, on_phase=on_phase, **milp)
+    if milp.get("eps") or milp.get("revisit", "soft") != "soft":
+        return res  # the relaxation bounds the unconstrained problem only
+    return with_relaxation_bound(inst, res, objective, weights)
