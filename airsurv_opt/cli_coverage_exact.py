@@ -156,7 +156,9 @@ def solve(
     check_milp_parameters(objective=objective, solver=solver, time_limit=time_limit, mip_gap=mip_gap, kappa=k,
                           flights=flights, revisit=revisit, first_wait=first_wait)
     warm = _warm(warm_start)
-    params.choice(method, "method", ("auto", "milp", "bound"))
+    from airsurv_opt.solve.coverage_solve import check_bound_mode
+
+    check_bound_mode(method, revisit=revisit, ea_schedule_space=ea_schedule_space)
     params.seed(seed)
     params.output_file(out_file, "out_file")
     from airsurv_opt.instances.library import open_instance
@@ -214,6 +216,11 @@ SUMMARY_LABELS = {
     "representable_gap_abs": "representable gap per instance (optimum - EA-space optimum)",
     "mean_representable_gap_abs": "mean representable gap",
     "representable_hv_ratio": "representable hypervolume ratio per instance",
+    "memetic_exceeds_optimum": "memetic above a proven optimum (must be 0)",
+    "mean_memetic_gap_abs_proven": "mean memetic gap, absolute ws (proven instances)",
+    "max_memetic_gap_abs_proven": "largest memetic gap, absolute ws (proven instances)",
+    "mean_hv_ratio_memetic": "mean hypervolume ratio memetic / exact front",
+    "min_hv_ratio_memetic": "smallest hypervolume ratio memetic / exact front",
     "issues": "issues (see stderr)",
 }
 
@@ -245,6 +252,8 @@ def crossval(
     ea_space: bool = typer.Option(False, "--ea-space",
                                   help="Also solve over the EA's schedule space (representation vs search gap)."),
     warm_start: bool = typer.Option(False, "--warm-start", help="The EA's best plan as the MILP's MIP start."),
+    memetic: bool = typer.Option(False, "--memetic", help="Also the memetic method (same seeds, population and "
+                                 "generation cap as the EA), its gaps and, with --front, its hypervolume ratio."),
     first_wait: str = FIRST_WAIT_OPTION,
     out: Path = typer.Option(work_path("crossval_coverage.jsonl"), "--out",
                              help="JSON-lines file of the rows (a rerun reuses the rows whose whole task matches; "
@@ -258,6 +267,7 @@ def crossval(
               pop_size=pop_size, max_gen=max_gen, front=front, front_time_limit=front_time_limit, out=out,
               ea_space=ea_space, warm_start=warm_start, first_wait=first_wait)
     check_crossval_parameters(**kw)
+    kw["memetic"] = memetic
     with json_stdout(as_json) as emit:
         rows = run_crossval_coverage(instances, **kw, progress=not as_json and sys.stderr.isatty())
     summary = summarise(rows)
@@ -269,15 +279,22 @@ def crossval(
 
     t = Table(title=f"crossval coverage ({suite if not instances else 'explicit instances'}, MILP {solver} "
                     f"{time_limit:g} s vs EA pop {pop_size} x {ea_seeds} seed(s))")
-    for c in ("instance", "cells", "ac", "status", "exact ws", "bound", "gap", "t exact", "EA ws", "EA gap abs",
-              "EA gap rel", "EA-space opt", "EA gap rel (EA space)", "t EA", "HV ratio"):
+    cols = ["instance", "cells", "ac", "status", "bound scope", "exact ws", "bound", "gap", "t exact", "EA ws",
+            "EA gap abs", "EA gap rel", "EA-space opt", "EA gap rel (EA space)", "t EA", "HV ratio"]
+    if memetic:
+        cols += ["memetic ws", "memetic gap abs", "t memetic", "HV ratio memetic"]
+    for c in cols:
         t.add_column(c)
     for r in rows:
-        t.add_row(r.get("instance", "?"), str(r.get("n_cells")), str(r.get("n_aircraft")), str(r.get("exact_status")),
-                  num(r.get("exact_objective")), num(r.get("exact_bound")), num(r.get("exact_gap")),
-                  num(r.get("exact_time_s"), ".1f"), num(r.get("ea_objective")), num(r.get("ea_gap_abs")),
-                  num(r.get("ea_gap_rel")), num(r.get("ea_space_objective")), num(r.get("ea_space_gap_rel")),
-                  num(r.get("ea_time_s"), ".1f"), num(r.get("hv_ratio")))
+        cells = [r.get("instance", "?"), str(r.get("n_cells")), str(r.get("n_aircraft")), str(r.get("exact_status")),
+                 str(r.get("exact_bound_scope")), num(r.get("exact_objective")), num(r.get("exact_bound")),
+                 num(r.get("exact_gap")), num(r.get("exact_time_s"), ".1f"), num(r.get("ea_objective")),
+                 num(r.get("ea_gap_abs")), num(r.get("ea_gap_rel")), num(r.get("ea_space_objective")),
+                 num(r.get("ea_space_gap_rel")), num(r.get("ea_time_s"), ".1f"), num(r.get("hv_ratio"))]
+        if memetic:
+            cells += [num(r.get("memetic_objective")), num(r.get("memetic_gap_abs")),
+                      num(r.get("memetic_time_s"), ".1f"), num(r.get("hv_ratio_memetic"))]
+        t.add_row(*cells)
     console().print(t)
     console().print("ws = weighted sum (2.36), higher is better; EA gap = reference - EA ws (rel: over |reference|); "
                     "the reference is the proven optimum when the status is optimal, else the MILP bound (the gap is "

@@ -31,7 +31,14 @@ minus (1, 1, 1 h). The exact front is complete when every sub-MILP is proven
 levels of f1 and f2); the ratio is also given against the union of both fronts (``hv_ratio_union`` <= 1
 always, = ``hv_ratio`` for a complete front).
 
-An issue is recorded when the EA exceeds a proven bound (it never may) or when the
+With ``memetic=True`` the memetic method (``coverage plan --method memetic``: the EA with the same
+seeds, population and generation cap, then local search, patrol immigrants and MILP steps) gets the
+same fields (``memetic_*``) and, with ``front``, its hypervolume ratio to the exact front
+(``hv_ratio_memetic``).
+
+Each row names the bound's scope (``exact_bound_scope``; "full" = (2.1)-(2.25) as stated).
+
+An issue is recorded when the EA or the memetic method exceeds a proven bound (it never may) or when the
 MILP and the evaluator disagree.
 """
 
@@ -88,10 +95,39 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
     params.output_file(out, "out")
 
 
+def _heuristic_fields(prefix: str, results: list, exact, ref: float | None, proven: bool,
+                      issues: list[str]) -> tuple[dict[str, Any], Any]:
+    """The row fields of one heuristic (the EA or the memetic method) over its seeds, the best feasible
+    result, and an issue when it exceeds a bound that holds for the full problem (it never may)."""
+    feas = [r for r in results if r.evaluation["feasible"]]
+    best = max(feas, key=lambda r: r.objective) if feas else None
+    obj = None if best is None else best.objective
+    gap_abs = gap_rel = None
+    if ref is not None and obj is not None:
+        gap_abs = ref - obj
+        gap_rel = gap_abs / max(abs(ref), 1e-9)
+        if exact.bound is not None and obj > exact.bound + 1e-6 and exact.stats.get("bound_scope") == "full":
+            issues.append(f"{prefix} {obj} exceeds the proven bound {exact.bound}")
+    return {f"{prefix}_objective": obj, f"{prefix}_objectives": [r.objective for r in results],
+            f"{prefix}_f": None if best is None else [best.evaluation[k] for k in ("f1", "f2", "f3")],
+            f"{prefix}_time_s": float(sum(r.time_s for r in results)),
+            f"{prefix}_exceeds_optimum": bool(proven and obj is not None and obj > exact.objective + 1e-9),
+            f"{prefix}_gap_abs": gap_abs, f"{prefix}_gap_rel": gap_rel}, best
+
+
+def _front_points(results: list) -> list:
+    """Non-dominated (f1, f2, f3) of heuristic runs: their final fronts and chosen plans."""
+    pts = []
+    for r in results:
+        pts += [p[:3] for p in r.stats.get("pareto_front", [])]
+        pts.append([r.evaluation[k] for k in ("f1", "f2", "f3")])
+    return nondominated(pts) if pts else []
+
+
 def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | str | None = "auto",
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, ea_space: bool = False,
-                          warm_start: bool = False, first_wait: str = "downtime") -> dict[str, Any]:
+                          warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False) -> dict[str, Any]:
     from airsurv_opt.evaluation.coverage import MissionPlan
     from airsurv_opt.heuristics.moea import plan_coverage
 
@@ -111,27 +147,25 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         issues.append(f"exact: {exact.message}")
     if exact.stats.get("agree") is False:
         issues.append(f"exact: {exact.message}")
-    ea_obj = None if best is None else best.objective
-    gap_abs = gap_rel = None
-    if ref is not None and ea_obj is not None:
-        gap_abs = ref - ea_obj
-        gap_rel = gap_abs / max(abs(ref), 1e-9)
-        if exact.bound is not None and ea_obj > exact.bound + 1e-6 and exact.stats["bounds"]["bounds_exact"]:
-            issues.append(f"EA {ea_obj} exceeds the proven bound {exact.bound}")
+    ea_fields, best = _heuristic_fields("ea", eas, exact, ref, proven, issues)
     row = {
         "instance": inst.name, "n_cells": inst.n_pois, "n_aircraft": inst.n_aircraft, "horizon_h": inst.horizon_h,
         "exact_status": exact.status.value, "exact_objective": exact.objective, "exact_bound": exact.bound,
         "exact_gap": exact.gap, "exact_time_s": exact.time_s, "exact_bounds": exact.stats.get("bounds"),
+        "exact_bound_scope": exact.stats.get("bound_scope"),
         "exact_f": None if exact.evaluation is None else [exact.evaluation[k] for k in ("f1", "f2", "f3")],
-        "ea_objective": ea_obj, "ea_objectives": [r.objective for r in eas],
-        "ea_f": None if best is None else [best.evaluation[k] for k in ("f1", "f2", "f3")],
-        "ea_time_s": float(sum(r.time_s for r in eas)), "ea_seeds": ea_seeds, "ea_pop": pop_size,
-        "first_wait": first_wait,
-        "ea_exceeds_optimum": bool(proven and ea_obj is not None and ea_obj > exact.objective + 1e-9),
-        "ea_gap_abs": gap_abs, "ea_gap_rel": gap_rel, "gap_reference": "optimum" if proven else "bound",
+        **ea_fields, "ea_seeds": ea_seeds, "ea_pop": pop_size, "first_wait": first_wait,
+        "gap_reference": "optimum" if proven else "bound",
         "issues": issues, "exact": exact.to_dict(),
         "exact_warm_start": exact.stats.get("warm_start"),
     }
+    mems = []
+    if memetic:  # beyond the thesis: the EA, then local search and MILP steps (same seeds, population, cap)
+        from airsurv_opt.solve.coverage_memetic import plan_memetic
+
+        mems = [plan_memetic(inst, seed=s, pop_size=pop_size, max_gen=max_gen, select="ws", first_wait=first_wait)
+                for s in range(ea_seeds)]
+        row.update(_heuristic_fields("memetic", mems, exact, ref, proven, issues)[0])
     if start is not None and not (exact.stats.get("warm_start") or {}).get("used"):
         # the MILP must accept every plan the evaluator calls feasible, unless the plan needs
         # more visit indices / flights than the model's bounds allow
@@ -145,21 +179,16 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         row.update({"ea_space_status": sub.status.value, "ea_space_proven": proven_for_model(sub),
                     "ea_space_objective": sub.objective, "ea_space_bound": sub.bound, "ea_space_time_s": sub.time_s,
                     "ea_space_scope": sub.stats.get("bound_scope")})
-        if proven_for_model(sub) and ea_obj is not None:
-            row["ea_space_gap_abs"] = sub.objective - ea_obj
-            row["ea_space_gap_rel"] = (sub.objective - ea_obj) / max(abs(sub.objective), 1e-9)
+        if proven_for_model(sub) and row["ea_objective"] is not None:
+            row["ea_space_gap_abs"] = sub.objective - row["ea_objective"]
+            row["ea_space_gap_rel"] = (sub.objective - row["ea_objective"]) / max(abs(sub.objective), 1e-9)
     if front:
         pf = pareto_front(inst, solver=solver, time_limit=front_time_limit, kappa=kappa)
-        ea_pts = []
-        for r in eas:
-            ea_pts += [p[:3] for p in r.stats.get("pareto_front", [])]
-            ea_pts.append([r.evaluation[k] for k in ("f1", "f2", "f3")])
-        # the EA's final non-dominated set may hold infeasible plans only as repaired ones; keep
-        # points the exact model can reach (f1 <= |S|) and drop dominated ones
-        ea_nd = nondominated(ea_pts) if ea_pts else []
+        ea_nd = _front_points(eas)
+        mem_nd = _front_points(mems)
         ex = pf["points"]
         row.update({"front_exact": ex, "front_exact_proven": pf["exact"], "front_time_s": pf["time_s"],
-                    "front_ea": ea_nd})
+                    "front_ea": ea_nd, **({"front_memetic": mem_nd} if memetic else {})})
         sub_ex = []
         if ea_space:  # the front of the EA's own schedule space: HV lost to search alone
             pf_sub = pareto_front(inst, solver=solver, time_limit=front_time_limit, kappa=kappa,
@@ -168,14 +197,18 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
             row.update({"front_ea_space": sub_ex, "front_ea_space_proven": pf_sub["exact"],
                         "front_ea_space_time_s": pf_sub["time_s"]})
         if ex and ea_nd:
-            allp = np.array(ex + ea_nd + sub_ex)
+            allp = np.array(ex + ea_nd + mem_nd + sub_ex)
             ref_pt = allp.min(axis=0) - np.array([1.0, 1.0, 1.0])  # one reference point for all ratios
             hv_ex = hypervolume(ex, ref_pt)
             hv_ea = hypervolume(ea_nd, ref_pt)
-            hv_un = hypervolume(nondominated(ex + ea_nd), ref_pt)
+            hv_un = hypervolume(nondominated(ex + ea_nd + mem_nd), ref_pt)
             row.update({"hv_ref": ref_pt.tolist(), "hv_exact": hv_ex, "hv_ea": hv_ea,
                         "hv_ratio": hv_ea / hv_ex if hv_ex > 0 else None,
                         "hv_ratio_union": hv_ea / hv_un if hv_un > 0 else None})
+            if mem_nd:
+                hv_mem = hypervolume(mem_nd, ref_pt)
+                row.update({"hv_memetic": hv_mem, "hv_ratio_memetic": hv_mem / hv_ex if hv_ex > 0 else None,
+                            "hv_ratio_memetic_union": hv_mem / hv_un if hv_un > 0 else None})
             if sub_ex:
                 hv_sub = hypervolume(nondominated(sub_ex + ea_nd), ref_pt)
                 row["hv_ratio_ea_space"] = hv_ea / hv_sub if hv_sub > 0 else None
@@ -187,6 +220,7 @@ def _task(task: dict) -> dict:
     kw.setdefault("ea_space", False)
     kw.setdefault("warm_start", False)
     kw.setdefault("first_wait", "downtime")
+    kw.setdefault("memetic", False)
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
@@ -195,7 +229,7 @@ def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "s
                           pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, out: Path | str | None = None,
                           progress: bool = False, ea_space: bool = False,
-                          warm_start: bool = False, first_wait: str = "downtime") -> RunRecords:
+                          warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False) -> RunRecords:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with
     ``seeds`` instances), one at a time (timings stay comparable), streamed to the JSON-lines
     file ``out``; a rerun reuses the rows whose whole task (parameters and code version) matches.
@@ -212,10 +246,12 @@ def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "s
         open_instance("coverage", s)  # a bad name is refused now, not as a failed row
     tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}"
                      + ("|ea_space" if ea_space else "") + ("|warm" if warm_start else "")
-                     + ("" if first_wait == "downtime" else f"|first_wait={first_wait}"),
+                     + ("" if first_wait == "downtime" else f"|first_wait={first_wait}")
+                     + ("|memetic" if memetic else ""),
               "spec": s, "time_limit": time_limit, "solver": solver, "kappa": kappa, "ea_seeds": ea_seeds,
               "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit,
-              "ea_space": ea_space, "warm_start": warm_start, "first_wait": first_wait, "version": __version__}
+              "ea_space": ea_space, "warm_start": warm_start, "first_wait": first_wait,
+              **({"memetic": True} if memetic else {}), "version": __version__}
              for s in specs]
     records = run_many(tasks, _task, out=out, executor="serial", progress=progress)
     rows = [r["result"] if "result" in r else {"instance": r["task"]["spec"], "issues": [r["error"]]} for r in records]
@@ -236,6 +272,15 @@ def summarise(rows: list[dict]) -> dict:
                if r.get("ea_space_proven") or r.get("ea_space_status") == "optimal"]
     rep_hv = [hypervolume(nondominated(r["front_ea_space"]), np.array(r["hv_ref"])) / r["hv_exact"]
               for r in rows if r.get("front_ea_space") and r.get("front_ea_space_proven") and r.get("hv_exact")]
+    mem_abs = [r["memetic_gap_abs"] for r in proven if r.get("memetic_gap_abs") is not None]
+    hvm = [r["hv_ratio_memetic"] for r in rows if r.get("hv_ratio_memetic") is not None]
+    memetic = {} if not any("memetic_objective" in r for r in rows) else {
+        "memetic_exceeds_optimum": sum(bool(r.get("memetic_exceeds_optimum")) for r in rows),
+        "mean_memetic_gap_abs_proven": float(np.mean(mem_abs)) if mem_abs else None,
+        "max_memetic_gap_abs_proven": float(np.max(mem_abs)) if mem_abs else None,
+        "mean_hv_ratio_memetic": float(np.mean(hvm)) if hvm else None,
+        "min_hv_ratio_memetic": float(np.min(hvm)) if hvm else None,
+    }
     return {
         "instances": len(rows), "proven_optimal": len(proven),
         "ea_exceeds_optimum": sum(bool(r.get("ea_exceeds_optimum")) for r in rows),
@@ -251,6 +296,7 @@ def summarise(rows: list[dict]) -> dict:
         "representable_gap_abs": [float(x) for x in rep_gap],
         "mean_representable_gap_abs": float(np.mean(rep_gap)) if rep_gap else None,
         "representable_hv_ratio": [float(x) for x in rep_hv],
+        **memetic,
         "issues": sum(len(r.get("issues", [])) for r in rows),
     }
 

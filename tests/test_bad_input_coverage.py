@@ -84,7 +84,10 @@ CASES = [
     (["coverage", "solve", "small/one-cell", "--time-limit", "abc"], r"Invalid value for '--time-limit'"),
     (["coverage", "solve", "small/one-cell", "--time-limit", "nan"], r"--time-limit: must be a finite number > 0, got nan"),
     (["coverage", "solve", "small/one-cell", "--time-limit", "-0.5"], r"--time-limit: must be a finite number > 0"),
-    (["coverage", "solve", "small/one-cell", "--method", "foo"], r"No such option: --method"),
+    (["coverage", "solve", "small/one-cell", "--method", "foo"], r"--method: must be one of auto, milp, bound, got 'foo'"),
+    (["coverage", "solve", "small/one-cell", "--seed", "-1"], r"--seed: must be an integer >= 0, got -1"),
+    (["coverage", "solve", "small/one-cell", "--method", "bound", "--revisit", "hard"],
+     r"method: 'bound' solves the problem as stated"),
     (["coverage", "solve", "small/one-cell", "--objective", "f9"], r"--objective: must be one of ws, f1, f2, f3"),
     (["coverage", "solve", "small/one-cell", "--solver", "foo"], r"--solver: must be one of highs, scip"),
     (["coverage", "solve", "small/one-cell", "--revisit", "foo"], r"--revisit: must be one of soft, hard"),
@@ -96,7 +99,7 @@ CASES = [
     (["coverage", "solve", "small/one-cell", "--flights", "0"], r"--flights: must be an integer >= 1, got 0"),
     (["coverage", "solve", "small/one-cell", "--kappa", "0"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
     (["coverage", "solve", "small/one-cell", "--kappa", "many"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
-    (["coverage", "solve", "small/one-cell", "--warm-start", "foo"], r"--warm-start: must be one of none, ea"),
+    (["coverage", "solve", "small/one-cell", "--warm-start", "foo"], r"--warm-start: must be one of none, ea, patrol"),
     (["coverage", "solve", "small/one-cell", "--ea-space", "--first-wait", "late"], r"--first-wait: must be one of"),
     (["coverage", "solve", "small/one-cell", "--out", "{folder}"], r"--out: .*folder is a folder, not a file"),
     (["coverage", "solve", "small/one-cell", "--out", "{under_file}"], r"--out: .*a_file.txt is a file"),
@@ -138,6 +141,11 @@ CASES = [
     (["bench", "coverage-exact", "--starts", "cold,warm"], r"--starts: must be one of cold, ea, got 'warm'"),
     (["bench", "coverage-exact", "--ea-pop", "2"], r"--ea-pop: must be an integer >= 4, got 2"),
     (["bench", "coverage-exact", "--out", "{file}"], r"--out: .*a_file.txt exists and is not a folder"),
+    # bench coverage-bound
+    (["bench", "coverage-bound", "--time-limit", "0"], r"--time-limit: must be a finite number > 0"),
+    (["bench", "coverage-bound", "--seed", "-2"], r"--seed: must be an integer >= 0, got -2"),
+    (["bench", "coverage-bound", "--workers", "0"], r"--workers: must be an integer >= 1, got 0"),
+    (["bench", "coverage-bound", "--instances", ","], r"--instances: give at least one"),
 ]
 
 
@@ -232,7 +240,8 @@ def test_solve_coverage_milp_refuses(s1, no_work, kw, match):
 
 @pytest.mark.parametrize("args", [["--time-limit", "nan"], ["--time-limit", "-1"], ["--mip-gap", "1"],
                                   ["--mip-gap", "nan"], ["--objective", "f9"], ["--solver", "gurobi"],
-                                  ["--revisit", "x"], ["--kappa", "0"], ["--warm-start", "ga"], ["--method", "foo"]],
+                                  ["--revisit", "x"], ["--kappa", "0"], ["--warm-start", "ga"], ["--method", "foo"],
+                                  ["--seed", "-1"]],
                          ids=" ".join)
 def test_cli_solve_refuses_before_any_work(monkeypatch, args):
     """`coverage solve` checks its options before it opens the instance (scenario 1: its no-fly-zone
@@ -242,12 +251,14 @@ def test_cli_solve_refuses_before_any_work(monkeypatch, args):
 
     import airsurv_opt.instances.library as lib
     import airsurv_opt.solve.coverage_milp as cm
+    import airsurv_opt.solve.coverage_solve as cs
     from airsurv_opt import cli_coverage_exact as X
 
     def boom(*a, **k):
         raise AssertionError("work started before the options were checked")
 
-    for mod, name in ((lib, "open_instance"), (cm, "solve_coverage_milp"), (cm, "ea_plan")):
+    for mod, name in ((lib, "open_instance"), (cm, "solve_coverage_milp"), (cm, "ea_plan"), (cm, "patrol_start"),
+                      (cs, "solve_coverage")):
         monkeypatch.setattr(mod, name, boom)
     app, cov = typer.Typer(), typer.Typer()
     cov.command("solve")(X.solve)
@@ -417,12 +428,24 @@ def test_solve_reports_phases_and_keeps_time_for_polishing():
 
 
 def test_cli_solve_scenario_1_returns_at_its_time_limit():
-    proc = run_cli("coverage", "solve", S1, "--time-limit", "2", "--json")
-    assert proc.returncode == 1, proc.stderr[-2000:]  # no solution within 2 s
+    proc = run_cli("coverage", "solve", S1, "--method", "milp", "--time-limit", "2", "--json")
+    assert proc.returncode == 1, proc.stderr[-2000:]  # the MILP has no solution within 2 s
     d = json.loads(proc.stdout)
     assert d["status"] == "time_limit" and d["objective"] is None
     assert "struck while building the model" in d["message"]
     assert d["time_s"] <= 2 + 30
+
+
+def test_cli_solve_scenario_1_auto_gives_a_plan_and_a_full_bound():
+    """The default method on a scenario whose MILP is too large: the patrol plan and the relaxation bound."""
+    proc = run_cli("coverage", "solve", S1, "--time-limit", "3", "--json")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    d = json.loads(proc.stdout)
+    assert d["status"] == "time_limit" and d["stats"]["method"] == "bound"
+    assert d["stats"]["bound_scope"] == "full" and d["stats"]["bound_source"].startswith("relaxation")
+    assert d["evaluation"]["feasible"] and d["objective"] <= d["bound"]
+    assert d["gap"] == pytest.approx((d["bound"] - d["objective"]) / d["objective"])
+    assert d["time_s"] <= 3 + 30
 
 
 def test_milp_objectives_agree_with_the_model():

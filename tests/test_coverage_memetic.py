@@ -186,3 +186,36 @@ def test_cli_bad_input_exits_2_with_one_line(args, name):
     p = _cli("small/seed-0", *args)
     assert p.returncode == 2
     assert p.stderr.strip().count("\n") == 0 and p.stderr.startswith(f"error: {name}")
+
+
+def test_patrol_immigrants_join_and_the_result_is_never_worse_than_them():
+    """The first memetic generation receives the best cyclic patrol plans (heuristics.coverage_patrol);
+    the memetic plan is never worse than the best of them (ws is the decision rule here)."""
+    inst = small_instance(7)
+    me = plan_memetic(inst, seed=0, exact=False, memetic=QUICK, **EA)
+    patrol = me.stats["memetic"]["patrol_ws"]
+    assert 1 <= len(patrol) <= QUICK.patrol
+    assert me.objective >= max(patrol) - 1e-12
+    off = plan_memetic(inst, seed=0, exact=False, memetic=MemeticParams(mem_gen=10, stall=3, patrol=0), **EA)
+    assert "patrol_ws" not in off.stats["memetic"]
+
+
+def test_front_sweep_finds_plans_of_more_visits():
+    """The epsilon-constraint sweep: with f1 held at its level, the local search maximises f2 (EpsilonScorer's
+    keys); the swept plans join the final front."""
+    from airsurv_opt.heuristics.moea.local_search import EpsilonScorer
+
+    inst = small_instance(3)
+    ea = plan_coverage(inst, "nsga2", seed=0, **EA)
+    ctx = _ctx(inst)
+    start = plan_from_mission(ctx, MissionPlan.from_dict(inst, ea.solution))
+    level = ea.evaluation["f1"]
+    sc = EpsilonScorer(inst, inst.weights, "ws", f1_min=level)
+    q, key, _ = local_search(ctx, sc, start, np.random.default_rng(0), 3000)
+    ev = evaluate_plan(inst, decode(inst, q))
+    assert ev["feasible"] and ev["f1"] >= level and ev["f2"] >= ea.evaluation["f2"]
+    assert key[2] == ev["f2"]
+    me = plan_memetic(inst, seed=0, exact=False, memetic=QUICK, **EA)
+    assert me.stats["memetic"]["front_sweep"] >= 2
+    front = np.array(me.stats["pareto_front"])
+    assert front[:, 1].max() >= ev["f2"]  # the sweep reaches at least as many visits as this search

@@ -97,3 +97,18 @@ def test_crossval_warm_start_and_ea_space(tmp_path):
     assert r["ea_space_objective"] <= r["exact_objective"] + 1e-9
     assert r["ea_objective"] <= r["ea_space_objective"] + 1e-9
     assert r["ea_space_gap_abs"] == pytest.approx(r["ea_space_objective"] - r["ea_objective"])
+
+
+def test_crossval_reports_the_memetic_method_and_the_bound_scope():
+    rows = run_crossval_coverage(["small/one-cell-tight", "small/two-cell"], time_limit=20, pop_size=16, max_gen=5,
+                                 front=True, front_time_limit=10, out=None, memetic=True)
+    for r in rows:
+        assert r["exact_status"] == "optimal" and r["exact_bound_scope"] == "full" and not r["issues"]
+        assert r["memetic_objective"] <= r["exact_objective"] + 1e-9 and not r["memetic_exceeds_optimum"]
+        assert r["memetic_gap_abs"] == pytest.approx(r["exact_objective"] - r["memetic_objective"])
+        assert r["memetic_objective"] >= r["ea_objective"] - 1e-12  # its first stage is this EA
+        assert 0 < r["hv_ratio_memetic"] <= 1 + 1e-12 and r["front_memetic"]
+    s = summarise(rows)
+    assert s["memetic_exceeds_optimum"] == 0 and s["max_memetic_gap_abs_proven"] >= s["mean_memetic_gap_abs_proven"]
+    assert "memetic_exceeds_optimum" not in summarise([{k: v for k, v in r.items() if not k.startswith("memetic")}
+                                                        for r in rows])

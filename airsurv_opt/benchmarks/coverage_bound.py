@@ -3,8 +3,8 @@
 Each row is the Result of ``airsurv-opt coverage solve NAME --time-limit S --json`` (same call,
 :func:`~airsurv_opt.solve.coverage_solve.solve_coverage`, method ``auto``): for the scenarios the
 MILP is too large, so the patrol heuristic runs for the whole limit against the relaxation bound
-(bound scope ``full``). The thesis's EA (mean of ``bench coverage``, ``coverage.json`` in the
-same folder, when present) is shown beside it.
+(bound scope ``full``). The thesis's EA (mean f1 / f2 / time of ``bench coverage``'s NSGA-II rows,
+from its reports in the same folder when present) is shown beside it.
 
 Records stream to ``<out>/coverage_bound.jsonl`` (resumable); ``coverage_bound.json`` and
 ``coverage_bound.md`` hold the summary.
@@ -23,8 +23,9 @@ from airsurv_opt.runner import run_many
 
 SCENARIOS = ("coverage/scenario-1", "coverage/scenario-1-tr4", "coverage/realworld")
 DEFAULT_OUT = "airsurv-runs/bench"
-#: table of bench coverage (coverage.json) holding the thesis EA's mean per scenario
-EA_TABLES = {"coverage/scenario-1": "2.2", "coverage/scenario-1-tr4": "2.4"}
+#: report of bench coverage (file stem, table) holding the thesis EA's mean per scenario
+EA_TABLES = {"coverage/scenario-1": ("coverage.tr8", "2.2"), "coverage/scenario-1-tr4": ("coverage.tr4-pop1024", "2.4"),
+             "coverage/realworld": ("coverage.realworld", "2.6.7")}
 
 
 def _task(task: dict) -> dict:
@@ -63,16 +64,8 @@ def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_l
     recs = run_many(tasks, _task, out=out / "coverage_bound.jsonl", executor="serial" if workers == 1 else "local",
                     workers=workers, progress=progress, resume=resume)
     rows = [r.get("result", {"error": r.get("error"), "instance": r["task"]["instance"]}) for r in recs]
-    ea = {}
-    bench = out / "coverage.json"
-    if bench.exists():
-        try:
-            d = json.loads(bench.read_text())["summary"]
-            ea = {name: d[table]["nsga2"] for name, table in EA_TABLES.items()}
-        except (KeyError, ValueError):
-            ea = {}
     summary = {"rows": [{k: v for k, v in r.items() if k != "solution"} for r in rows],
-               "ea_bench": {k: {"f1": v["f1"], "f2": v["f2"], "n": v["n"]} for k, v in ea.items()}}
+               "ea_bench": ea_means(out)}
     meta = {"machine": machine_info(), "version": __version__, "rows_computed": recs.computed,
             "rows_reused": recs.reused,
             "command": f"airsurv-opt bench coverage-bound --time-limit {time_limit:g} --seed {seed} "
@@ -83,6 +76,19 @@ def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_l
                                "coverage_bound.md": _markdown(meta, summary)},
                          computed=recs.computed, reused=recs.reused)
     return {"summary": summary, "out": str(out), "note": note, "computed": recs.computed, "reused": recs.reused}
+
+
+def ea_means(folder: Path) -> dict:
+    """The thesis EA's mean f1, f2 and time per scenario from ``bench coverage``'s reports (EA_TABLES)."""
+    out = {}
+    for name, (stem, table) in EA_TABLES.items():
+        try:
+            row = json.loads((folder / f"{stem}.json").read_text())["summary"][table]["nsga2"]
+            out[name] = {"f1": row["f1"][0], "f2": row["f2"][0], "time_s": row["time_s"][0], "n": row["n"],
+                         "report": f"{stem}.md"}
+        except (OSError, KeyError, ValueError, TypeError, IndexError):
+            continue
+    return out
 
 
 def _f(x, spec: str = ".4g") -> str:
@@ -101,14 +107,14 @@ def _markdown(meta: dict, s: dict) -> str:
              "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`); it holds for "
              "every feasible plan of (2.1)-(2.25) (bound scope `full`). Gap = (bound - ws) / ws.", "",
              "| instance | cells | aircraft | status | ws | bound | gap | f1 | f2 | f3 (h) | time s | kicks | "
-             "bound source | thesis EA f1 / f2 (bench coverage) |",
+             "bound source | thesis EA mean f1 / f2, time (bench coverage) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in s["rows"]:
         if "error" in r and r["error"]:
             lines.append(f"| {r['instance']} | error: {r['error']} |")
             continue
         eb = s["ea_bench"].get(r["instance"])
-        ebs = "–" if not eb else f"{eb['f1'][0]:.1f} / {eb['f2'][0]:.1f} (n={eb['n']})"
+        ebs = "–" if not eb else f"{eb['f1']:.1f} / {eb['f2']:.1f}, {eb['time_s']:.0f} s (n={eb['n']}, {eb['report']})"
         lines.append(f"| {r['instance']} | {r['n_cells']} | {r['n_aircraft']} | {r['status']} | {_f(r['objective'])} | "
                      f"{_f(r['bound'])} | {_f(r['gap'], '.2%')} | {_f(r['f1'], '.0f')} | {_f(r['f2'], '.0f')} | "
                      f"{_f(r['f3'], '.2f')} | {r['time_s']:.1f} | {r['kicks']} | {r['bound_source']} | {ebs} |")

@@ -190,6 +190,19 @@ def kick(ctx: Context, plan: Plan, rng: np.random.Generator, flights: int = KICK
     return q
 
 
+def patrol_starts(inst: CoverageInstance, seed: int = 0) -> list[tuple[float, MissionPlan]]:
+    """The feasible patrol plans of every partition (steps 1-3 of the module docstring) with their
+    weighted sums (2.36), best first (ties: partition order)."""
+    built = []
+    for cells in partitions(inst):
+        plan = patrol_plan(inst, [tsp_cycle(inst, c, seed) for c in cells])
+        ev = evaluate_plan(inst, plan)
+        if ev["feasible"]:
+            built.append((float(ev["ws"]), len(built), plan))
+    built.sort(key=lambda row: (-row[0], row[1]))
+    return [(ws, plan) for ws, _, plan in built]
+
+
 def check_patrol_parameters(*, seed: int = 0, starts: int = DEFAULT_STARTS, ls_evals: int = DEFAULT_LS_EVALS,
                             kicks: int = DEFAULT_KICKS, time_limit: float | None = None) -> None:
     """Refuse a bad parameter of :func:`plan_patrol` (one-line ParameterError naming it)."""
@@ -221,14 +234,8 @@ def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = N
         return deadline is not None and time.perf_counter() >= deadline
 
     say = on_progress or (lambda phase, ws: None)
-    built = []
-    for cells in partitions(inst):
-        plan = patrol_plan(inst, [tsp_cycle(inst, c, seed) for c in cells])
-        ev = evaluate_plan(inst, plan)
-        if ev["feasible"]:
-            built.append((float(ev["ws"]), len(built), plan))
+    built = patrol_starts(inst, seed)
     t_built = time.perf_counter() - t0
-    built.sort(key=lambda row: (-row[0], row[1]))
     stats: dict = {"partitions": len(built), "time_construct_s": t_built, "starts": [], "kicks": [],
                    "weights": list(inst.weights)}
     if not built:
@@ -239,7 +246,7 @@ def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = N
     scorer = Scorer(inst, tuple(inst.weights), "ws")
     n_starts = starts or DEFAULT_STARTS
     n_kicks = kicks if kicks is not None else (None if deadline is not None else DEFAULT_KICKS)
-    best_ws, best = built[0][0], plan_from_mission(ctx, built[0][2])
+    best_ws, best = built[0][0], plan_from_mission(ctx, built[0][1])
     cut = False
 
     def improve(chrom, rng, budget):
@@ -248,7 +255,7 @@ def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = N
         cut |= not done and passed()
         return out, float(evaluate_plan(inst, decode(inst, out))["ws"])
 
-    for k, (ws0, _, plan) in enumerate(built[:n_starts]):
+    for k, (ws0, plan) in enumerate(built[:n_starts]):
         chrom = plan_from_mission(ctx, plan)
         if passed() or chrom is None:
             cut |= passed()

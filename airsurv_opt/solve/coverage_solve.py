@@ -33,6 +33,17 @@ PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is pro
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
 
 
+def check_bound_mode(method: str, *, weights: Sequence[float] | None = None, eps: dict | None = None,
+                     ea_schedule_space: bool = False, revisit: str = "soft", **_: object) -> None:
+    """Refuse options that ``bound`` mode cannot honour (one-line ParameterError)."""
+    params.choice(method, "method", METHODS)
+    if method == "bound" and (weights is not None or eps or ea_schedule_space or revisit != "soft"):
+        from airsurv_opt.errors import ParameterError
+
+        raise ParameterError("method: 'bound' solves the problem as stated (soft revisit, default weights, no eps, "
+                             "no --ea-space); use --method milp for those")
+
+
 def choose_method(inst: CoverageInstance, method: str = "auto", kappa: int | str | None = "auto",
                   flights: int | None = None) -> str:
     """``milp`` or ``bound`` for ``method`` (module docstring)."""
@@ -111,14 +122,10 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
                           **{k: v for k, v in milp.items() if k in ("solver", "mip_gap", "revisit", "threads",
                                                                       "f1_form", "first_wait")})
     params.seed(seed)
+    check_bound_mode(method, weights=weights, **milp)
     chosen = choose_method(inst, method, kappa, flights)
     if chosen == "bound":
-        if weights is not None or milp.get("eps") or milp.get("ea_schedule_space") or \
-                milp.get("revisit", "soft") != "soft":
-            from airsurv_opt.errors import ParameterError
-
-            raise ParameterError("method: 'bound' solves the problem as stated (soft revisit, default weights, "
-                                 "no eps, no --ea-space); use --method milp for those")
+        check_bound_mode(chosen, weights=weights, **milp)
         return solve_bound(inst, time_limit=time_limit, seed=seed, objective=objective, t_start=t0,
                            on_phase=on_phase)
     res = solve_coverage_milp(inst, objective=objective, time_limit=time_limit, kappa=kappa, flights=flights,

@@ -119,6 +119,32 @@ class Scorer:
         return K
 
 
+@dataclass
+class EpsilonScorer(Scorer):
+    """Keys of the epsilon-constraint method on (f1, f2, f3): f1 >= ``f1_min`` first, then the larger
+    f2 (``f2_min`` None), or f2 >= ``f2_min`` and then the larger f3; ties: the larger ws. Used by the
+    memetic method's front sweep, which fills the front between the plans of largest ws."""
+
+    f1_min: float = 0.0
+    f2_min: float | None = None
+
+    def keys(self, plans: Sequence) -> np.ndarray:
+        self.n_evals += len(plans)
+        r = score(self.inst, flatten(list(plans)))
+        ws = weighted_sum(self.inst, r["f1"], r["f2"], r["f3"], self.weights)
+        feas = r["feasible"].astype(float)
+        lvl1 = (r["f1"] >= self.f1_min - 0.5).astype(float)
+        if self.f2_min is None:
+            cols, tol = [feas, lvl1, r["f2"], r["f3"], ws], [0.5, 0.5, 0.5, _TOL_F3, _TOL_WS]
+        else:
+            lvl2 = (r["f2"] >= self.f2_min - 0.5).astype(float)
+            cols, tol = [feas, lvl1, lvl2, r["f3"], ws], [0.5, 0.5, 0.5, _TOL_F3, _TOL_WS]
+        K = np.column_stack(cols)
+        K[feas < 0.5, 1:] = -np.inf
+        self.tol = np.array(tol)
+        return K
+
+
 # ------------------------------------------------------------------ schedule helpers
 
 

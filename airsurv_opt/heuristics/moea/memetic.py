@@ -14,6 +14,11 @@ Two stages on one pymoo NSGA-II run (the thesis's EA of §2.5 and its operators,
    (2.1)-(2.25) re-optimising one aircraft, a time slice or a local-branching ball with the rest
    fixed: :mod:`airsurv_opt.solve.coverage_memetic`, which the heuristics layer cannot import). The
    improved plans join the offspring, so NSGA-II's survival decides whether they stay (Lamarckian).
+   At the end a **front sweep** (:func:`front_sweep`) runs local searches under epsilon-constraint
+   keys, so that the front reaches beyond the plans of largest ws.
+   The first memetic generation also receives ``patrol`` immigrants: the best cyclic patrol plans
+   (:func:`~airsurv_opt.heuristics.coverage_patrol.patrol_starts`, every aircraft sweeping a TSP cycle
+   at minimum downtime), which the local search then improves like any other plan.
    The stage stops after ``mem_gen`` generations, after ``stall`` generations without a better
    incumbent, or at the time limit (with a time limit and no explicit budgets: only there).
 
@@ -34,7 +39,7 @@ same seed may give another plan.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Protocol
 
@@ -42,7 +47,9 @@ import numpy as np
 
 from airsurv_opt import params
 from airsurv_opt.evaluation.coverage import MissionPlan, decode, evaluate_plan, weighted_sum
+from airsurv_opt.heuristics.moea.chromosome import Context, Plan
 from airsurv_opt.heuristics.moea.local_search import (
+    EpsilonScorer,
     Scorer,
     _Moves,
     lex_better,
@@ -80,6 +87,8 @@ class MemeticParams:
     ls_evals: int = 4000  # evaluator calls of one local search
     exact_every: int = 1  # exact step every this many memetic generations (0: never)
     ea_share: float = 0.5  # with a time limit: share of the time left after Algorithm 1 the EA stage may use
+    patrol: int = 2  # cyclic patrol plans (heuristics.coverage_patrol) that join the first memetic generation
+    front_ls: int = 6  # local searches of the final front sweep (epsilon-constraint keys; 0: none)
 
 
 def check_memetic_parameters(*, seed: int = 0, pop_size: int = 1024, max_gen: int = 200, n_last: int = 10,
@@ -97,6 +106,8 @@ def check_memetic_parameters(*, seed: int = 0, pop_size: int = 1024, max_gen: in
     if mp.stall is not None:
         params.integer(mp.stall, "stall", minimum=1)
     params.integer(mp.ls_top, "ls_top", minimum=0)
+    params.integer(mp.patrol, "patrol", minimum=0)
+    params.integer(mp.front_ls, "front_ls", minimum=0)
     params.integer(mp.ls_evals, "ls_evals", minimum=0)
     params.integer(mp.exact_every, "exact_every", minimum=0)
     params.number(mp.ea_share, "ea_share", minimum=0.0, maximum=1.0)
@@ -205,11 +216,18 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
         algo.evaluator.eval(problem, off, algorithm=algo)
         t_nsga = time.perf_counter() - t_gen
         pool = [x[0] for x in algo.pop.get("X")] + [x[0] for x in off.get("X")]
+        new: list = []
+        before = inc_key
+        if g == 0 and mp.patrol:  # immigrants: the best cyclic patrol plans (beyond the thesis's EA)
+            immigrants = patrol_immigrants(ctx, inst, seed, mp.patrol)
+            log["patrol_ws"] = [float(w) for w in evaluate_rows(inst, immigrants)[:, 4]]
+            new += immigrants
+            pool += immigrants
         K = scorer.keys(pool)
         order = _ranked(K)
         seen = {p.key() for p in pool}
-        new: list = []
-        before = inc_key
+        if g == 0 and mp.patrol and new and lex_better(K[order[0]], inc_key, scorer.tol):
+            inc, inc_key = pool[order[0]], K[order[0]]
         # local search from the incumbent and the best plans not yet at a local optimum
         starts = [inc] + [pool[k] for k in order]
         n_ls = 0
@@ -282,6 +300,19 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
             log["stop"] = "stall"
             break
 
+    # ---- 3. the front sweep: epsilon-constraint local searches fill the front beyond the largest ws
+    if mp.front_ls and not soon():
+        swept = front_sweep(ctx, inst, weights, [x[0] for x in algo.pop.get("X")] + [inc], rng, moves,
+                            mp.front_ls, mp.ls_evals, soon)
+        log["front_sweep"] = len(swept)
+        if swept:
+            extra = Population.new(X=np.array([[p] for p in swept], dtype=object))
+            algo.evaluator.eval(problem, extra, algorithm=algo)
+            extra.set("n_gen", algo.n_iter)
+            algo.tell(infills=extra)
+    elif mp.front_ls:
+        struck.append("front sweep")
+
     # ---- the §2.5.6 choice among the final population, the incumbent and the EA stage's choice
     t_final = time.perf_counter()
     final = [x[0] for x in algo.pop.get("X")] + [inc, ea_pick]
@@ -315,6 +346,44 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
                   time_s=time.perf_counter() - t0, solver=solver, solver_version=_versions(solver), seed=seed,
                   sense="max", solution=plan.to_dict(inst), evaluation=ev, stats=stats,
                   message="" if det else f"the time limit struck in the {', '.join(struck) or 'exact steps'}")
+
+
+def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], plans: list[Plan], rng: np.random.Generator,
+                moves: _Moves, n_ls: int, ls_evals: int, soon: Callable[[], bool]) -> list[Plan]:
+    """Local searches under epsilon-constraint keys (:class:`EpsilonScorer`): for the front's f1 levels,
+    largest first, the largest f2 with f1 >= level, then the largest f3 with that f2; at most ``n_ls``
+    searches. Returns the plans found (the caller lets NSGA-II's survival sort them into the front)."""
+    rows = evaluate_rows(inst, plans)
+    ok = np.flatnonzero(np.isfinite(rows[:, 4]))
+    if not len(ok):
+        return []
+    levels = sorted({float(f) for f in rows[ok, 0]}, reverse=True)
+    out: list[Plan] = []
+    for level in levels:
+        if len(out) + 2 > n_ls or soon():
+            break
+        at = ok[rows[ok, 0] >= level - 0.5]
+        k = int(at[np.lexsort((-rows[at, 2], -rows[at, 1]))[0]])  # the most visits, then the least violation
+        f2_scorer = EpsilonScorer(inst, weights, "ws", f1_min=level)
+        q, kq, _ = local_search(ctx, f2_scorer, plans[k], rng, ls_evals, moves, deadline_passed=soon)
+        out.append(q)
+        f3_scorer = EpsilonScorer(inst, weights, "ws", f1_min=level, f2_min=float(kq[2]))
+        q, _, _ = local_search(ctx, f3_scorer, q, rng, ls_evals, moves, deadline_passed=soon)
+        out.append(q)
+    return out
+
+
+def patrol_immigrants(ctx: Context, inst: CoverageInstance, seed: int, n: int) -> list[Plan]:
+    """The ``n`` best cyclic patrol plans (:func:`~airsurv_opt.heuristics.coverage_patrol.patrol_starts`) as
+    chromosomes with fractional waits (they take off at landing + T^dmin, on the T_h grid or not)."""
+    from airsurv_opt.heuristics.coverage_patrol import patrol_starts
+
+    out = []
+    for _, mp in patrol_starts(inst, seed)[:n]:
+        q = plan_from_mission(ctx, mp)
+        if q is not None:
+            out.append(q)
+    return out
 
 
 def evaluate_rows(inst: CoverageInstance, plans: list) -> np.ndarray:
