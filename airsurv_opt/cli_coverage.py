@@ -43,7 +43,9 @@ def plan(
     method: str = typer.Option("nsga2", help="nsga2 | weighted | nsga3 | method1 | method2 | method3 | method4 | "
                                              "obj13 | obj23 (§2.6.4-§2.6.6) | memetic (beyond the thesis: the "
                                              "EA up to --max-gen, then generations with local search and MILP "
-                                             "fix-and-optimize steps; see --time-limit)."),
+                                             "fix-and-optimize steps; see --time-limit) | patrol (beyond the "
+                                             "thesis: TSP cycles flown at minimum downtime, local search, kicks; "
+                                             "--pop and --max-gen do not apply)."),
     seed: int = typer.Option(0, help="Seed of Algorithm 1 and of the EA (an integer >= 0)."),
     pop_size: int = typer.Option(1024, "--pop", help="Population size (>= 4)."),
     max_gen: int = typer.Option(200, "--max-gen", help="Generation cap (>= 1; termination: (2.36) stalls < 1e-5 "
@@ -54,8 +56,8 @@ def plan(
                                "meets (2.20)) | ws (largest (2.36), ignoring (2.20))."),
     first_wait: str = FIRST_WAIT_OPTION,
     time_limit: float | None = typer.Option(None, "--time-limit", help="Wall time (s, > 0) of the whole command "
-                                            "(--method memetic only; default: none, the run ends on its "
-                                            "generation and stall budgets)."),
+                                            "(--method memetic or patrol only; default: none, the run ends on its "
+                                            "generation, stall or kick budgets)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Folder for plan.json, result.json, pareto.json and "
                                                             "the plots (created; checked before the run)."),
     plots: bool = typer.Option(True, help="With --out: write map, Gantt, Pareto and convergence plots."),
@@ -66,16 +68,16 @@ def plan(
     Exit status: 0 when the plan meets the hard constraints, 1 when it does not, 2 on bad input."""
     import time
 
-    from airsurv_opt.heuristics.moea.methods import PLAN_METHODS, check_plan_parameters
+    from airsurv_opt.heuristics.moea.methods import PLAN_METHODS, TIMED_METHODS, check_plan_parameters
 
     t_start = time.perf_counter()
     memetic = method == "memetic"
     check_plan_parameters(method=method, seed=seed, pop_size=pop_size, max_gen=max_gen, p_c=p_c, select=select,
                           first_wait=first_wait, methods=PLAN_METHODS)
     if time_limit is not None:
-        if not memetic:
-            raise ParameterError(f"time_limit: only --method memetic takes a time limit (method {method!r} ends on "
-                                 "its generation budget)")
+        if method not in TIMED_METHODS:
+            raise ParameterError(f"time_limit: only --method memetic or patrol takes a time limit (method {method!r} "
+                                 "ends on its generation budget)")
         params.time_limit(time_limit)
     params.output_dir(out_dir, "out_dir")
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -87,7 +89,7 @@ def plan(
     inst = open_instance("coverage", instance)
     err = console(stderr=True)
     with json_stdout(as_json) as emit:
-        show = sys.stderr.isatty() and not as_json and method != "method2"
+        show = sys.stderr.isatty() and not as_json and method not in ("method2", "patrol")
         with Progress(TextColumn("generation {task.completed:.0f}"), BarColumn(), TextColumn("best ws {task.fields[ws]}"),
                       TimeElapsedColumn(), console=err, disable=not show, transient=True) as prog:
             task = prog.add_task("ea", total=max_gen, ws="–")
@@ -95,7 +97,11 @@ def plan(
             def on_gen(g, ws):
                 prog.update(task, completed=g, total=max(max_gen, g), ws=f"{ws:.5f}")
 
-            if memetic:
+            if method == "patrol":
+                from airsurv_opt.heuristics.coverage_patrol import plan_patrol
+
+                res = plan_patrol(inst, seed=seed, time_limit=time_limit, t_start=t_start)
+            elif memetic:
                 from airsurv_opt.solve.coverage_memetic import plan_memetic
 
                 res = plan_memetic(inst, seed=seed, pop_size=pop_size, max_gen=max_gen, p_c=p_c, select=select,
@@ -233,5 +239,35 @@ def bench(
 
 # the exact MILP's commands join this group
 app.command("solve")(cli_coverage_exact.solve)
-BENCHES = {"coverage": bench, "coverage-exact": cli_coverage_exact.bench, "coverage-bound": cli_coverage_exact.bench_bound}
+@clean_errors
+def bench_memetic(
+    instance: str = typer.Option("coverage/scenario-1", help=INSTANCE_HELP),
+    seeds: int = typer.Option(10, help="Seeds, one pair each (>= 2)."),
+    pop_size: int = typer.Option(1024, "--pop", help="Population of both methods (>= 4)."),
+    max_gen: int = typer.Option(200, "--max-gen", help="Generation cap of the EA (>= 1)."),
+    out_dir: Path = typer.Option(work_path("bench"), "--out", help="Folder of coverage_memetic.jsonl/.json/.md (the "
+                                                                   "tracked tables only with --out benchmarks/results)."),
+    resume: bool = typer.Option(True, help="Reuse the pairs already in coverage_memetic.jsonl whose task matches."),
+    as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
+) -> None:
+    """The memetic method vs the thesis's EA, paired by seed at equal wall time."""
+    from airsurv_opt.benchmarks.coverage_memetic import (
+        check_memetic_benchmark_parameters,
+        run_coverage_memetic_benchmark,
+    )
+
+    check_memetic_benchmark_parameters(instance=instance, seeds=seeds, pop_size=pop_size, max_gen=max_gen)
+    params.output_dir(out_dir, "out_dir")
+    with json_stdout(as_json) as emit:
+        res = run_coverage_memetic_benchmark(instance=instance, seeds=seeds, pop_size=pop_size, max_gen=max_gen,
+                                             out_dir=out_dir, resume=resume,
+                                             progress=not as_json and sys.stderr.isatty())
+    if as_json:
+        emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
+    else:
+        console().print((Path(res["out"]) / "coverage_memetic.md").read_text(), markup=False, highlight=False)
+        console().print(res["note"], markup=False, highlight=False)
+
+
+BENCHES = {"coverage": bench, "coverage-memetic": bench_memetic, "coverage-exact": cli_coverage_exact.bench, "coverage-bound": cli_coverage_exact.bench_bound}
 CROSSVAL = cli_coverage_exact.crossval

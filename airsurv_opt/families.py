@@ -76,9 +76,11 @@ register(Family(
     "coverage", "Multi-period coverage planning and scheduling", "Ch. 2, (2.1)–(2.38), Alg. 1",
     instance_model="airsurv_opt.instances.coverage:CoverageInstance",
     evaluator="airsurv_opt.evaluation.coverage:evaluate_plan",
-    solve="airsurv_opt.heuristics.moea:plan_coverage", methods="airsurv_opt.heuristics.moea.methods:METHODS",
+    solve="airsurv_opt.heuristics.moea:plan_coverage", methods="airsurv_opt.heuristics.moea.methods:PLAN_METHODS",
     benches={"coverage": "airsurv_opt.benchmarks.coverage:run_coverage_benchmark",
-             "coverage-exact": "airsurv_opt.benchmarks.coverage_exact:run_coverage_exact_benchmark"},
+             "coverage-exact": "airsurv_opt.benchmarks.coverage_exact:run_coverage_exact_benchmark",
+             "coverage-bound": "airsurv_opt.benchmarks.coverage_bound:run_coverage_bound_benchmark",
+             "coverage-memetic": "airsurv_opt.benchmarks.coverage_memetic:run_coverage_memetic_benchmark"},
     crossval="airsurv_opt.crossval_coverage:run_crossval_coverage"))
 register(Family(
     "placement", "Optimal 3D sensor placement (AOA / active)", "§3.3, §3.6",

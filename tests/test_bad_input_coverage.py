@@ -57,7 +57,9 @@ CASES = [
     (["coverage", "plan", S1, "--pc", "-0.1"], r"--pc: must be .*>= 0"),
     (["coverage", "plan", S1, "--pop", "2"], r"--pop: must be an integer >= 4, got 2"),
     (["coverage", "plan", S1, "--max-gen", "0"], r"--max-gen: must be an integer >= 1, got 0"),
-    (["coverage", "plan", S1, "--method", "foo"], r"--method: must be one of nsga2, .*got 'foo'"),
+    (["coverage", "plan", S1, "--method", "foo"], r"--method: must be one of nsga2, .*patrol, got 'foo'"),
+    (["coverage", "plan", S1, "--time-limit", "5"], r"--time-limit: only --method memetic or patrol takes a time limit"),
+    (["coverage", "plan", S1, "--method", "patrol", "--time-limit", "nan"], r"--time-limit: must be a finite number"),
     (["coverage", "plan", S1, "--select", "foo"], r"--select: must be one of feasible-ws, min-violation, ws"),
     (["coverage", "plan", S1, "--first-wait", "late"], r"--first-wait: must be one of downtime, horizon"),
     (["coverage", "plan", S1, "--out", "{file}"], r"--out: .*a_file.txt exists and is not a folder"),
@@ -229,7 +231,7 @@ def test_path_library_refuses_a_negative_seed(s1):
     ({"threads": 0}, r"^threads: must be an integer >= 1"),
     ({"f1_form": "x"}, r"^f1_form: must be one of bigm, slots"),
     ({"first_wait": "late"}, r"^first_wait: must be one of downtime, horizon"),
-    ({"warm_start": "nsga2"}, r"^warm_start: must be a MissionPlan, 'ea' or None"),
+    ({"warm_start": "nsga2"}, r"^warm_start: must be a MissionPlan, 'ea', 'patrol' or None"),
 ])
 def test_solve_coverage_milp_refuses(s1, no_work, kw, match):
     from airsurv_opt.solve.coverage_milp import solve_coverage_milp

@@ -107,3 +107,15 @@ def _plan(inst, res):
     from airsurv_opt.evaluation.coverage import MissionPlan
 
     return MissionPlan.from_dict(inst, res.solution)
+
+
+def test_cli_plan_patrol_json_is_the_python_result():
+    import json
+
+    from cli_run import run_cli
+
+    proc = run_cli("coverage", "plan", "small/seed-3", "--method", "patrol", "--seed", "1", "--json")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    d = json.loads(proc.stdout)
+    r = plan_patrol(small_instance(3), seed=1)
+    assert d["method"] == "patrol" and d["solution"] == r.solution and d["objective"] == r.objective

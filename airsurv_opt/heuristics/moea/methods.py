@@ -53,9 +53,11 @@ if TYPE_CHECKING:
     from pymoo.core.termination import Termination
 
 METHODS = ("nsga2", "weighted", "nsga3", "method1", "method2", "method3", "method4", "obj13", "obj23")
-#: every method of ``coverage plan``: the EA's and "memetic" (beyond the thesis), which needs the MILP
-#: (a layer above the heuristics) and so runs from :func:`airsurv_opt.solve.coverage_memetic.plan_memetic`
-PLAN_METHODS = (*METHODS, "memetic")
+#: every method of ``coverage plan``: the EA's, and beyond the thesis "memetic" (which needs the MILP, a layer
+#: above the heuristics, and so runs from :func:`airsurv_opt.solve.coverage_memetic.plan_memetic`) and
+#: "patrol" (:func:`airsurv_opt.heuristics.coverage_patrol.plan_patrol`)
+PLAN_METHODS = (*METHODS, "memetic", "patrol")
+TIMED_METHODS = ("memetic", "patrol")  # the methods of ``coverage plan`` that take a time limit
 _OBJECTIVES = {"nsga2": ("f1", "f2", "f3"), "weighted": ("ws",), "nsga3": ("f1", "f2", "f3", "f4"),
                "method1": ("f1", "f2", "f3"), "method3": ("f1", "f2", "f3"), "method4": ("f1", "f2"),
                "obj13": ("f1", "f3"), "obj23": ("f2", "f3")}
