@@ -323,7 +323,8 @@ def retime(ctx: Context, scorer: Scorer, plan: Plan, key: np.ndarray, rng: np.ra
 def _with_path(ctx: Context, plan: Plan, a: int, w: int, path: list[int], d: float) -> Plan | None:
     """Flight w of aircraft a flies ``path`` of duration ``d`` (checked against (2.1), (2.16) by the
     caller); the next wait absorbs the change of duration so the later take-offs stay when it can
-    ((2.17)-(2.18)), else they shift. None if the last landing passes Tm (2.19)."""
+    ((2.17)-(2.18)), else they shift; a last landing after Tm (2.19) is pulled back by earlier
+    take-offs (:func:`_within_horizon`), else None."""
     q = _shallow(plan, a)
     change = d - q.durs[a][w]
     q.paths[a][w], q.durs[a][w] = path, d
@@ -332,9 +333,21 @@ def _with_path(ctx: Context, plan: Plan, a: int, w: int, path: list[int], d: flo
         if -1e-12 <= y <= wait_cap(ctx, a) + 1e-12:
             q.slots[a][w + 1] = min(max(y, 0.0), wait_cap(ctx, a))
             return q
-    if ctx.end_time(q, a) > ctx.Tm + TOL:  # (2.19)
-        return None
-    return q
+    return _within_horizon(ctx, q, a, w)
+
+
+def _within_horizon(ctx: Context, q: Plan, a: int, w: int) -> Plan | None:
+    """``q`` with aircraft a's last landing pulled back to Tm (2.19) by shortening the waits before flight
+    w and the flights before it, latest first ((2.17) holds: a wait never goes below 0); None if they
+    cannot absorb the excess. ``q`` owns aircraft a's lists (:func:`_shallow`)."""
+    excess = ctx.end_time(q, a) - ctx.Tm
+    for k in range(w, -1, -1):
+        if excess <= TOL:
+            break
+        take = min(q.slots[a][k] * ctx.Th, excess)
+        q.slots[a][k] -= take / ctx.Th
+        excess -= take
+    return None if excess > TOL else q
 
 
 def _without_flight(ctx: Context, plan: Plan, a: int, w: int) -> Plan:
@@ -352,15 +365,14 @@ def _without_flight(ctx: Context, plan: Plan, a: int, w: int) -> Plan:
 
 
 def _with_new_flight(ctx: Context, plan: Plan, a: int, i: int) -> Plan | None:
-    """A one-visit flight b_a -> i -> b_a after aircraft a's last flight, as early as (2.17) allows."""
+    """A one-visit flight b_a -> i -> b_a after aircraft a's last flight, as early as (2.17) allows (earlier
+    take-offs making room before Tm, :func:`_within_horizon`)."""
     d = ctx.dur(a, [i])
     if d > ctx.tf[a] + TOL:
         return None
     q = _shallow(plan, a)
     q.paths[a].append([i]), q.slots[a].append(0.0), q.durs[a].append(d)
-    if ctx.end_time(q, a) > ctx.Tm + TOL:
-        return None
-    return q
+    return _within_horizon(ctx, q, a, len(q.paths[a]) - 1)
 
 
 class _Moves:
