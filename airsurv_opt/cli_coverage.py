@@ -262,11 +262,7 @@ def bench_memetic(
         res = run_coverage_memetic_benchmark(instance=instance, seeds=seeds, pop_size=pop_size, max_gen=max_gen,
                                              out_dir=out_dir, resume=resume,
                                              progress=not as_json and sys.stderr.isatty())
-    if as_json:
-        emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
-    else:
-        console().print((Path(res["out"]) / "coverage_memetic.md").read_text(), markup=False, highlight=False)
-        console().print(res["note"], markup=False, highlight=False)
+    cli_coverage_exact.print_bench(res, "coverage_memetic.md", as_json, emit)
 
 
 BENCHES = {"coverage": bench, "coverage-memetic": bench_memetic, "coverage-exact": cli_coverage_exact.bench, "coverage-bound": cli_coverage_exact.bench_bound}

@@ -313,6 +313,15 @@ def crossval(
             console(stderr=True).print(f"{r.get('instance')}: {i}", markup=False, highlight=False)
 
 
+def print_bench(res: dict, report: str, as_json: bool, emit: Callable[[str], None]) -> None:
+    """A benchmark's output: its summary JSON (``--json``) or its markdown report and the rows note."""
+    if as_json:
+        emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
+    else:
+        console().print((Path(res["out"]) / report).read_text(), markup=False, highlight=False)
+        console().print(res["note"], markup=False, highlight=False)
+
+
 @clean_errors
 def bench(
     sizes: str = typer.Option("4,6,8,10,12", help="Ladder sizes (cells, integers >= 1), comma list."),
@@ -341,11 +350,7 @@ def bench(
     check_exact_benchmark_parameters(**kw)
     with json_stdout(as_json) as emit:
         res = run_coverage_exact_benchmark(**kw, progress=not as_json and sys.stderr.isatty())
-    if as_json:
-        emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
-    else:
-        console().print((Path(res["out"]) / "coverage_exact.md").read_text(), markup=False, highlight=False)
-        console().print(res["note"], markup=False, highlight=False)
+    print_bench(res, "coverage_exact.md", as_json, emit)
 
 
 @clean_errors
@@ -363,16 +368,12 @@ def bench_bound(
     """Certified gaps at the thesis's scale: `coverage solve NAME --time-limit S` on the scenarios."""
     from airsurv_opt.benchmarks.coverage_bound import check_bound_benchmark_parameters, run_coverage_bound_benchmark
 
-    kw = dict(instances=tuple(x.strip() for x in instances.split(",") if x.strip()), time_limit=time_limit,
+    kw = dict(instances=tuple(comma_list(instances, "instances")), time_limit=time_limit,
               seed=seed, workers=workers, out_dir=out_dir, resume=resume)
     check_bound_benchmark_parameters(**{k: kw[k] for k in ("instances", "time_limit", "seed", "workers")})
     with json_stdout(as_json) as emit:
         res = run_coverage_bound_benchmark(**kw, progress=not as_json and sys.stderr.isatty())
-    if as_json:
-        emit(json.dumps({k: res[k] for k in ("out", "computed", "reused", "summary")}, default=str))
-    else:
-        console().print((Path(res["out"]) / "coverage_bound.md").read_text(), markup=False, highlight=False)
-        console().print(res["note"], markup=False, highlight=False)
+    print_bench(res, "coverage_bound.md", as_json, emit)
 
 
 #: ``python -m airsurv_opt.cli_coverage_exact solve|crossval ...`` (before/without cli.py registration)

@@ -147,7 +147,11 @@ CASES = [
     (["bench", "coverage-bound", "--time-limit", "0"], r"--time-limit: must be a finite number > 0"),
     (["bench", "coverage-bound", "--seed", "-2"], r"--seed: must be an integer >= 0, got -2"),
     (["bench", "coverage-bound", "--workers", "0"], r"--workers: must be an integer >= 1, got 0"),
-    (["bench", "coverage-bound", "--instances", ","], r"--instances: give at least one"),
+    (["bench", "coverage-bound", "--instances", ","], r"--instances: must be a comma list without empty items"),
+    (["bench", "coverage-bound", "--instances", "coverage/nope"], r"unknown coverage instance 'coverage/nope'"),
+    (["bench", "coverage-memetic", "--seeds", "1"], r"--seeds: must be an integer >= 2, got 1"),
+    (["bench", "coverage-memetic", "--pop", "2"], r"--pop: must be an integer >= 4, got 2"),
+    (["bench", "coverage-memetic", "--instance", "coverage/nope"], r"unknown coverage instance 'coverage/nope'"),
 ]
 
 

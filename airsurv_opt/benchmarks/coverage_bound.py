@@ -56,7 +56,11 @@ def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_l
                                  workers: int = 1, out_dir: Path | str = DEFAULT_OUT, resume: bool = True,
                                  progress: bool = True) -> dict:
     """Run the rows (module docstring), write the reports; returns summary, out folder and counts."""
+    from airsurv_opt.instances.library import open_instance
+
     check_bound_benchmark_parameters(instances=instances, time_limit=time_limit, seed=seed, workers=workers)
+    for name in instances:
+        open_instance("coverage", name)  # a bad name is refused now, not as a failed row
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = [{"key": f"{name}|{time_limit:g}s|seed={seed}", "instance": name, "time_limit": float(time_limit),

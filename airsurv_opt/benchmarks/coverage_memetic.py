@@ -54,7 +54,10 @@ def run_coverage_memetic_benchmark(*, instance: str = "coverage/scenario-1", see
     """Run the pairs (module docstring), one at a time; write the reports."""
     from scipy import stats as sps
 
+    from airsurv_opt.instances.library import open_instance
+
     check_memetic_benchmark_parameters(instance=instance, seeds=seeds, pop_size=pop_size, max_gen=max_gen)
+    open_instance("coverage", instance)  # a bad name is refused now, not as a failed row
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = [{"key": f"{instance}|pop{pop_size}|gen{max_gen}|seed{s}", "instance": instance, "seed": s,
