@@ -158,7 +158,7 @@ def solve(
     warm = _warm(warm_start)
     from airsurv_opt.solve.coverage_solve import check_bound_mode
 
-    check_bound_mode(method, revisit=revisit, ea_schedule_space=ea_schedule_space)
+    check_bound_mode(method, objective=objective, revisit=revisit, ea_schedule_space=ea_schedule_space)
     params.seed(seed)
     params.output_file(out_file, "out_file")
     from airsurv_opt.instances.library import open_instance

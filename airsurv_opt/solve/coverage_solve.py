@@ -33,15 +33,17 @@ PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is pro
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
 
 
-def check_bound_mode(method: str, *, weights: Sequence[float] | None = None, eps: dict | None = None,
-                     ea_schedule_space: bool = False, revisit: str = "soft", **_: object) -> None:
+def check_bound_mode(method: str, *, objective: str = "ws", weights: Sequence[float] | None = None,
+                     eps: dict | None = None, ea_schedule_space: bool = False, revisit: str = "soft",
+                     **_: object) -> None:
     """Refuse options that ``bound`` mode cannot honour (one-line ParameterError)."""
     params.choice(method, "method", METHODS)
-    if method == "bound" and (weights is not None or eps or ea_schedule_space or revisit != "soft"):
+    if method == "bound" and (objective != "ws" or weights is not None or eps or ea_schedule_space
+                              or revisit != "soft"):
         from airsurv_opt.errors import ParameterError
 
-        raise ParameterError("method: 'bound' solves the problem as stated (soft revisit, default weights, no eps, "
-                             "no --ea-space); use --method milp for those")
+        raise ParameterError("method: 'bound' maximises ws (2.36) of the problem as stated (soft revisit, default "
+                             "weights, no eps, no --ea-space); use --method milp for the others")
 
 
 def choose_method(inst: CoverageInstance, method: str = "auto", kappa: int | str | None = "auto",
@@ -81,8 +83,8 @@ def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
                                   "stats": stats})
 
 
-def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0, objective: str = "ws",
-                t_start: float | None = None, on_phase: Callable[[str], None] | None = None) -> Result:
+def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0, t_start: float | None = None,
+                on_phase: Callable[[str], None] | None = None) -> Result:
     """``bound`` mode: the patrol heuristic for the time limit (wall time from ``t_start``), the
     relaxation bound, the gap (module docstring)."""
     from airsurv_opt.heuristics.coverage_patrol import plan_patrol
@@ -94,18 +96,14 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
     res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3),
                       on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
     stats = {**res.stats, "bound_scope": "full", "bound_source": "relaxation (2.16)-(2.19)",
-             "time_limit_s": float(time_limit), "objective": objective, "method": "bound"}
-    if objective != "ws" and res.evaluation is not None:
-        value = float(res.evaluation[objective])
-    else:
-        value = res.objective
+             "time_limit_s": float(time_limit), "objective": "ws", "method": "bound"}
     status = Status.TIME_LIMIT if res.objective is not None else res.status
-    out = Result(problem="coverage", instance=inst.name, method=f"bound-{objective}", solver="patrol",
-                 status=status, objective=value, seed=seed, sense="max", time_s=time.perf_counter() - t0,
+    out = Result(problem="coverage", instance=inst.name, method="bound-ws", solver="patrol",
+                 status=status, objective=res.objective, seed=seed, sense="max", time_s=time.perf_counter() - t0,
                  solution=res.solution, evaluation=res.evaluation, stats=stats,
                  message="the MILP is too large to build here; bound: the relaxation of (2.16)-(2.19) "
                          "(solve.coverage_bounds)")
-    return with_relaxation_bound(inst, out, objective, None)
+    return with_relaxation_bound(inst, out, "ws", None)
 
 
 def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: str = "ws",
@@ -122,12 +120,11 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
                           **{k: v for k, v in milp.items() if k in ("solver", "mip_gap", "revisit", "threads",
                                                                       "f1_form", "first_wait")})
     params.seed(seed)
-    check_bound_mode(method, weights=weights, **milp)
+    check_bound_mode(method, objective=objective, weights=weights, **milp)
     chosen = choose_method(inst, method, kappa, flights)
     if chosen == "bound":
-        check_bound_mode(chosen, weights=weights, **milp)
-        return solve_bound(inst, time_limit=time_limit, seed=seed, objective=objective, t_start=t0,
-                           on_phase=on_phase)
+        check_bound_mode(chosen, objective=objective, weights=weights, **milp)
+        return solve_bound(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase)
     res = solve_coverage_milp(inst, objective=objective, time_limit=time_limit, kappa=kappa, flights=flights,
                               weights=weights, on_phase=on_phase, **milp)
     if milp.get("eps") or milp.get("revisit", "soft") != "soft":
