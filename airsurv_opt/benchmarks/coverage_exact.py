@@ -23,6 +23,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from airsurv_opt.benchmarks.coverage_bound import ea_means
 from airsurv_opt.benchmarks.machine import machine_info
 from airsurv_opt.runner import run_many
 from airsurv_opt.solve.coverage_bounds import relaxation_bounds
@@ -139,16 +140,7 @@ def run_coverage_exact_benchmark(*, sizes: Sequence[int] = (4, 6, 8, 10, 12), bu
             solved = [r["n_cells"] for r in ladder if r.get("budget_s") == budget and r.get("start", "cold") == start
                       and (r.get("status") == "optimal" or r.get("restricted_optimal"))]  # proven for its scope
             largest[f"{budget:g}" + ("" if start == "cold" else f" ({start} start)")] = max(solved) if solved else None
-    ea_bench = {}
-    bj = out / "coverage.json"
-    if bj.exists():
-        try:
-            d = json.loads(bj.read_text())["summary"]
-            ea_bench = {"coverage/scenario-1": d["2.2"]["nsga2"], "coverage/scenario-1-tr4": d["2.4"]["nsga2"]}
-        except (KeyError, ValueError):
-            ea_bench = {}
-    summary = {"scenarios": scen, "ea_bench_coverage_json": {k: {"f1": v["f1"], "f2": v["f2"], "n": v["n"]}
-                                                               for k, v in ea_bench.items()},
+    summary = {"scenarios": scen, "ea_bench": ea_means(out),
                "ladder": ladder, "largest_proven_cells_per_budget_s": largest,
                "ladder_setup": {"aircraft": aircraft, "flights": flights, "kappa": kappa, "solver": solver}}
     meta = {"machine": machine_info(), "command": _command(sizes, budgets, aircraft, flights, kappa, solver, ea_pop, starts),
@@ -184,15 +176,17 @@ def _markdown(meta: dict, s: dict) -> str:
              "## Certified upper bounds for the thesis scenarios vs the EA", "",
              "Relaxation of the MILP keeping only the length/time constraints (2.16)-(2.19) with every leg at its "
              "smallest possible length (see `relaxation_bounds`); f3 <= 0. EA: NSGA-II (§2.5), seed 0, this run; "
-             "`EA bench` is the mean of `bench coverage` (coverage.json) when present.", "",
+             "`EA bench` is the mean of `bench coverage` (its reports in this folder) when present. The plans of "
+             "`coverage solve` (the patrol heuristic) against the same bound: `bench coverage-bound`, "
+             "coverage_bound.md.", "",
              "| instance | f1 bound | EA f1 | f2 bound | EA f2 | ws bound | EA ws | EA f3 | EA bench f1 / f2 | "
              "max gap f1 | max gap f2 | max gap ws |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in s["scenarios"].items():
         if "error" in r:
             lines.append(f"| {name} | error: {r['error']} |")
             continue
-        eb = s["ea_bench_coverage_json"].get(name)
-        ebs = "–" if not eb else f"{eb['f1'][0]:.1f} / {eb['f2'][0]:.1f} (n={eb['n']})"
+        eb = s.get("ea_bench", {}).get(name)
+        ebs = "–" if not eb else f"{eb['f1']:.1f} / {eb['f2']:.1f} (n={eb['n']}, {eb['report']})"
         g = r["ea_gap_upper"]
         lines.append(f"| {name} | {r['f1_bound']} | {r['ea']['f1']:.0f} | {r['f2_bound']} | {r['ea']['f2']:.0f} | "
                      f"{r['ws_bound']:.4f} | {r['ea']['ws']:.4f} | {r['ea']['f3']:.2f} | {ebs} | {g['f1']:.1%} | "
