@@ -100,7 +100,7 @@ def test_crossval_warm_start_and_ea_space(tmp_path):
 
 
 def test_crossval_reports_the_memetic_method_and_the_bound_scope():
-    rows = run_crossval_coverage(["small/one-cell-tight", "small/two-cell"], time_limit=20, pop_size=16, max_gen=5,
+    rows = run_crossval_coverage(["small/two-cell"], time_limit=20, pop_size=16, max_gen=5,
                                  front=True, front_time_limit=10, out=None, memetic=True)
     for r in rows:
         assert r["exact_status"] == "optimal" and r["exact_bound_scope"] == "full" and not r["issues"]

@@ -69,6 +69,7 @@ def test_solve_bound_proves_optimality_when_the_plan_reaches_the_relaxation_boun
     assert r.status is Status.OPTIMAL and r.gap == 0.0
     assert r.bound == pytest.approx(objective_bound(inst)) and r.stats["bound_scope"] == "full"
     assert "relaxation" in r.stats["bound_source"] and "reaches the relaxation bound" in r.message
+    assert r.stats["target_reached"]  # it stopped there: nothing better exists
 
 
 def test_auto_uses_the_milp_on_small_instances_and_keeps_its_proofs():

@@ -216,13 +216,15 @@ def check_patrol_parameters(*, seed: int = 0, starts: int = DEFAULT_STARTS, ls_e
 
 def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = None,
                 ls_evals: int = DEFAULT_LS_EVALS, kicks: int | None = None, time_limit: float | None = None,
-                t_start: float | None = None, on_progress: Callable[[str, float], None] | None = None) -> Result:
+                t_start: float | None = None, on_progress: Callable[[str, float], None] | None = None,
+                target: float | None = None) -> Result:
     """Cyclic patrol plan (module docstring); a :class:`Result` (method ``patrol``, objective ws (2.36)).
 
     ``starts``: partitions improved by local search, best first; ``kicks``: iterated-local-search
     rounds on the incumbent (defaults: 4, and 8 without a time limit, as many as the time allows with one).
     ``time_limit`` (s) is the wall time from ``t_start`` (default now). ``on_progress(phase, best_ws)``
-    hears every finished local search."""
+    hears every finished local search. ``target``: stop as soon as a plan reaches this ws (an upper
+    bound: nothing better exists)."""
     check_patrol_parameters(seed=seed, starts=starts or DEFAULT_STARTS, ls_evals=ls_evals,
                             kicks=DEFAULT_KICKS if kicks is None else kicks, time_limit=time_limit)
     from airsurv_opt.heuristics.moea.local_search import Scorer, local_search, plan_from_mission
@@ -232,6 +234,9 @@ def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = N
 
     def passed() -> bool:
         return deadline is not None and time.perf_counter() >= deadline
+
+    def reached(ws: float) -> bool:
+        return target is not None and ws >= target - 1e-9 * max(1.0, abs(target))
 
     say = on_progress or (lambda phase, ws: None)
     built = patrol_starts(inst, seed)
@@ -257,6 +262,8 @@ def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = N
 
     for k, (ws0, plan) in enumerate(built[:n_starts]):
         chrom = plan_from_mission(ctx, plan)
+        if reached(best_ws):
+            break
         if passed() or chrom is None:
             cut |= passed()
             break
@@ -267,14 +274,15 @@ def plan_patrol(inst: CoverageInstance, *, seed: int = 0, starts: int | None = N
         say(f"start {k + 1}/{min(n_starts, len(built))}", best_ws)
     rng = np.random.default_rng([seed, 1 << 20])
     r = 0
-    while (n_kicks is None or r < n_kicks) and not passed():
+    while (n_kicks is None or r < n_kicks) and not passed() and not reached(best_ws):
         cand, ws = improve(kick(ctx, best, rng), rng, max(ls_evals // 4, 1))
         stats["kicks"].append(ws)
         if ws >= best_ws - 1e-12:
             best_ws, best = max(ws, best_ws), cand
         r += 1
         say(f"kick {r}", best_ws)
-    cut |= n_kicks is None  # the number of kicks was the time's
+    stats["target_reached"] = reached(best_ws)
+    cut |= n_kicks is None and not stats["target_reached"]  # the number of kicks was the time's
     mp = decode(inst, best)
     ev = evaluate_plan(inst, mp)
     stats.update(ls_evals=scorer.n_evals, deterministic=not cut)

@@ -7,8 +7,9 @@ milp     the MILP (:func:`~airsurv_opt.solve.coverage_milp.solve_coverage_milp`)
          then also compared with the relaxation bound (:mod:`~airsurv_opt.solve.coverage_bounds`)
          and the smaller one reported (the relaxation's only when the MILP's scope is full)
 bound    the cyclic patrol heuristic with local search
-         (:func:`~airsurv_opt.heuristics.coverage_patrol.plan_patrol`) for the whole time limit,
-         and the relaxation bound: for instances whose MILP is too large to build
+         (:func:`~airsurv_opt.heuristics.coverage_patrol.plan_patrol`) for the whole time limit
+         (or until a plan reaches the bound), and the relaxation bound: for instances whose MILP
+         is too large to build
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``
 =======  ====================================================================================
@@ -88,16 +89,17 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
     """``bound`` mode: the patrol heuristic for the time limit (wall time from ``t_start``), the
     relaxation bound, the gap (module docstring)."""
     from airsurv_opt.heuristics.coverage_patrol import plan_patrol
+    from airsurv_opt.solve.coverage_bounds import objective_bound
 
     t0 = time.perf_counter() if t_start is None else t_start
     say = on_phase or (lambda text: None)
     say("patrol heuristic and local search")
     budget = max(float(time_limit) - BOUND_RESERVE_S - (time.perf_counter() - t0), 0.0)
-    res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3),
+    res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3), target=objective_bound(inst),
                       on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
     stats = {**res.stats, "bound_scope": "full", "bound_source": "relaxation (2.16)-(2.19)",
              "time_limit_s": float(time_limit), "objective": "ws", "method": "bound"}
-    status = Status.TIME_LIMIT if res.objective is not None else res.status
+    status = res.status if res.objective is None or res.stats.get("target_reached") else Status.TIME_LIMIT
     out = Result(problem="coverage", instance=inst.name, method="bound-ws", solver="patrol",
                  status=status, objective=res.objective, seed=seed, sense="max", time_s=time.perf_counter() - t0,
                  solution=res.solution, evaluation=res.evaluation, stats=stats,
