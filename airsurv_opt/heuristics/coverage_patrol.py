@@ -8,8 +8,9 @@ over, flight after flight, at minimum downtime, so that every cell is revisited 
 cycle time plus the time on the ground.
 
 1. **Partitions.** Each AOI is given to a non-empty set of aircraft that reach its cells
-   (every combination while there are at most ``max_partitions``; otherwise the nearest
-   aircraft per AOI and the all-shared partition).
+   (every combination while there are at most ``MAX_PARTITIONS``; otherwise each AOI to one
+   aircraft, every way while that stays within the cap, else to the nearest one; and the
+   all-shared partition).
 2. **Cycles.** Each aircraft's cells are ordered by a TSP tour (networkx's Christofides tour
    improved by threshold accepting).
 3. **Flights** (:func:`patrol_plan`), simulated in take-off order over all aircraft: a flight
@@ -155,12 +156,15 @@ def partitions(inst: CoverageInstance, max_partitions: int = MAX_PARTITIONS) -> 
     A, E = inst.n_aircraft, len(inst.aoi_sets)
     reach = inst.poi_reach
     sets = [s for r in range(1, A + 1) for s in itertools.combinations(range(A), r)]
+    shared = tuple(tuple(range(A)) for _ in range(E))
     if len(sets) ** E <= max_partitions:
         choices: Iterator = itertools.product(sets, repeat=E)
+    elif A ** E <= max_partitions:  # each AOI to one aircraft, and the all-shared partition
+        choices = itertools.chain(itertools.product([(a,) for a in range(A)], repeat=E), [shared])
     else:
         b, D = inst.ac_base_node, inst.dist
         near = tuple((int(np.argmin([D[b[a], list(s)].min() for a in range(A)])),) for s in inst.aoi_sets)
-        choices = iter([near, tuple(tuple(range(A)) for _ in range(E))])
+        choices = iter([near, shared])
     seen: set = set()
     for choice in choices:
         cells = [sorted(int(c) for e in range(E) if a in choice[e] for c in inst.aoi_sets[e] if reach[a][c])
