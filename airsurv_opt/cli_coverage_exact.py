@@ -178,19 +178,20 @@ def solve(
     else:
         from rich.table import Table
 
-        t = Table(title=f"{inst.name} — MILP max {objective} ({solver}, time limit {time_limit:g} s)")
+        how = "patrol heuristic vs relaxation bound" if res.stats.get("method") == "bound" else f"MILP ({solver})"
+        t = Table(title=f"{inst.name} — max {objective}, {how}, time limit {time_limit:g} s")
         for c in ("status", "objective", "bound", "gap", "f1", "f2", "f3 (h)", "time s", "kappa",
-                  "flights per aircraft", "bound scope"):
+                  "flights per aircraft", "bound scope", "bound source"):
             t.add_column(c)
         ev, b = res.evaluation or {}, res.stats.get("bounds", {})
         t.add_row(res.status.value, num(res.objective, ".6g"), num(res.bound, ".6g"), num(res.gap, ".6g"),
                   num(ev.get("f1"), ".6g"), num(ev.get("f2"), ".6g"), num(ev.get("f3"), ".6g"), f"{res.time_s:.2f}",
                   str(b.get("kappa_max")), ", ".join(str(f) for f in b.get("flights_per_aircraft") or []) or "–",
                   str(res.stats.get("bound_scope")) + (" (proven optimal)" if res.stats.get("restricted_optimal")
-                                                       else ""))
+                                                       else ""), str(res.stats.get("bound_source", "–")))
         console().print(t)
-        console().print("objective: the evaluator's value of the decoded plan; bound: the solver's proven upper "
-                        "bound for the problem named by 'bound scope' (full = (2.1)-(2.25) as stated; otherwise a "
+        console().print("objective: the evaluator's value of the decoded plan; bound: the proven upper "
+                        "bound (the solver's or the relaxation's, see 'bound source') for the problem named by 'bound scope' (full = (2.1)-(2.25) as stated; otherwise a "
                         "restricted model, and status optimal is then reported as feasible); "
                         "gap = (bound - objective) / |objective|. " + legend(inst, feasible=False),
                         markup=False, highlight=False)

@@ -260,9 +260,9 @@ def solve_coverage_milp(inst: CoverageInstance, *, objective: str = "ws", solver
 
     ``warm_start``: a :class:`MissionPlan`, or ``"ea"`` to run the NSGA-II first, ``"patrol"`` the
     cyclic patrol heuristic for ``PATROL_START_SHARE`` of the time limit (at most
-    ``PATROL_START_MAX_S``; their time counts in ``time_s``), given to the solver as a MIP start (:func:`load_mip_start`); the caps are
-    widened to hold a feasible start (``stats["bounds"]["held_plan"]``), so it is never refused for
-    want of an index. The proof of optimality stays the solver's: a start only supplies an incumbent.
+    ``PATROL_START_MAX_S``; their time counts in ``time_s``), given to the solver as a MIP start
+    (:func:`load_mip_start`); the caps are widened to hold a feasible start
+    (``stats["bounds"]["held_plan"]``), so it is never refused for want of an index. The proof of optimality stays the solver's: a start only supplies an incumbent.
     ``ea_schedule_space``: solve over the chromosome's schedules only, integer wait slots
     (see :func:`~airsurv_opt.models.coverage.add_ea_schedule_space`); the bound then holds for
     that restricted problem, which ``stats["bound_scope"]`` says; ``first_wait`` is the
