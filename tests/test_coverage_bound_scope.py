@@ -83,6 +83,10 @@ def test_no_finite_cap_for_degenerate_data():
     b = model_bounds(inst, "full")
     assert b.sufficient_kappa == [[None, None]] and not b.to_dict()["finite_caps"]
     assert b.kappa == [[AUTO_KAPPA, AUTO_KAPPA]] and b.scope == "kappa-restricted model"
+    from airsurv_opt.solve.coverage_bounds import objective_bound, relaxation_bounds
+
+    assert relaxation_bounds(inst)["f2_bound"] == float("inf")  # nor does the relaxation bound f2 or ws
+    assert objective_bound(inst) is None and objective_bound(inst, "f1") == 2
 
 
 def test_auto_uses_the_derived_caps_where_affordable():

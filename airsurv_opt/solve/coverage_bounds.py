@@ -26,9 +26,14 @@ def relaxation_bounds(inst: CoverageInstance) -> dict:
     N + ((Tm - (N - 1) T^dmin) v - 2 N r) / d_min); maximised over N.
     f1: a window of length Tc holds at most 1 + (Tc - r/v) v / d_min visits of one
     aircraft in the first window (nothing before the first leg) and 1 + Tc v / d_min in
-    any window; f1 <= min(|S|, min over windows of the sum over aircraft)."""
+    any window; f1 <= min(|S|, min over windows of the sum over aircraft). Two POIs at one point
+    (d_min = 0) leave f2 unbounded: its bound is then inf, and f1's |S|."""
     S, D = inst.n_pois, inst.dist
     dmin = float((D[:S, :S] + np.diag(np.full(S, np.inf))).min()) if S > 1 else math.inf
+    if dmin <= 0:
+        w = inst.weights
+        return {"f1_bound": S, "f2_bound": math.inf, "f3_bound": 0.0, "ws_bound": math.inf if w[1] > 0 else
+                w[0] * 1.0, "per_aircraft": [], "d_min_km": dmin, "n_pois": S}
     f2b, f1_first, f1_any = 0, 0, 0
     per = []
     for a in range(inst.n_aircraft):
@@ -59,11 +64,12 @@ def relaxation_bounds(inst: CoverageInstance) -> dict:
 def objective_bound(inst: CoverageInstance, objective: str = "ws", weights: Sequence[float] | None = None,
                     rb: dict | None = None) -> float | None:
     """Upper bound of ``objective`` ("ws" (2.36) with ``weights``, "f1", "f2" or "f3") from
-    :func:`relaxation_bounds`; None when the relaxation gives none (a negative weight)."""
+    :func:`relaxation_bounds`; None when the relaxation gives none (a negative weight, f2 unbounded)."""
     rb = rb or relaxation_bounds(inst)
     if objective != "ws":
-        return {"f1": float(rb["f1_bound"]), "f2": float(rb["f2_bound"]), "f3": 0.0}[objective]
+        value = {"f1": float(rb["f1_bound"]), "f2": float(rb["f2_bound"]), "f3": 0.0}[objective]
+        return value if math.isfinite(value) else None
     w = [float(x) for x in (weights if weights is not None else inst.weights)]
-    if min(w) < 0:
+    if min(w) < 0 or (w[1] > 0 and not math.isfinite(rb["f2_bound"])):
         return None
-    return w[0] * rb["f1_bound"] / inst.n_pois + w[1] * rb["f2_bound"] / inst.f2_norm  # f3 <= 0
+    return w[0] * rb["f1_bound"] / inst.n_pois + w[1] * (rb["f2_bound"] / inst.f2_norm if w[1] > 0 else 0.0)  # f3 <= 0
