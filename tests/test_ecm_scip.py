@@ -131,7 +131,8 @@ def test_pd_nodes_bound_the_evaluator(jam, expected):
     assert (np.diff(irf.irf(irf.PD_GRID, np.full(21, lam), 3)) >= 0).all()  # monotone IRF (validity)
 
 
-@pytest.mark.parametrize("name,pattern", [("4.6.1", 0), ("4.6.1", 1), ("4.6.2", 1)])
+@pytest.mark.parametrize("name,pattern", [("4.6.1", 0), ("4.6.1", 1),
+                                          pytest.param("4.6.2", 1, marks=pytest.mark.slow)])  # ~30 s
 def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
     prob = _problem(name)
     modes = mode_patterns(prob.H)[pattern]
@@ -200,7 +201,8 @@ def _exact_and_hints(prob):
     return ex, {j: (d.bank, d.fpa) for j in range(2) if np.array_equal(pats[j], d.mode)}
 
 
-@pytest.mark.parametrize("expected,weak", [(False, False), (True, False), (True, True)])
+@pytest.mark.parametrize("expected,weak", [(False, False), (True, False),
+                                           pytest.param(True, True, marks=pytest.mark.slow)])  # ~12 s
 def test_scip_dual_bound_below_exact_rhc(expected, weak):
     """SCIP's dual bound ≤ the exact RHC (and ≤ the evaluator at random plans), also on the jammed geometry
     with a base below 0.02 for UAV 0 (``weak``); 100 branch-and-bound nodes per cut round already certify the

@@ -70,6 +70,7 @@ def test_bad_instance_file_names_the_field(tmp_path):
     _one_line_error(run("sat", "run", str(f)), "invalid JSON")
 
 
+@pytest.mark.slow  # ~21 s: a whole (tiny) SAT benchmark through the CLI
 def test_bench_writes_tables_json_and_plots(tmp_path):
     p = run("bench", "sat", "--out", str(tmp_path), "--runs", "2", "--exact-runs", "0", "--gap-seeds", "0",
             "--measure-n", "0", "--methods", "lawnmower,spiral", "--scenarios", "sat/random-target",
