@@ -258,6 +258,7 @@ def test_ea_schedule_space_bounds_the_first_takeoff_and_never_beats_the_full_pro
     assert "EA schedule space" in sub.stats["bound_scope"]
 
 
+@pytest.mark.slow  # ~9 s
 def test_ea_space_with_the_horizon_first_wait_lies_between():
     """small/seed-1: the optimum takes off at 1.32 h > l_max T_h = 1 h; allowing the first wait
     up to the horizon (on the slot grid) recovers most of it but never beats the full problem."""

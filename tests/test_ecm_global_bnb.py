@@ -147,7 +147,7 @@ def search_below_exact_and_sample(prob, seed: int):
     return res, ex
 
 
-@pytest.mark.parametrize("jam", [False, True])
+@pytest.mark.parametrize("jam", [False, pytest.param(True, marks=pytest.mark.slow)])  # True: ~7 s
 def test_search_bound_below_exact_and_dense_sample(jam):
     prob = jammed(_problem(), passive_now=True) if jam else _problem()
     res, ex = search_below_exact_and_sample(prob, seed=2)

@@ -233,6 +233,7 @@ def test_scip_dual_bound_below_exact_rhc(expected, weak):
     assert 0 <= gap < 1e-3
 
 
+@pytest.mark.slow  # ~6 s
 def test_scip_is_reproducible_under_a_node_limit():
     """With a node limit and no time limit, SCIP's bound and plan do not depend on the machine: two runs agree;
     a tiny limit cannot prove the plan (``time_limit``, bound below the plan)."""

@@ -194,6 +194,7 @@ def test_an_invalid_oplib_file_is_refused_in_one_line(tmp_path):
     assert_refused("op", "solve", str(p), match=r"t.oplib:4: keyword 'COST_LIMIT': must be >= 0")
 
 
+@pytest.mark.slow  # ~6 s
 def test_bench_op_runs_the_oplib_set_next_to_the_reference(tmp_path, oplib_data):
     import json
 
