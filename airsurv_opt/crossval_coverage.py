@@ -96,11 +96,10 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
 
 
 def _heuristic_fields(prefix: str, results: list, exact, ref: float | None, proven: bool,
-                      issues: list[str]) -> tuple[dict[str, Any], Any]:
-    """The row fields of one heuristic (the EA or the memetic method) over its seeds, the best feasible
-    result, and an issue when it exceeds a bound that holds for the full problem (it never may)."""
-    feas = [r for r in results if r.evaluation["feasible"]]
-    best = max(feas, key=lambda r: r.objective) if feas else None
+                      issues: list[str]) -> dict[str, Any]:
+    """The row fields of one heuristic (the EA or the memetic method) over its seeds, and an issue when
+    its best feasible plan exceeds a bound that holds for the full problem (it never may)."""
+    best = _best_feasible(results)
     obj = None if best is None else best.objective
     gap_abs = gap_rel = None
     if ref is not None and obj is not None:
@@ -112,7 +111,13 @@ def _heuristic_fields(prefix: str, results: list, exact, ref: float | None, prov
             f"{prefix}_f": None if best is None else [best.evaluation[k] for k in ("f1", "f2", "f3")],
             f"{prefix}_time_s": float(sum(r.time_s for r in results)),
             f"{prefix}_exceeds_optimum": bool(proven and obj is not None and obj > exact.objective + 1e-9),
-            f"{prefix}_gap_abs": gap_abs, f"{prefix}_gap_rel": gap_rel}, best
+            f"{prefix}_gap_abs": gap_abs, f"{prefix}_gap_rel": gap_rel}
+
+
+def _best_feasible(results: list):
+    """The feasible result of highest objective (None when none is feasible)."""
+    feas = [r for r in results if r.evaluation["feasible"]]
+    return max(feas, key=lambda r: r.objective) if feas else None
 
 
 def _front_points(results: list) -> list:
@@ -135,8 +140,7 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
     # select="ws": the EA's best (2.36), the quantity the MILP maximises
     eas = [plan_coverage(inst, "nsga2", seed=s, pop_size=pop_size, max_gen=max_gen, select="ws",
                          first_wait=first_wait) for s in range(ea_seeds)]
-    feas = [r for r in eas if r.evaluation["feasible"]]
-    best = max(feas, key=lambda r: r.objective) if feas else None
+    best = _best_feasible(eas)
     start = MissionPlan.from_dict(inst, best.solution) if (warm_start and best is not None) else None
     exact = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
                                 warm_start=start)
@@ -147,7 +151,7 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         issues.append(f"exact: {exact.message}")
     if exact.stats.get("agree") is False:
         issues.append(f"exact: {exact.message}")
-    ea_fields, best = _heuristic_fields("ea", eas, exact, ref, proven, issues)
+    ea_fields = _heuristic_fields("ea", eas, exact, ref, proven, issues)
     row = {
         "instance": inst.name, "n_cells": inst.n_pois, "n_aircraft": inst.n_aircraft, "horizon_h": inst.horizon_h,
         "exact_status": exact.status.value, "exact_objective": exact.objective, "exact_bound": exact.bound,
@@ -165,7 +169,7 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
 
         mems = [plan_memetic(inst, seed=s, pop_size=pop_size, max_gen=max_gen, select="ws", first_wait=first_wait)
                 for s in range(ea_seeds)]
-        row.update(_heuristic_fields("memetic", mems, exact, ref, proven, issues)[0])
+        row.update(_heuristic_fields("memetic", mems, exact, ref, proven, issues))
     if start is not None and not (exact.stats.get("warm_start") or {}).get("used"):
         # the MILP must accept every plan the evaluator calls feasible, unless the plan needs
         # more visit indices / flights than the model's bounds allow

@@ -61,14 +61,15 @@ def choose_method(inst: CoverageInstance, method: str = "auto", kappa: int | str
 
 
 def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
-                          weights: Sequence[float] | None) -> Result:
-    """``res`` with the smaller of its bound and the relaxation bound (full scope only), and the status
-    ``optimal`` when the plan reaches that bound (the proof is the bound's)."""
+                          weights: Sequence[float] | None, rb: float | None = None) -> Result:
+    """``res`` with the smaller of its bound and the relaxation bound ``rb`` (computed when not given;
+    full scope only), and the status ``optimal`` when the plan reaches that bound (the proof is the bound's)."""
     from airsurv_opt.solve.coverage_bounds import objective_bound
 
     if res.stats.get("bound_scope") != "full":
         return res
-    rb = objective_bound(inst, objective, weights)
+    if rb is None:
+        rb = objective_bound(inst, objective, weights)
     stats = {**res.stats, "relaxation_bound": rb, "bound_source": res.stats.get("bound_source", "milp")}
     bound = res.bound
     if rb is not None and (bound is None or rb < bound):
@@ -94,8 +95,9 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
     t0 = time.perf_counter() if t_start is None else t_start
     say = on_phase or (lambda text: None)
     say("patrol heuristic and local search")
+    rb = objective_bound(inst)
     budget = max(float(time_limit) - BOUND_RESERVE_S - (time.perf_counter() - t0), 0.0)
-    res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3), target=objective_bound(inst),
+    res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3), target=rb,
                       on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
     stats = {**res.stats, "bound_scope": "full", "bound_source": "relaxation (2.16)-(2.19)",
              "time_limit_s": float(time_limit), "objective": "ws", "method": "bound"}
@@ -105,7 +107,7 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
                  solution=res.solution, evaluation=res.evaluation, stats=stats,
                  message="the MILP is too large to build here; bound: the relaxation of (2.16)-(2.19) "
                          "(solve.coverage_bounds)")
-    return with_relaxation_bound(inst, out, "ws", None)
+    return with_relaxation_bound(inst, out, "ws", None, rb)
 
 
 def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: str = "ws",
