@@ -133,9 +133,11 @@ def solve(
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan | patrol: the cyclic "
                                    "patrol plan, as MIP start."),
     method: str = typer.Option("auto", help="milp: the MILP | bound: the patrol heuristic for the whole time limit "
-                               "with the relaxation bound (for instances whose MILP is too large) | auto: milp "
-                               "when the full model stays small or caps are given, else bound."),
-    seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound, --warm-start patrol)."),
+                               "with the relaxation bound (for instances whose MILP is too large) | ti: the "
+                               "time-indexed flight-column relaxation, the patrol heuristic, then the MILP from "
+                               "the best plan (small instances) | auto: milp when the full model stays small or "
+                               "caps are given, else bound."),
+    seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound or ti, --warm-start patrol)."),
     ea_schedule_space: bool = typer.Option(False, "--ea-space", help="Restrict the schedule to the EA's: integer "
                                            "wait slots of T_h, at most l_max (§2.5.3)."),
     first_wait: str = FIRST_WAIT_OPTION,
@@ -178,7 +180,8 @@ def solve(
     else:
         from rich.table import Table
 
-        how = "patrol heuristic vs relaxation bound" if res.stats.get("method") == "bound" else f"MILP ({solver})"
+        how = {"bound": "patrol heuristic vs relaxation bound",
+               "ti": "time-indexed relaxation, patrol heuristic, MILP"}.get(res.stats.get("method"), f"MILP ({solver})")
         t = Table(title=f"{inst.name} — max {objective}, {how}, time limit {time_limit:g} s")
         for c in ("status", "objective", "bound", "gap", "f1", "f2", "f3 (h)", "time s", "kappa",
                   "flights per aircraft", "bound scope", "bound source"):

@@ -10,6 +10,11 @@ bound    the cyclic patrol heuristic with local search
          (:func:`~airsurv_opt.heuristics.coverage_patrol.plan_patrol`) for the whole time limit
          (or until a plan reaches the bound), and the relaxation bound: for instances whose MILP
          is too large to build
+ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.coverage_timeindexed`,
+         small instances: its routes are enumerated) for up to ``TI_SHARE`` of the time, the patrol
+         heuristic against that bound for up to ``PATROL_SHARE``, then, while no plan reaches the
+         bound, the memetic method for up to ``MEMETIC_SHARE`` and the MILP from the best plan for
+         the time left; the bound is the smallest of the three bounds
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``
 =======  ====================================================================================
@@ -29,9 +34,15 @@ from airsurv_opt import params
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.result import Result, Status, relative_gap
 
-METHODS = ("auto", "milp", "bound")
+METHODS = ("auto", "milp", "bound", "ti")
+TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
+PATROL_SHARE = 0.1  # of the time limit for the patrol heuristic (``ti``)
+MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
+MEMETIC_POP = 128
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
+RELAXATION = "relaxation (2.16)-(2.19)"
+TIME_INDEXED = "time-indexed relaxation"
 
 
 def check_bound_mode(method: str, *, objective: str = "ws", weights: Sequence[float] | None = None,
@@ -39,11 +50,11 @@ def check_bound_mode(method: str, *, objective: str = "ws", weights: Sequence[fl
                      **_: object) -> None:
     """Refuse options that ``bound`` mode cannot honour (one-line ParameterError)."""
     params.choice(method, "method", METHODS)
-    if method == "bound" and (objective != "ws" or weights is not None or eps or ea_schedule_space
+    if method in ("bound", "ti") and (objective != "ws" or weights is not None or eps or ea_schedule_space
                               or revisit != "soft"):
         from airsurv_opt.errors import ParameterError
 
-        raise ParameterError("method: 'bound' maximises ws (2.36) of the problem as stated (soft revisit, default "
+        raise ParameterError(f"method: '{method}' maximises ws (2.36) of the problem as stated (soft revisit, default "
                              "weights, no eps, no --ea-space); use --method milp for the others")
 
 
@@ -61,9 +72,11 @@ def choose_method(inst: CoverageInstance, method: str = "auto", kappa: int | str
 
 
 def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
-                          weights: Sequence[float] | None, rb: float | None = None) -> Result:
-    """``res`` with the smaller of its bound and the relaxation bound ``rb`` (computed when not given;
-    full scope only), and the status ``optimal`` when the plan reaches that bound (the proof is the bound's)."""
+                          weights: Sequence[float] | None, rb: float | None = None,
+                          source: str = RELAXATION) -> Result:
+    """``res`` with the smaller of its bound and the relaxation bound ``rb`` (the one of
+    :mod:`~airsurv_opt.solve.coverage_bounds` when not given; full scope only), named ``source``, and
+    the status ``optimal`` when the plan reaches that bound (the proof is the bound's)."""
     from airsurv_opt.solve.coverage_bounds import objective_bound
 
     if res.stats.get("bound_scope") != "full":
@@ -73,12 +86,12 @@ def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
     stats = {**res.stats, "relaxation_bound": rb, "bound_source": res.stats.get("bound_source", "milp")}
     bound = res.bound
     if rb is not None and (bound is None or rb < bound):
-        bound, stats["bound_source"] = rb, "relaxation (2.16)-(2.19)"
+        bound, stats["bound_source"] = rb, source
     status, message = res.status, res.message
     if res.objective is not None and bound is not None and status is not Status.ERROR \
             and res.objective >= bound - PROOF_TOL * max(1.0, abs(bound)):
         if status is not Status.OPTIMAL:
-            message = "; ".join(x for x in (message, "optimal: the plan reaches the relaxation bound") if x)
+            message = "; ".join(x for x in (message, f"optimal: the plan reaches the bound of the {source}") if x)
         status = Status.OPTIMAL
     gap = None if res.objective is None else relative_gap(res.objective, bound)
     return res.model_copy(update={"bound": bound, "gap": gap, "status": status, "message": message,
@@ -99,7 +112,7 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
     budget = max(float(time_limit) - BOUND_RESERVE_S - (time.perf_counter() - t0), 0.0)
     res = plan_patrol(inst, seed=seed, time_limit=max(budget, 1e-3), target=rb,
                       on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
-    stats = {**res.stats, "bound_scope": "full", "bound_source": "relaxation (2.16)-(2.19)",
+    stats = {**res.stats, "bound_scope": "full", "bound_source": RELAXATION,
              "time_limit_s": float(time_limit), "objective": "ws", "method": "bound"}
     status = res.status if res.objective is None or res.stats.get("target_reached") else Status.TIME_LIMIT
     out = Result(problem="coverage", instance=inst.name, method="bound-ws", solver="patrol",
@@ -108,6 +121,76 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
                  message="the MILP is too large to build here; bound: the relaxation of (2.16)-(2.19) "
                          "(solve.coverage_bounds)")
     return with_relaxation_bound(inst, out, "ws", None, rb)
+
+
+def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0,
+                       t_start: float | None = None, on_phase: Callable[[str], None] | None = None) -> Result:
+    """``ti`` mode (module docstring)."""
+    from airsurv_opt.errors import ParameterError
+    from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
+    from airsurv_opt.heuristics.coverage_patrol import plan_patrol
+    from airsurv_opt.solve.coverage_bounds import objective_bound
+    from airsurv_opt.solve.coverage_memetic import plan_memetic
+    from airsurv_opt.solve.coverage_milp import solve_coverage_milp
+    from airsurv_opt.solve.coverage_timeindexed import TooLarge, time_indexed_bound
+
+    t0 = time.perf_counter() if t_start is None else t_start
+    say = on_phase or (lambda text: None)
+
+    def left() -> float:
+        return float(time_limit) - (time.perf_counter() - t0)
+
+    say("time-indexed relaxation: routes, columns, master")
+    try:
+        ti = time_indexed_bound(inst, time_limit=max(TI_SHARE * left(), 1e-3))
+    except TooLarge as e:
+        raise ParameterError(f"method: 'ti' enumerates every flight route, too many here ({e}); "
+                             "use --method bound or milp") from None
+    rb = objective_bound(inst)
+    tb = ti["ws_bound"]
+    bound, source = (tb, TIME_INDEXED) if tb is not None and (rb is None or tb < rb) else (rb, RELAXATION)
+    plan, best = None, None
+
+    def offer(candidate: dict | None, value: float | None) -> None:
+        nonlocal plan, best
+        if candidate is not None and value is not None and (best is None or value > best):
+            plan, best = candidate, value
+
+    def reached() -> bool:
+        return best is not None and bound is not None and best >= bound - PROOF_TOL * max(1.0, abs(bound))
+
+    if ti.get("plan") is not None:  # the master's own flights, when the evaluator accepts them
+        ev = evaluate_plan(inst, ti["plan"])
+        if ev["feasible"]:
+            offer(ti["plan"].to_dict(inst), float(ev["ws"]))
+    say(f"patrol heuristic against the bound {bound}")
+    res = plan_patrol(inst, seed=seed, time_limit=max(min(PATROL_SHARE * time_limit, left() - BOUND_RESERVE_S), 1e-3),
+                      target=bound, on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
+    offer(res.solution, res.objective)
+    if not reached() and left() > BOUND_RESERVE_S + 1.0:
+        say("memetic method")
+        mem = plan_memetic(inst, seed=seed, pop_size=MEMETIC_POP, select="ws",
+                           time_limit=max(min(MEMETIC_SHARE * time_limit, left() - BOUND_RESERVE_S), 1e-3))
+        if mem.evaluation and mem.evaluation["feasible"]:
+            offer(mem.solution, mem.objective)
+    ti_stats = {k: v for k, v in ti.items() if k != "plan"}
+    if reached() or left() <= BOUND_RESERVE_S + 1.0:
+        ev = evaluate_plan(inst, MissionPlan.from_dict(inst, plan)) if plan is not None else None
+        out = Result(problem="coverage", instance=inst.name, method="ti-ws", solver="highs",
+                     status=Status.FEASIBLE if reached() else Status.TIME_LIMIT, objective=best, seed=seed, sense="max",
+                     time_s=time.perf_counter() - t0, solution=plan, evaluation=ev,
+                     stats={"bound_scope": "full", "bound_source": source, "time_limit_s": float(time_limit),
+                            "objective": "ws", "method": "ti", "time_indexed": ti_stats, "relaxation_bound": rb},
+                     message="plan: the master's flights, the patrol heuristic or the memetic method; bound: the "
+                             "time-indexed relaxation")
+        return with_relaxation_bound(inst, out, "ws", None, bound, source)
+    say("MILP from the best plan")
+    milp = solve_coverage_milp(inst, time_limit=max(left() - BOUND_RESERVE_S, 1e-3), kappa="full",
+                               warm_start=MissionPlan.from_dict(inst, plan) if plan is not None else None,
+                               on_phase=on_phase)
+    milp = milp.model_copy(update={"method": "ti-ws", "time_s": time.perf_counter() - t0,
+                                   "stats": {**milp.stats, "method": "ti", "time_indexed": ti_stats}})
+    return with_relaxation_bound(inst, milp, "ws", None, bound, source)
 
 
 def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: str = "ws",
@@ -126,6 +209,8 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     params.seed(seed)
     check_bound_mode(method, objective=objective, weights=weights, **milp)
     chosen = choose_method(inst, method, kappa, flights)
+    if chosen == "ti":
+        return solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase)
     if chosen == "bound":
         check_bound_mode(chosen, objective=objective, weights=weights, **milp)
         return solve_bound(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase)
