@@ -363,21 +363,27 @@ def bench_bound(
                                   help="Comma list of coverage instances (names or JSON files)."),
     time_limit: float = typer.Option(600.0, "--time-limit", help="Wall time of each `coverage solve` (s, > 0)."),
     seed: int = typer.Option(0, help="Seed of the patrol heuristic (>= 0)."),
+    method: str = typer.Option("auto", help="`coverage solve --method` of every row (auto | milp | bound | ti); "
+                               "the files are coverage_bound.* for auto, else coverage_bound_METHOD.*."),
     workers: int = typer.Option(1, help="Rows run at once (>= 1; each is single-threaded)."),
     out_dir: Path = typer.Option(work_path("bench"), "--out", help="Folder of coverage_bound.jsonl/.json/.md (the "
                                                                    "tracked tables only with --out benchmarks/results)."),
-    resume: bool = typer.Option(True, help="Reuse the rows already in coverage_bound.jsonl whose whole task matches."),
+    resume: bool = typer.Option(True, help="Reuse the rows already in the .jsonl whose whole task matches."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
 ) -> None:
-    """Certified gaps at the thesis's scale: `coverage solve NAME --time-limit S` on the scenarios."""
-    from airsurv_opt.benchmarks.coverage_bound import check_bound_benchmark_parameters, run_coverage_bound_benchmark
+    """Certified gaps: `coverage solve NAME --time-limit S [--method M]` on the scenarios (or the instances given)."""
+    from airsurv_opt.benchmarks.coverage_bound import (
+        check_bound_benchmark_parameters,
+        report_stem,
+        run_coverage_bound_benchmark,
+    )
 
     kw = dict(instances=tuple(comma_list(instances, "instances")), time_limit=time_limit,
-              seed=seed, workers=workers, out_dir=out_dir, resume=resume)
-    check_bound_benchmark_parameters(**{k: kw[k] for k in ("instances", "time_limit", "seed", "workers")})
+              seed=seed, method=method, workers=workers, out_dir=out_dir, resume=resume)
+    check_bound_benchmark_parameters(**{k: kw[k] for k in ("instances", "time_limit", "seed", "method", "workers")})
     with json_stdout(as_json) as emit:
         res = run_coverage_bound_benchmark(**kw, progress=not as_json and sys.stderr.isatty())
-    print_bench(res, "coverage_bound.md", as_json, emit)
+    print_bench(res, f"{report_stem(method)}.md", as_json, emit)
 
 
 #: ``python -m airsurv_opt.cli_coverage_exact solve|crossval ...`` (before/without cli.py registration)

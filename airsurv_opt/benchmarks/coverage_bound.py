@@ -6,8 +6,11 @@ MILP is too large, so the patrol heuristic runs for the whole limit against the 
 (bound scope ``full``). The thesis's EA (mean f1 / f2 / time of ``bench coverage``'s NSGA-II rows,
 from its reports in the same folder when present) is shown beside it.
 
-Records stream to ``<out>/coverage_bound.jsonl`` (resumable); ``coverage_bound.json`` and
-``coverage_bound.md`` hold the summary.
+``method`` (default ``auto``) is the ``--method`` of every row; ``ti`` (the time-indexed relaxation,
+for small instances such as ``small/seed-N``) writes its own files.
+
+Records stream to ``<out>/STEM.jsonl`` (resumable); ``STEM.json`` and ``STEM.md`` hold the summary,
+STEM = :func:`report_stem` (``coverage_bound`` for ``auto``).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ def _task(task: dict) -> dict:
     from airsurv_opt.solve.coverage_solve import solve_coverage
 
     inst = open_instance("coverage", task["instance"])
-    r = solve_coverage(inst, time_limit=task["time_limit"], seed=task["seed"])
+    r = solve_coverage(inst, method=task.get("method", "auto"), time_limit=task["time_limit"], seed=task["seed"])
     ev = r.evaluation or {}
     return {"instance": inst.name, "n_cells": inst.n_pois, "n_aircraft": inst.n_aircraft, "status": r.status.value,
             "objective": r.objective, "bound": r.bound, "gap": r.gap, "time_s": r.time_s,
@@ -42,30 +45,41 @@ def _task(task: dict) -> dict:
             "kicks": len(r.stats.get("kicks", [])), "solution": r.solution}
 
 
+def report_stem(method: str) -> str:
+    """File stem of the reports of ``method``."""
+    return "coverage_bound" if method == "auto" else f"coverage_bound_{method}"
+
+
 def check_bound_benchmark_parameters(*, instances: Sequence[str] = SCENARIOS, time_limit: float = 600.0,
-                                     seed: int = 0, workers: int = 1) -> None:
+                                     seed: int = 0, method: str = "auto", workers: int = 1) -> None:
     """Refuse a bad parameter before any work (one line naming it)."""
+    from airsurv_opt.solve.coverage_solve import METHODS
+
     if not instances:
         raise ParameterError("instances: give at least one")
+    params.choice(method, "method", METHODS)
     params.time_limit(time_limit)
     params.seed(seed)
     params.integer(workers, "workers", minimum=1)
 
 
 def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_limit: float = 600.0, seed: int = 0,
-                                 workers: int = 1, out_dir: Path | str = DEFAULT_OUT, resume: bool = True,
-                                 progress: bool = True) -> dict:
+                                 method: str = "auto", workers: int = 1, out_dir: Path | str = DEFAULT_OUT,
+                                 resume: bool = True, progress: bool = True) -> dict:
     """Run the rows (module docstring), write the reports; returns summary, out folder and counts."""
     from airsurv_opt.instances.library import open_instance
 
-    check_bound_benchmark_parameters(instances=instances, time_limit=time_limit, seed=seed, workers=workers)
+    check_bound_benchmark_parameters(instances=instances, time_limit=time_limit, seed=seed, method=method,
+                                     workers=workers)
+    stem = report_stem(method)
     for name in instances:
         open_instance("coverage", name)  # a bad name is refused now, not as a failed row
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = [{"key": f"{name}|{time_limit:g}s|seed={seed}", "instance": name, "time_limit": float(time_limit),
-              "seed": seed, "version": __version__} for name in instances]
-    recs = run_many(tasks, _task, out=out / "coverage_bound.jsonl", executor="serial" if workers == 1 else "local",
+    tasks = [{"key": f"{name}|{time_limit:g}s|seed={seed}" + ("" if method == "auto" else f"|{method}"),
+              "instance": name, "time_limit": float(time_limit), "seed": seed, "version": __version__,
+              **({} if method == "auto" else {"method": method})} for name in instances]
+    recs = run_many(tasks, _task, out=out / f"{stem}.jsonl", executor="serial" if workers == 1 else "local",
                     workers=workers, progress=progress, resume=resume)
     rows = [r.get("result", {"error": r.get("error"), "instance": r["task"]["instance"]}) for r in recs]
     summary = {"rows": [{k: v for k, v in r.items() if k != "solution"} for r in rows],
@@ -73,11 +87,11 @@ def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_l
     meta = {"machine": machine_info(), "version": __version__, "rows_computed": recs.computed,
             "rows_reused": recs.reused,
             "command": f"airsurv-opt bench coverage-bound --time-limit {time_limit:g} --seed {seed} "
-                       f"--instances {','.join(instances)}"}
-    note = write_reports(out, {"coverage_bound.json": json.dumps({**meta, "summary": summary,
+                       f"--method {method} --instances {','.join(instances)}", "stem": stem}
+    note = write_reports(out, {f"{stem}.json": json.dumps({**meta, "summary": summary,
                                                                   "plans": {r.get("instance"): r.get("solution")
                                                                             for r in rows}}, indent=1, default=str),
-                               "coverage_bound.md": _markdown(meta, summary)},
+                               f"{stem}.md": _markdown(meta, summary)},
                          computed=recs.computed, reused=recs.reused)
     return {"summary": summary, "out": str(out), "note": note, "computed": recs.computed, "reused": recs.reused}
 
@@ -103,13 +117,15 @@ def _markdown(meta: dict, s: dict) -> str:
     m = meta["machine"]
     lines = ["# bench coverage bound (thesis Ch. 2: certified gaps at the thesis's scale)", "",
              f"Machine: {m.get('cpu', m)}; date {m.get('date', '')}. Shared 2-core machine: times are indicative.",
-             f"Command: `{meta['command']}` (resumable from coverage_bound.jsonl); each row is "
-             "`airsurv-opt coverage solve NAME --time-limit S --json`.",
+             f"Command: `{meta['command']}` (resumable from {meta['stem']}.jsonl); each row is "
+             "`airsurv-opt coverage solve NAME --time-limit S --method M --json`.",
              f"Rows: {meta['rows_computed']} computed in this run, {meta['rows_reused']} reused.", "",
-             "Plan: the cyclic patrol heuristic with local search and kicks "
-             "(`heuristics.coverage_patrol`) for the whole time limit. Bound: the relaxation of (2.16)-(2.19) "
-             "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`); it holds for "
-             "every feasible plan of (2.1)-(2.25) (bound scope `full`). Gap = (bound - ws) / ws.", "",
+             "Method auto on the scenarios: the cyclic patrol heuristic with local search and kicks "
+             "(`heuristics.coverage_patrol`) for the whole time limit against the relaxation of (2.16)-(2.19) "
+             "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`). Method ti: the "
+             "time-indexed flight-column relaxation (`solve.coverage_timeindexed`), the patrol heuristic and the "
+             "memetic method against it, then the MILP from the best plan. Every bound here holds for every "
+             "feasible plan of (2.1)-(2.25) (bound scope `full`). Gap = (bound - ws) / ws.", "",
              "| instance | cells | aircraft | status | ws | bound | gap | f1 | f2 | f3 (h) | time s | kicks | "
              "bound source | thesis EA mean f1 / f2, time (bench coverage) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
