@@ -258,6 +258,8 @@ def crossval(
     warm_start: bool = typer.Option(False, "--warm-start", help="The EA's best plan as the MILP's MIP start."),
     memetic: bool = typer.Option(False, "--memetic", help="Also the memetic method (same seeds, population and "
                                  "generation cap as the EA), its gaps and, with --front, its hypervolume ratio."),
+    exact_method: str = typer.Option("milp", "--exact-method", help="milp: the MILP for --time-limit | ti: "
+                                     "`coverage solve --method ti` (time-indexed relaxation, heuristics, then MILP)."),
     first_wait: str = FIRST_WAIT_OPTION,
     out: Path = typer.Option(work_path("crossval_coverage.jsonl"), "--out",
                              help="JSON-lines file of the rows (a rerun reuses the rows whose whole task matches; "
@@ -269,7 +271,7 @@ def crossval(
 
     kw = dict(suite=suite, seeds=seeds, time_limit=time_limit, solver=solver, kappa=_kappa(kappa), ea_seeds=ea_seeds,
               pop_size=pop_size, max_gen=max_gen, front=front, front_time_limit=front_time_limit, out=out,
-              ea_space=ea_space, warm_start=warm_start, first_wait=first_wait)
+              ea_space=ea_space, warm_start=warm_start, first_wait=first_wait, exact_method=exact_method)
     check_crossval_parameters(**kw)
     kw["memetic"] = memetic
     with json_stdout(as_json) as emit:
@@ -281,7 +283,8 @@ def crossval(
         return
     from rich.table import Table
 
-    t = Table(title=f"crossval coverage ({suite if not instances else 'explicit instances'}, MILP {solver} "
+    how = f"MILP {solver}" if exact_method == "milp" else "coverage solve --method ti"
+    t = Table(title=f"crossval coverage ({suite if not instances else 'explicit instances'}, {how} "
                     f"{time_limit:g} s vs EA pop {pop_size} x {ea_seeds} seed(s))")
     cols = ["instance", "cells", "ac", "status", "bound scope", "exact ws", "bound", "gap", "t exact", "EA ws",
             "EA gap abs", "EA gap rel", "EA-space opt", "EA gap rel (EA space)", "t EA", "HV ratio"]

@@ -38,6 +38,11 @@ same fields (``memetic_*``) and, with ``front``, its hypervolume ratio to the ex
 
 Each row names the bound's scope (``exact_bound_scope``; "full" = (2.1)-(2.25) as stated).
 
+``exact_method`` "milp" (default) solves the MILP; "ti" is ``coverage solve --method ti`` (the
+time-indexed flight-column relaxation, the patrol heuristic and memetic method against it, then the
+MILP from the best plan; :func:`~airsurv_opt.solve.coverage_solve.solve_time_indexed`): its proofs
+are the relaxation's or the MILP's, its plan may come from the heuristics.
+
 An issue is recorded when the EA or the memetic method exceeds a proven bound (it never may) or when the
 MILP and the evaluator disagree.
 """
@@ -65,6 +70,7 @@ if TYPE_CHECKING:
     from pathlib import Path
 
 SUITES = ("small", "fixtures")
+EXACT_METHODS = ("milp", "ti")
 
 
 def suite_specs(suite: str, seeds: int) -> list[str]:
@@ -82,12 +88,17 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
                               solver: str = "highs", kappa: int | str | None = "auto", ea_seeds: int = 1, pop_size: int = 128,
                               max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0,
                               out: Path | str | None = None, ea_space: bool = False, warm_start: bool = False,
-                              first_wait: str = "downtime") -> None:
+                              first_wait: str = "downtime", exact_method: str = "milp") -> None:
     """Refuse a bad parameter of :func:`run_crossval_coverage` before any work (one line naming it)."""
     from airsurv_opt.heuristics.moea.methods import check_plan_parameters
     from airsurv_opt.solve.coverage_milp import check_milp_parameters
 
     suite_specs(suite, seeds)
+    params.choice(exact_method, "exact_method", EXACT_METHODS)
+    if exact_method == "ti" and warm_start:
+        from airsurv_opt.errors import ParameterError
+
+        raise ParameterError("warm_start: the exact method 'ti' makes its own start; drop --warm-start")
     check_milp_parameters(solver=solver, time_limit=time_limit, kappa=kappa, first_wait=first_wait)
     params.time_limit(front_time_limit, "front_time_limit")
     params.integer(ea_seeds, "ea_seeds", minimum=1)
@@ -132,7 +143,8 @@ def _front_points(results: list) -> list:
 def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = "highs", kappa: int | str | None = "auto",
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, ea_space: bool = False,
-                          warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False) -> dict[str, Any]:
+                          warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False,
+                          exact_method: str = "milp") -> dict[str, Any]:
     from airsurv_opt.evaluation.coverage import MissionPlan
     from airsurv_opt.heuristics.moea import plan_coverage
 
@@ -142,8 +154,13 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
                          first_wait=first_wait) for s in range(ea_seeds)]
     best = _best_feasible(eas)
     start = MissionPlan.from_dict(inst, best.solution) if (warm_start and best is not None) else None
-    exact = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
-                                warm_start=start)
+    if exact_method == "ti":
+        from airsurv_opt.solve.coverage_solve import solve_coverage
+
+        exact = solve_coverage(inst, method="ti", time_limit=time_limit, seed=0)
+    else:
+        exact = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
+                                    warm_start=start)
     proven = exact.status.value == "optimal"
     ref = exact.objective if proven else exact.bound
     issues = []
@@ -156,7 +173,8 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         "instance": inst.name, "n_cells": inst.n_pois, "n_aircraft": inst.n_aircraft, "horizon_h": inst.horizon_h,
         "exact_status": exact.status.value, "exact_objective": exact.objective, "exact_bound": exact.bound,
         "exact_gap": exact.gap, "exact_time_s": exact.time_s, "exact_bounds": exact.stats.get("bounds"),
-        "exact_bound_scope": exact.stats.get("bound_scope"),
+        "exact_bound_scope": exact.stats.get("bound_scope"), "exact_method": exact_method,
+        "exact_bound_source": exact.stats.get("bound_source"),
         "exact_f": None if exact.evaluation is None else [exact.evaluation[k] for k in ("f1", "f2", "f3")],
         **ea_fields, "ea_seeds": ea_seeds, "ea_pop": pop_size, "first_wait": first_wait,
         "gap_reference": "optimum" if proven else "bound",
@@ -225,6 +243,7 @@ def _task(task: dict) -> dict:
     kw.setdefault("warm_start", False)
     kw.setdefault("first_wait", "downtime")
     kw.setdefault("memetic", False)
+    kw.setdefault("exact_method", "milp")
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
@@ -233,7 +252,8 @@ def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "s
                           pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, out: Path | str | None = None,
                           progress: bool = False, ea_space: bool = False,
-                          warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False) -> RunRecords:
+                          warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False,
+                          exact_method: str = "milp") -> RunRecords:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with
     ``seeds`` instances), one at a time (timings stay comparable), streamed to the JSON-lines
     file ``out``; a rerun reuses the rows whose whole task (parameters and code version) matches.
@@ -244,18 +264,19 @@ def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "s
     check_crossval_parameters(suite=suite, seeds=seeds, time_limit=time_limit, solver=solver, kappa=kappa,
                               ea_seeds=ea_seeds, pop_size=pop_size, max_gen=max_gen, front=front,
                               front_time_limit=front_time_limit, out=out, ea_space=ea_space, warm_start=warm_start,
-                              first_wait=first_wait)
+                              first_wait=first_wait, exact_method=exact_method)
     specs = list(specs) if specs else suite_specs(suite, seeds)
     for s in specs:
         open_instance("coverage", s)  # a bad name is refused now, not as a failed row
     tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}"
                      + ("|ea_space" if ea_space else "") + ("|warm" if warm_start else "")
                      + ("" if first_wait == "downtime" else f"|first_wait={first_wait}")
-                     + ("|memetic" if memetic else ""),
+                     + ("|memetic" if memetic else "") + ("" if exact_method == "milp" else f"|exact={exact_method}"),
               "spec": s, "time_limit": time_limit, "solver": solver, "kappa": kappa, "ea_seeds": ea_seeds,
               "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit,
               "ea_space": ea_space, "warm_start": warm_start, "first_wait": first_wait,
-              **({"memetic": True} if memetic else {}), "version": __version__}
+              **({"memetic": True} if memetic else {}),
+              **({} if exact_method == "milp" else {"exact_method": exact_method}), "version": __version__}
              for s in specs]
     records = run_many(tasks, _task, out=out, executor="serial", progress=progress)
     rows = [r["result"] if "result" in r else {"instance": r["task"]["spec"], "issues": [r["error"]]} for r in records]

@@ -1,0 +1,111 @@
+"""The time-indexed flight-column relaxation (solve.coverage_timeindexed) and `coverage solve --method ti`."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from airsurv_opt.errors import ParameterError
+from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan, weighted_sum
+from airsurv_opt.heuristics.moea import plan_coverage
+from airsurv_opt.instances.coverage_small import fixture, fixture_optima, small_instance
+from airsurv_opt.solve.coverage_solve import solve_coverage
+from airsurv_opt.solve.coverage_timeindexed import (
+    TooLarge,
+    _pattern,
+    flight_routes,
+    route_pieces,
+    time_indexed_bound,
+)
+
+
+@pytest.mark.parametrize("name", ["one-cell", "two-aircraft"])
+def test_bound_equals_the_hand_derived_optimum(name):
+    inst = fixture(name)
+    best = fixture_optima()[name]  # f3 = 0 is reached on both (Tr = 4 h is met)
+    res = time_indexed_bound(inst, time_limit=60)
+    assert res["status"] == "optimal"
+    assert res["ws_bound"] == pytest.approx(float(weighted_sum(inst, best["f1"], best["f2"], 0.0)), abs=1e-9)
+
+
+def test_routes_are_every_sequence_within_the_flight_time():
+    inst = fixture("two-cell")  # a flight with n visits lasts 1.6 + n h <= 4.6: n <= 3, no POI twice in a row
+    routes = flight_routes(inst, 0)
+    seqs = {tuple(int(i) for i in row if i >= 0) for row in routes.cells}
+    assert seqs == {(0,), (1,), (0, 1), (1, 0), (0, 1, 0), (1, 0, 1)}
+    assert np.all(routes.duration <= inst.ac_max_flight[0] + 1e-6)
+
+
+@pytest.mark.parametrize("seed", [2, 7])
+def test_each_take_off_range_covers_exactly_the_windows_of_its_flights(seed):
+    """The claim the bound rests on: every take-off t0 lies in a range whose pattern holds the flight's
+    (POI, window) pairs at t0, and on the open pieces the pattern is exactly the flight's."""
+    inst = small_instance(seed)
+    routes = flight_routes(inst, 0)
+    rng = np.random.default_rng(seed)
+    for r in rng.choice(routes.duration.size, size=min(40, routes.duration.size), replace=False):
+        keep = routes.cells[r] >= 0
+        cells, offs, dur = routes.cells[r][keep], routes.offsets[r][keep], float(routes.duration[r])
+        lo, hi, pat = route_pieces(inst, cells, offs, dur, 0.1)
+        t_end = inst.horizon_h - dur
+        t0s = np.concatenate([rng.uniform(0, t_end, 30), [0.0, t_end],
+                              np.arange(inst.n_windows) * inst.window_step_h - offs[0]])  # a visit on a window edge
+        for t0 in t0s[(t0s >= 0) & (t0s <= t_end)]:
+            real = _pattern(inst, cells, offs, np.array([t0]))[0]
+            where = np.flatnonzero((lo <= t0) & (t0 <= hi))
+            assert where.size >= 1
+            assert any(np.all(pat[c] >= real) for c in where)
+        wide = hi - lo > 1e-6  # open pieces: one pattern throughout
+        for c in np.flatnonzero(wide)[:20]:
+            inner = np.linspace(lo[c], hi[c], 5)
+            assert np.all(_pattern(inst, cells, offs, inner) == pat[c])
+
+
+@pytest.mark.parametrize("seed", [0, 3, 7])
+def test_no_feasible_plan_beats_the_bound(seed):
+    inst = small_instance(seed)
+    bound = time_indexed_bound(inst, time_limit=120)["ws_bound"]
+    assert bound is not None
+    for ea_seed in range(3):
+        res = plan_coverage(inst, "nsga2", seed=ea_seed, pop_size=64, max_gen=30, select="ws")
+        assert res.evaluation["feasible"] and res.objective <= bound + 1e-9
+        front = np.array([p[:3] for p in res.stats["pareto_front"]])  # the EA's plans meet (2.13)-(2.19)
+        assert np.all(weighted_sum(inst, front[:, 0], front[:, 1], front[:, 2]) <= bound + 1e-9)
+
+
+def test_solve_ti_proves_small_seed_7_optimal_with_the_evaluators_value():
+    inst = small_instance(7)
+    res = solve_coverage(inst, method="ti", time_limit=120, seed=0)
+    assert res.status.value == "optimal" and res.gap == pytest.approx(0.0, abs=1e-9)
+    assert res.stats["bound_scope"] == "full" and res.stats["method"] == "ti"
+    ev = evaluate_plan(inst, MissionPlan.from_dict(inst, res.solution))
+    assert ev["feasible"] and ev["ws"] == pytest.approx(res.objective, abs=1e-12)
+    assert res.bound == pytest.approx(res.stats["time_indexed"]["ws_bound"], abs=1e-12)
+
+
+def test_bad_grid_and_too_many_routes_are_clear_errors():
+    inst = small_instance(2)
+    with pytest.raises(ParameterError, match="grid_h"):
+        time_indexed_bound(inst, grid_h=0.0)
+    with pytest.raises(TooLarge, match="more than 10 flight routes"):
+        time_indexed_bound(inst, max_routes=10)
+
+
+def test_cli_ti_on_a_scenario_exits_2_with_one_line():
+    out = subprocess.run([sys.executable, "-m", "airsurv_opt.cli", "coverage", "solve", "coverage/scenario-1",
+                          "--method", "ti", "--time-limit", "60", "--json"], capture_output=True, text=True)
+    assert out.returncode == 2, out.stderr
+    assert out.stdout == ""
+    lines = [x for x in out.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "method: 'ti' enumerates every flight route" in lines[0]
+
+
+def test_cli_ti_json_is_the_result():
+    out = subprocess.run([sys.executable, "-m", "airsurv_opt.cli", "coverage", "solve", "small/two-aircraft",
+                          "--method", "ti", "--time-limit", "30", "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["status"] == "optimal" and d["objective"] == pytest.approx(0.4)
+    assert d["stats"]["bound_source"] in ("time-indexed relaxation", "relaxation (2.16)-(2.19)")
