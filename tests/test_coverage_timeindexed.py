@@ -14,8 +14,11 @@ from airsurv_opt.instances.coverage_small import fixture, fixture_optima, small_
 from airsurv_opt.solve.coverage_solve import solve_coverage
 from airsurv_opt.solve.coverage_timeindexed import (
     TooLarge,
+    DEFAULT_F3_GRID_H,
     _pattern,
     flight_routes,
+    revisit_patterns,
+    revisit_points,
     route_pieces,
     time_indexed_bound,
 )
@@ -57,6 +60,18 @@ def test_each_take_off_range_covers_exactly_the_windows_of_its_flights(seed):
             where = np.flatnonzero((lo <= t0) & (t0 <= hi))
             assert where.size >= 1
             assert any(np.all(pat[c] >= real) for c in where)
+        points = revisit_points(inst, DEFAULT_F3_GRID_H)
+        poss, after = revisit_patterns(inst, cells, offs, lo, hi, points)
+        for c in rng.choice(lo.size, size=min(30, lo.size), replace=False):
+            for t0 in np.linspace(lo[c], hi[c], 3):
+                v = t0 + offs  # visit times; point s covered by v when v <= s < v + Tr
+                for k, i in enumerate(cells):
+                    cov = (points >= v[k]) & (points < v[k] + inst.revisit_h)
+                    assert np.all(poss[c].reshape(inst.n_pois, -1)[i][cov])
+                sure = after[c].reshape(inst.n_pois, -1)
+                for i in range(inst.n_pois):
+                    later = np.array([np.any(v[cells == i] > s) for s in points])
+                    assert not np.any(sure[i] & ~later)
         wide = hi - lo > 1e-6  # open pieces: one pattern throughout
         for c in np.flatnonzero(wide)[:20]:
             inner = np.linspace(lo[c], hi[c], 5)
@@ -75,6 +90,18 @@ def test_no_feasible_plan_beats_the_bound(seed):
         assert np.all(weighted_sum(inst, front[:, 0], front[:, 1], front[:, 2]) <= bound + 1e-9)
 
 
+@pytest.mark.parametrize("name", ["one-cell-tight", "seed-6"])
+def test_revisit_rows_tighten_the_bound_and_keep_it_valid(name):
+    inst = fixture(name) if not name.startswith("seed-") else small_instance(int(name[5:]))
+    plain = time_indexed_bound(inst, time_limit=120)["ws_bound"]
+    rows = time_indexed_bound(inst, time_limit=120, f3_grid_h=DEFAULT_F3_GRID_H)["ws_bound"]
+    assert rows < plain - 1e-3  # both have plans with revisit violations: the rows see them
+    for ea_seed in range(3):
+        res = plan_coverage(inst, "nsga2", seed=ea_seed, pop_size=64, max_gen=30, select="ws")
+        front = np.array([p[:3] for p in res.stats["pareto_front"]])
+        assert np.all(weighted_sum(inst, front[:, 0], front[:, 1], front[:, 2]) <= rows + 1e-9)
+
+
 def test_solve_ti_proves_small_seed_7_optimal_with_the_evaluators_value():
     inst = small_instance(7)
     res = solve_coverage(inst, method="ti", time_limit=120, seed=0)
@@ -89,6 +116,8 @@ def test_bad_grid_and_too_many_routes_are_clear_errors():
     inst = small_instance(2)
     with pytest.raises(ParameterError, match="grid_h"):
         time_indexed_bound(inst, grid_h=0.0)
+    with pytest.raises(ParameterError, match="f3_grid_h"):
+        time_indexed_bound(inst, f3_grid_h=5.0)  # > Tr
     with pytest.raises(TooLarge, match="more than 10 flight routes"):
         time_indexed_bound(inst, max_routes=10)
 

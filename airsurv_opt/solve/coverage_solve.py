@@ -13,8 +13,9 @@ bound    the cyclic patrol heuristic with local search
 ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.coverage_timeindexed`,
          small instances: its routes are enumerated) for up to ``TI_SHARE`` of the time, the patrol
          heuristic against that bound for up to ``PATROL_SHARE``, then, while no plan reaches the
-         bound, the memetic method for up to ``MEMETIC_SHARE`` and the MILP from the best plan for
-         the time left; the bound is the smallest of the three bounds
+         bound, the memetic method for up to ``MEMETIC_SHARE``, the relaxation again with its
+         revisit rows (the rest of ``TI_SHARE``) and the MILP from the best plan for the time left;
+         the bound is the smallest of these bounds
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``
 =======  ====================================================================================
@@ -132,7 +133,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     from airsurv_opt.solve.coverage_bounds import objective_bound
     from airsurv_opt.solve.coverage_memetic import plan_memetic
     from airsurv_opt.solve.coverage_milp import solve_coverage_milp
-    from airsurv_opt.solve.coverage_timeindexed import TooLarge, time_indexed_bound
+    from airsurv_opt.solve.coverage_timeindexed import DEFAULT_F3_GRID_H, TooLarge, time_indexed_bound
 
     t0 = time.perf_counter() if t_start is None else t_start
     say = on_phase or (lambda text: None)
@@ -147,8 +148,14 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
         raise ParameterError(f"method: 'ti' enumerates every flight route, too many here ({e}); "
                              "use --method bound or milp") from None
     rb = objective_bound(inst)
-    tb = ti["ws_bound"]
-    bound, source = (tb, TIME_INDEXED) if tb is not None and (rb is None or tb < rb) else (rb, RELAXATION)
+    bound, source = rb, RELAXATION
+
+    def tighten(value: float | None, name: str) -> None:
+        nonlocal bound, source
+        if value is not None and (bound is None or value < bound):
+            bound, source = value, name
+
+    tighten(ti["ws_bound"], TIME_INDEXED)
     plan, best = None, None
 
     def offer(candidate: dict | None, value: float | None) -> None:
@@ -174,6 +181,12 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
         if mem.evaluation and mem.evaluation["feasible"]:
             offer(mem.solution, mem.objective)
     ti_stats = {k: v for k, v in ti.items() if k != "plan"}
+    share = TI_SHARE * time_limit - ti["time_s"]
+    if not reached() and share > 1.0 and ti["ws_bound"] is not None and inst.weights[2] > 0:
+        say("time-indexed relaxation with the revisit rows")
+        ti3 = time_indexed_bound(inst, time_limit=min(share, left() - BOUND_RESERVE_S), f3_grid_h=DEFAULT_F3_GRID_H)
+        tighten(ti3["ws_bound"], TIME_INDEXED + " with revisit rows")
+        ti_stats["with_revisit_rows"] = {k: v for k, v in ti3.items() if k != "plan"}
     if reached() or left() <= BOUND_RESERVE_S + 1.0:
         ev = evaluate_plan(inst, MissionPlan.from_dict(inst, plan)) if plan is not None else None
         out = Result(problem="coverage", instance=inst.name, method="ti-ws", solver="highs",

@@ -15,16 +15,24 @@ point gets the union of its sides. So a column covers exactly what its flight co
   relaxation is loose, by at most the length of a range (<= D) per flight.
 * (2.16) every route lasts <= T^f, (2.19), (2.23) 0 <= t0 <= Tm - d_r; (2.18) T^dmax is dropped.
 * (2.8)-(2.9): y(i, tau) <= the chosen columns covering (i, tau); f1 <= sum_i y(i, tau).
-* (2.11): f2 = the chosen columns' visits; (2.34): f3 <= -(Tm - Tr) per POI no chosen column
-  visits (the evaluator's penalty of an unvisited POI); the other revisit violations are dropped.
+* (2.11): f2 = the chosen columns' visits.
+* (2.6), (2.34): the revisit violation of POI i is the length of the times t in (Tr, last visit]
+  with no visit in (t - Tr, t] (the evaluator counts the first visit from t = 0, and an unvisited
+  POI as Tm - Tr). On points s_j = Tr + j h3 (h3 = ``f3_grid_h`` <= Tr) the cell [s_j, s_(j+1)] is
+  all violation when no visit lies in (s - Tr, s] at either end and a visit comes after s_(j+1):
+  u_poss(i, s) <= the columns that may put a visit there, later(i, s) binary >= (the columns that
+  surely visit i after s) / (the most flights a plan has), and w >= later - u_poss - u_poss per
+  cell; f3 <= -(h3 sum w + (Tm - Tr) per POI no chosen column visits).
 
 Every feasible plan maps to a feasible choice of columns (each flight to its route and the range
 of its take-off) with at least its ws (2.36), so the master's optimum, and the dual bound of a
 master solve stopped early, bound ws for the problem as stated: bound scope ``full``. Routes are
 enumerated (every sequence of POIs, a POI again only after another one, within T^f): this is for
 small instances, and :class:`TooLarge` says when the enumeration passes its cap. A column is
-dropped when another one of the same group, cover and first clique point has at least as many
-visits and an earlier busy end, which keeps the optimum.
+dropped when another one of the same group and first clique point covers a superset of its
+(POI, window) pairs with at least as many visits and a busy end no later, which keeps the optimum
+(its revisit patterns count too: the dominating column may cover at least the same revisit points
+and surely visits after no more of them).
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.models.coverage import interchangeable_groups
 
 DEFAULT_GRID_H = 0.1  # clique-point grid step D (h): the relaxation's looseness per flight, chosen here
+DEFAULT_F3_GRID_H = 0.25  # step h3 of the revisit relaxation's points (h), chosen here
 MAX_ROUTES = 300_000  # per aircraft group
 WINDOW_EPS = 1e-9  # the evaluator's window tolerance
 PIECE_EPS = 2e-7  # half-width of the take-off neighbourhood of a pattern edge (> the evaluator's tolerances)
@@ -103,7 +112,9 @@ def flight_routes(inst: CoverageInstance, a: int, max_routes: int = MAX_ROUTES) 
 class Columns:
     """Master columns: aircraft group, route (index into the group's :class:`Routes`), take-off
     range [t_lo, t_hi], visits, the end of the certain busy interval t_lo + d_r + T^dmin (- the
-    evaluator's tolerance), and the (POI, window) pairs it covers ((n_cols, S * NT), CSR)."""
+    evaluator's tolerance), the (POI, window) pairs it covers ((n_cols, S * NT), CSR) and, on the
+    revisit points s_j, the (POI, point) pairs it may cover and those it surely visits after
+    ((n_cols, S * NP) each, :func:`revisit_patterns`)."""
 
     group: np.ndarray
     route: np.ndarray
@@ -112,6 +123,8 @@ class Columns:
     n_visits: np.ndarray
     busy_end: np.ndarray
     cover: sparse.csr_matrix
+    may_cover_point: sparse.csr_matrix
+    visits_after: sparse.csr_matrix
 
 
 def _pattern(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, t0: np.ndarray) -> np.ndarray:
@@ -149,30 +162,36 @@ def route_pieces(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, du
 
 
 def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: float, grid_h: float,
-                  deadline: float = math.inf) -> Columns:
-    """The undominated columns of one aircraft group (module docstring); :class:`DeadlinePassed` at
-    ``deadline`` (a ``time.perf_counter()`` instant)."""
-    S, NT = inst.n_pois, inst.n_windows
-    parts = {"route": [], "lo": [], "hi": [], "pat": []}
+                  points: np.ndarray, deadline: float = math.inf) -> Columns:
+    """The undominated columns of one aircraft group (module docstring) with their patterns on the
+    revisit ``points``; :class:`DeadlinePassed` at ``deadline`` (a ``time.perf_counter()`` instant)."""
+    S, NT, NP = inst.n_pois, inst.n_windows, points.size
+    parts = {"route": [], "lo": [], "hi": [], "pat": [], "poss": [], "after": []}
     for r in range(routes.duration.size):
         if r % 256 == 0 and time.perf_counter() > deadline:
             raise DeadlinePassed("the time limit struck while building the columns")
         keep = routes.cells[r] >= 0
         lo, hi, pat = route_pieces(inst, routes.cells[r][keep], routes.offsets[r][keep], float(routes.duration[r]),
                                    grid_h)
-        parts["route"].append(np.full(lo.size, r))
-        parts["lo"].append(lo)
-        parts["hi"].append(hi)
-        parts["pat"].append(pat)
-    route = np.concatenate(parts["route"]) if parts["route"] else np.zeros(0, dtype=np.int64)
-    lo = np.concatenate(parts["lo"]) if parts["lo"] else np.zeros(0)
-    hi = np.concatenate(parts["hi"]) if parts["hi"] else np.zeros(0)
-    pat = np.concatenate(parts["pat"]) if parts["pat"] else np.zeros((0, S * NT), dtype=bool)
+        poss, after = revisit_patterns(inst, routes.cells[r][keep], routes.offsets[r][keep], lo, hi, points)
+        for key, val in (("route", np.full(lo.size, r)), ("lo", lo), ("hi", hi), ("pat", pat), ("poss", poss),
+                         ("after", after)):
+            parts[key].append(val)
+    if not parts["route"]:
+        empty = sparse.csr_matrix((0, S * NT))
+        return Columns(*(np.zeros(0) for _ in range(6)), empty, sparse.csr_matrix((0, S * NP)),
+                       sparse.csr_matrix((0, S * NP)))
+    route, lo, hi, pat, poss, after = (np.concatenate(parts[k]) for k in ("route", "lo", "hi", "pat", "poss", "after"))
     n = routes.n_visits[route].astype(float)
     busy_end = lo + routes.duration[route] + dmin - EVAL_TOL
-    keep = _undominated(pat, _first_point(hi, grid_h), n, busy_end) if route.size else np.zeros(0, dtype=np.int64)
-    cover = sparse.csr_matrix(pat[keep], dtype=float)
-    return Columns(np.full(keep.size, group), route[keep], lo[keep], hi[keep], n[keep], busy_end[keep], cover)
+    first = _first_point(hi, grid_h)
+    # better = more: windows covered, revisit points possibly covered, fewer sure later visits
+    merit = np.concatenate([pat, poss, ~after], axis=1)
+    keep = _undominated(merit, first, n, busy_end)
+    keep = keep[_not_covered_by_others(merit[keep], first[keep], n[keep], busy_end[keep])]
+    return Columns(np.full(keep.size, group), route[keep], lo[keep], hi[keep], n[keep], busy_end[keep],
+                   sparse.csr_matrix(pat[keep], dtype=float), sparse.csr_matrix(poss[keep], dtype=float),
+                   sparse.csr_matrix(after[keep], dtype=float))
 
 
 def _first_point(t_hi: np.ndarray, grid_h: float) -> np.ndarray:
@@ -198,8 +217,29 @@ def _undominated(cover: np.ndarray, first: np.ndarray, n: np.ndarray, dur: np.nd
     return order[better]
 
 
+def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, busy_end: np.ndarray) -> np.ndarray:
+    """Indices of the rows no other row with the same first clique point dominates: a superset of
+    its (POI, window) pairs, at least as many visits, a busy end no later (and, among equals, the
+    lower index). Dropping a dominated column keeps the master's optimum: the dominating one fits
+    wherever it fits and scores at least as much."""
+    words = np.packbits(cover, axis=1)
+    keep = np.ones(first.size, dtype=bool)
+    for j in np.unique(first):
+        idx = np.flatnonzero(first == j)
+        w, nn, be = words[idx], n[idx], busy_end[idx]
+        for a in range(idx.size):
+            sup = np.all((w[a] & ~w) == 0, axis=1) & (nn >= nn[a]) & (be <= be[a] + 1e-12)
+            sup[a] = False
+            strict = (nn > nn[a]) | (be < be[a] - 1e-12) | np.any(w != w[a], axis=1)
+            # a row dominated only by equals goes when an equal of lower index stays
+            if np.any(sup & (strict | (np.arange(idx.size) < a))):
+                keep[idx[a]] = False
+    return np.flatnonzero(keep)
+
+
 def build_columns(inst: CoverageInstance, grid_h: float = DEFAULT_GRID_H, max_routes: int = MAX_ROUTES,
-                  deadline: float = math.inf) -> tuple[list[list[int]], list[Routes], Columns]:
+                  deadline: float = math.inf, points: np.ndarray | None = None
+                  ) -> tuple[list[list[int]], list[Routes], Columns]:
     """The aircraft groups (:func:`~airsurv_opt.models.coverage.interchangeable_groups`), their
     routes and all their columns."""
     groups = interchangeable_groups(inst)
@@ -207,29 +247,111 @@ def build_columns(inst: CoverageInstance, grid_h: float = DEFAULT_GRID_H, max_ro
     for gi, members in enumerate(groups):
         a = members[0]
         routes.append(flight_routes(inst, a, max_routes))
-        parts.append(group_columns(inst, routes[-1], gi, float(inst.ac_dmin[a]), grid_h, deadline))
-    cols = Columns(np.concatenate([p.group for p in parts]), np.concatenate([p.route for p in parts]),
-                   np.concatenate([p.t_lo for p in parts]), np.concatenate([p.t_hi for p in parts]),
-                   np.concatenate([p.n_visits for p in parts]), np.concatenate([p.busy_end for p in parts]),
-                   sparse.vstack([p.cover for p in parts]).tocsr())
-    return groups, routes, cols
+        parts.append(group_columns(inst, routes[-1], gi, float(inst.ac_dmin[a]), grid_h,
+                                   np.zeros(0) if points is None else points, deadline))
+    arrays = [np.concatenate([getattr(p, f) for p in parts]) for f in ("group", "route", "t_lo", "t_hi", "n_visits",
+                                                                          "busy_end")]
+    mats = [sparse.vstack([getattr(p, f) for p in parts]).tocsr() for f in ("cover", "may_cover_point", "visits_after")]
+    arrays[0], arrays[1] = arrays[0].astype(np.int64), arrays[1].astype(np.int64)
+    return groups, routes, Columns(*arrays, *mats)
+
+
+class _Master:
+    """The master MILP as scipy.optimize.milp arrays: variables added by blocks, rows as COO triplets."""
+
+    def __init__(self) -> None:
+        self.cost, self.ub, self.integer = [], [], []
+        self.n = 0
+        self.r, self.c, self.v, self.lo, self.hi = [], [], [], [], []
+        self.m = 0
+
+    def var(self, size: int, cost: float | np.ndarray, ub: float | np.ndarray, integer: bool) -> np.ndarray:
+        """Add ``size`` variables in [0, ub]; their indices."""
+        idx = np.arange(self.n, self.n + size)
+        self.cost.append(np.broadcast_to(np.asarray(cost, dtype=float), (size,)))
+        self.ub.append(np.broadcast_to(np.asarray(ub, dtype=float), (size,)))
+        self.integer.append(np.full(size, 1 if integer else 0))
+        self.n += size
+        return idx
+
+    def rows(self, n_rows: int, r: np.ndarray, c: np.ndarray, v: np.ndarray | float, hi: np.ndarray | float) -> None:
+        """Add ``n_rows`` rows sum_k v_k x_(c_k) <= hi (entries at local row r_k)."""
+        r = np.asarray(r, dtype=np.int64)
+        self.r.append(r + self.m)
+        self.c.append(np.asarray(c, dtype=np.int64))
+        self.v.append(np.broadcast_to(np.asarray(v, dtype=float), r.shape))
+        self.hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (n_rows,)))
+        self.m += n_rows
+
+    def solve(self, time_limit: float):
+        A = sparse.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
+                              shape=(self.m, self.n))
+        return optimize.milp(-np.concatenate(self.cost),  # milp minimises; the master maximises
+                             constraints=optimize.LinearConstraint(A, -np.inf, np.concatenate(self.hi)),
+                             integrality=np.concatenate(self.integer),
+                             bounds=optimize.Bounds(np.zeros(self.n), np.concatenate(self.ub)),
+                             options={"time_limit": time_limit, "mip_rel_gap": 0.0})
+
+
+def _coo(mat: sparse.spmatrix) -> tuple[np.ndarray, np.ndarray]:
+    m = mat.tocoo()
+    return m.row, m.col
+
+
+def revisit_points(inst: CoverageInstance, f3_grid_h: float) -> np.ndarray:
+    """Points s_j = Tr + j h3 <= Tm where the revisit relaxation looks for cover (module docstring)."""
+    Tm, Tr = float(inst.horizon_h), float(inst.revisit_h)
+    return Tr + f3_grid_h * np.arange(int(math.floor((Tm - Tr) / f3_grid_h + 1e-9)) + 1) if Tm > Tr else np.zeros(0)
+
+
+def revisit_patterns(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                     points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(P, S * NP) each, for one route's take-off ranges [lo, hi]: the (POI, point) pairs it may cover
+    (a visit v with v <= s_j < v + Tr for some take-off in the range) and those it surely visits
+    after (v > s_j for every take-off in the range)."""
+    S, NP, Tr = inst.n_pois, points.size, float(inst.revisit_h)
+    poss = np.zeros((lo.size, S, NP), dtype=bool)
+    after = np.zeros((lo.size, S, NP), dtype=bool)
+    for k, i in enumerate(cells):
+        v_lo, v_hi = lo[:, None] + offs[k], hi[:, None] + offs[k]  # the visit's time range
+        poss[:, i, :] |= (points >= v_lo - WINDOW_EPS) & (points < v_hi + Tr + WINDOW_EPS)
+        after[:, i, :] |= v_lo > points + WINDOW_EPS
+    return poss.reshape(lo.size, S * NP), after.reshape(lo.size, S * NP)
+
+
+def _max_flights(inst: CoverageInstance, routes: list[Routes], groups: list[list[int]]) -> int:
+    """An upper bound on the flights of a plan: an aircraft's take-offs are >= (its shortest flight
+    + T^dmin) apart (2.17) within [0, Tm] (2.19)."""
+    total = 0
+    for rt, members in zip(routes, groups):
+        gap = float(rt.duration.min()) + float(inst.ac_dmin[members[0]]) if rt.duration.size else math.inf
+        total += len(members) * (int(math.floor(float(inst.horizon_h) / gap)) + 1)
+    return max(total, 1)
 
 
 def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H, time_limit: float = 60.0,
-                       max_routes: int = MAX_ROUTES) -> dict:
+                       max_routes: int = MAX_ROUTES, f3_grid_h: float | None = None) -> dict:
     """Solve the master (module docstring) with HiGHS (scipy.optimize.milp); the ws bound (2.36) that
     holds for every feasible plan, the master's own optimum when it was proven, sizes and times.
 
     ``time_limit`` (s) counts from the call, the enumeration included; on the limit the HiGHS dual
     bound is the bound (still valid), or None when the limit struck before the solve.
+    ``f3_grid_h``: step of the revisit relaxation's points (None: f3 <= 0 but for unvisited POIs;
+    the revisit patterns then do not split dominance, so the master is smaller and often much faster;
+    ``DEFAULT_F3_GRID_H`` is a sensible step).
     :class:`TooLarge` when there are more than ``max_routes`` routes per aircraft group."""
     t0 = time.perf_counter()
-    if not (grid_h > 0 and math.isfinite(grid_h)):
-        from airsurv_opt.errors import ParameterError
+    from airsurv_opt.errors import ParameterError
 
+    if not (grid_h > 0 and math.isfinite(grid_h)):
         raise ParameterError(f"grid_h: must be a positive number of hours, got {grid_h!r}")
+    if f3_grid_h is not None and not (0 < f3_grid_h <= inst.revisit_h and math.isfinite(f3_grid_h)):
+        raise ParameterError(f"f3_grid_h: must be in (0, Tr] hours, got {f3_grid_h!r}")
+    w3 = float(inst.weights[2])
+    points = revisit_points(inst, f3_grid_h) if f3_grid_h is not None and w3 > 0 else np.zeros(0)
+    points = points if points.size > 1 else np.zeros(0)
     try:
-        groups, routes, cols = build_columns(inst, grid_h, max_routes, t0 + time_limit)
+        groups, routes, cols = build_columns(inst, grid_h, max_routes, t0 + time_limit, points)
     except DeadlinePassed as e:
         return {"ws_bound": None, "master_value": None, "status": "time_limit", "message": str(e), "plan": None,
                 "grid_h": grid_h, "time_s": time.perf_counter() - t0}
@@ -237,76 +359,82 @@ def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H
     Tm, Tr = float(inst.horizon_h), float(inst.revisit_h)
     w1, w2, w3 = (float(x) for x in inst.weights)
     nc = cols.t_lo.size
-    # variables: lambda (nc, integer 0..|group|), y (S NT, [0, 1]), f1 (integer 0..S), u (S, [0, 1])
-    iy, if1, iu = nc, nc + S * NT, nc + S * NT + 1
-    nvar = iu + S
-    c = np.zeros(nvar)
-    c[:nc] = -w2 * cols.n_visits / inst.f2_norm
-    c[if1] = -w1 / S
+    M = _Master()
+    lam = M.var(nc, w2 * cols.n_visits / inst.f2_norm, [len(groups[g]) for g in cols.group], True)  # (2.11)
+    y = M.var(S * NT, 0.0, 1.0, False)  # (2.8)
+    f1 = M.var(1, w1 / S, S, True)  # (2.9)
     pen = w3 * max(Tm - Tr, 0.0) / (S * Tr)
-    c[iu:] = -pen  # ws contains -pen * (S - sum u): the constant is added back below
-    rows, lo, hi = [], [], []
-    # (2.17) relaxed: per group and point P_j, the columns whose certain busy interval
-    # [t_hi, busy_end) holds P_j, at most |group|
+    vis = M.var(S, pen, 1.0, False)  # ws holds -pen * (S - sum vis): the constant is added back below
+    # (2.17) relaxed: per group and point P_j, the columns whose certain busy interval [t_hi, busy_end)
+    # holds P_j, at most |group|
     n_points = int(math.floor((Tm + EVAL_TOL) / grid_h)) + 2
-    clique = []
     for gi, members in enumerate(groups):
         sel = np.flatnonzero(cols.group == gi)
         start = _first_point(cols.t_hi[sel], grid_h)
         stop = np.ceil((cols.busy_end[sel] - POINT_EPS) / grid_h - 1e-12).astype(np.int64)  # P_j < busy_end
-        for j in range(n_points):
-            hold = sel[(start <= j) & (j < stop)]
-            if hold.size > 1:
-                clique.append((hold, len(members)))
-    m_clique = sparse.csr_matrix(
-        (np.ones(sum(h.size for h, _ in clique)),
-         (np.concatenate([np.full(h.size, r) for r, (h, _) in enumerate(clique)]) if clique else np.zeros(0, int),
-          np.concatenate([h for h, _ in clique]) if clique else np.zeros(0, int))),
-        shape=(len(clique), nvar))
-    rows.append(m_clique)
-    lo.append(np.full(len(clique), -np.inf))
-    hi.append(np.array([k for _, k in clique], dtype=float))
+        holds = [sel[(start <= j) & (j < stop)] for j in range(n_points)]
+        holds = [h for h in holds if h.size > len(members)]
+        M.rows(len(holds), np.concatenate([np.full(h.size, r) for r, h in enumerate(holds)] or [np.zeros(0)]),
+               lam[np.concatenate(holds or [np.zeros(0, dtype=np.int64)])], 1.0, float(len(members)))
     # (2.8): y(i, tau) - sum_c cover(c, i tau) lambda_c <= 0
-    cov_t = cols.cover.T.tocsr()  # (S NT, nc)
-    rows.append(sparse.hstack([-cov_t, sparse.identity(S * NT), sparse.csr_matrix((S * NT, 1 + S))]).tocsr())
-    lo.append(np.full(S * NT, -np.inf))
-    hi.append(np.zeros(S * NT))
+    cr, cc = _coo(cols.cover)
+    M.rows(S * NT, np.concatenate([np.arange(S * NT), cc]), np.concatenate([y, lam[cr]]),
+           np.concatenate([np.ones(S * NT), -np.ones(cr.size)]), 0.0)
     # (2.9): f1 - sum_i y(i, tau) <= 0
-    a29 = sparse.lil_matrix((NT, nvar))
-    for tau in range(NT):
-        a29[tau, [iy + i * NT + tau for i in range(S)]] = -1.0
-        a29[tau, if1] = 1.0
-    rows.append(a29.tocsr())
-    lo.append(np.full(NT, -np.inf))
-    hi.append(np.zeros(NT))
-    # u_i - sum_c visits(c, i) lambda_c <= 0 (a POI counts as visited only if a chosen column visits it)
-    rows.append(sparse.hstack([-_visit_rows(cols.cover, S, NT),
-                               sparse.csr_matrix((S, S * NT + 1)), sparse.identity(S)]).tocsr())
-    lo.append(np.full(S, -np.inf))
-    hi.append(np.zeros(S))
-    A = sparse.vstack(rows).tocsr()
-    size = {"n_columns": int(nc), "n_rows": int(A.shape[0]), "grid_h": grid_h,
+    tau = np.arange(NT)
+    M.rows(NT, np.concatenate([tau, np.repeat(tau, S)]),
+           np.concatenate([np.full(NT, f1[0]), y[(np.arange(S)[None, :] * NT + tau[:, None]).ravel()]]),
+           np.concatenate([np.ones(NT), -np.ones(NT * S)]), 0.0)
+    # vis_i - sum_c visits(c, i) lambda_c <= 0: a POI counts as visited only if a chosen column visits it
+    vr, vc = _coo(_visit_rows(cols.cover, S, NT))
+    M.rows(S, np.concatenate([np.arange(S), vr]), np.concatenate([vis, lam[vc]]),
+           np.concatenate([np.ones(S), -np.ones(vr.size)]), 0.0)
+    if points.size:
+        _add_revisit_relaxation(M, inst, routes, groups, cols, lam, points, w3 * f3_grid_h / (S * Tr))
+    size = {"n_columns": int(nc), "n_rows": int(M.m), "grid_h": grid_h, "f3_grid_h": f3_grid_h,
             "build_s": time.perf_counter() - t0}
-    ub = np.concatenate([np.array([len(groups[g]) for g in cols.group], dtype=float), np.ones(S * NT), [S],
-                         np.ones(S)])
-    integrality = np.zeros(nvar)
-    integrality[:nc] = 1
-    integrality[if1] = 1
     left = time_limit - (time.perf_counter() - t0)
     if left <= 0:
         return {"ws_bound": None, "master_value": None, "status": "time_limit", "plan": None,
                 "message": "the time limit struck before the master solve", **size, "time_s": time.perf_counter() - t0}
-    res = optimize.milp(c, constraints=optimize.LinearConstraint(A, np.concatenate(lo), np.concatenate(hi)),
-                        integrality=integrality, bounds=optimize.Bounds(np.zeros(nvar), ub),
-                        options={"time_limit": left, "mip_rel_gap": 0.0})
+    res = M.solve(left)
     const = -pen * S
     dual = getattr(res, "mip_dual_bound", None)
     bound = None if dual is None or not np.isfinite(dual) else -float(dual) + const
     value = None if res.x is None else -float(res.fun) + const
     status = "optimal" if res.status == 0 else "time_limit" if res.status == 1 else "error"
-    plan = None if res.x is None else master_plan(inst, groups, routes, cols, np.round(res.x[:nc]).astype(int))
+    plan = None if res.x is None else master_plan(inst, groups, routes, cols, np.round(res.x[lam]).astype(int))
     return {"ws_bound": bound, "master_value": value, "status": status, "message": res.message,
             "plan": plan, **size, "time_s": time.perf_counter() - t0}
+
+
+def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Routes], groups: list[list[int]],
+                            cols: Columns, lam: np.ndarray, points: np.ndarray, pen_cell: float) -> None:
+    """(2.6), (2.34) relaxed on the points s_j (module docstring): the cell [s_j, s_(j+1)] is revisit
+    violation of POI i when neither end is covered (no visit in (s - Tr, s]) and a chosen column
+    surely visits i after s_(j+1). ``later`` is binary: the chosen columns that surely visit i after
+    s_j number at most K (every flight of the plan) times it."""
+    S, NP = inst.n_pois, points.size
+    poss, after = cols.may_cover_point, cols.visits_after
+    K = _max_flights(inst, routes, groups)
+    n = S * NP
+    u_poss = M.var(n, 0.0, 1.0, False)
+    later = M.var(n, 0.0, 1.0, True)
+    ij = [(i, j) for i in range(S) for j in range(NP - 1)]
+    w = M.var(len(ij), -pen_cell, 1.0, False)
+    pr, pc = _coo(poss)
+    M.rows(n, np.concatenate([np.arange(n), pc]), np.concatenate([u_poss, lam[pr]]),
+           np.concatenate([np.ones(n), -np.ones(pr.size)]), 0.0)  # u_poss <= possible cover
+    qr, qc = _coo(after)
+    M.rows(n, np.concatenate([qc, np.arange(n)]), np.concatenate([lam[qr], later]),
+           np.concatenate([np.ones(qr.size), np.full(n, -float(K))]), 0.0)  # sure later visits <= K later
+    M.rows(len(ij), np.repeat(np.arange(len(ij)), 2),
+           np.array([[later[i * NP + j + 1], later[i * NP + j]] for i, j in ij]).ravel(),
+           np.tile([1.0, -1.0], len(ij)), 0.0)  # later_ij >= later_(i, j+1)
+    M.rows(len(ij), np.repeat(np.arange(len(ij)), 4),
+           np.array([[later[i * NP + j + 1], u_poss[i * NP + j], u_poss[i * NP + j + 1], w[k]]
+                     for k, (i, j) in enumerate(ij)]).ravel(),
+           np.tile([1.0, -1.0, -1.0, -1.0], len(ij)), 0.0)  # w_ij >= later_i(j+1) - u_poss_ij - u_poss_i(j+1)
 
 
 def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Routes], cols: Columns,
