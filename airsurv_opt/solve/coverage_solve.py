@@ -39,7 +39,7 @@ METHODS = ("auto", "milp", "bound", "ti")
 TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
 PATROL_SHARE = 0.1  # of the time limit for the patrol heuristic (``ti``)
 MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
-MEMETIC_POP = 128
+MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
 RELAXATION = "relaxation (2.16)-(2.19)"
@@ -176,7 +176,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     offer(res.solution, res.objective)
     if not reached() and left() > BOUND_RESERVE_S + 1.0:
         say("memetic method")
-        mem = plan_memetic(inst, seed=seed, pop_size=MEMETIC_POP, select="ws",
+        mem = plan_memetic(inst, seed=seed, pop_size=MEMETIC_POP, max_gen=MEMETIC_GENS, select="ws",
                            time_limit=max(min(MEMETIC_SHARE * time_limit, left() - BOUND_RESERVE_S), 1e-3))
         if mem.evaluation and mem.evaluation["feasible"]:
             offer(mem.solution, mem.objective)

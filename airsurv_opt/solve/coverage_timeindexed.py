@@ -217,23 +217,28 @@ def _undominated(cover: np.ndarray, first: np.ndarray, n: np.ndarray, dur: np.nd
     return order[better]
 
 
-def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, busy_end: np.ndarray) -> np.ndarray:
+def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, busy_end: np.ndarray,
+                           chunk: int = 128) -> np.ndarray:
     """Indices of the rows no other row with the same first clique point dominates: a superset of
-    its (POI, window) pairs, at least as many visits, a busy end no later (and, among equals, the
+    its merits (``cover``), at least as many visits, a busy end no later (and, among equals, the
     lower index). Dropping a dominated column keeps the master's optimum: the dominating one fits
-    wherever it fits and scores at least as much."""
+    wherever it fits and scores at least as much. Compared ``chunk`` rows at a time."""
     words = np.packbits(cover, axis=1)
     keep = np.ones(first.size, dtype=bool)
     for j in np.unique(first):
         idx = np.flatnonzero(first == j)
         w, nn, be = words[idx], n[idx], busy_end[idx]
-        for a in range(idx.size):
-            sup = np.all((w[a] & ~w) == 0, axis=1) & (nn >= nn[a]) & (be <= be[a] + 1e-12)
-            sup[a] = False
-            strict = (nn > nn[a]) | (be < be[a] - 1e-12) | np.any(w != w[a], axis=1)
+        order = np.arange(idx.size)
+        for s0 in range(0, idx.size, chunk):
+            a = order[s0:s0 + chunk]
+            sup = (np.all((w[a][:, None, :] & ~w[None, :, :]) == 0, axis=2)
+                   & (nn[None, :] >= nn[a][:, None]) & (be[None, :] <= be[a][:, None] + 1e-12))  # (chunk, m)
+            equal = (np.all(w[a][:, None, :] == w[None, :, :], axis=2) & (nn[None, :] == nn[a][:, None])
+                     & (np.abs(be[None, :] - be[a][:, None]) <= 1e-12))
             # a row dominated only by equals goes when an equal of lower index stays
-            if np.any(sup & (strict | (np.arange(idx.size) < a))):
-                keep[idx[a]] = False
+            beats = sup & (~equal | (order[None, :] < a[:, None]))
+            beats[np.arange(a.size), a] = False
+            keep[idx[a[beats.any(axis=1)]]] = False
     return np.flatnonzero(keep)
 
 
