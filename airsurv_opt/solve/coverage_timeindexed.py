@@ -149,8 +149,11 @@ def route_pieces(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, du
     d, Tc, NT = inst.window_step_h, inst.window_h, inst.n_windows
     t_end = float(inst.horizon_h) + EVAL_TOL - duration
     edges = np.concatenate([np.arange(NT) * d, np.arange(NT) * d + Tc])
-    pts = np.concatenate([(edges[None, :] - offs[:, None]).ravel(), np.arange(0.0, t_end, grid_h), [0.0, t_end]])
-    pts = np.unique(pts[(pts >= 0.0) & (pts <= t_end)])
+    start = min(0.0, t_end)  # the evaluator accepts take-offs from -TOL (2.23)
+    pts = np.concatenate([(edges[None, :] - offs[:, None]).ravel(), np.arange(0.0, t_end, grid_h), [start, t_end]])
+    pts = np.unique(pts[(pts >= max(start, -EVAL_TOL)) & (pts <= t_end)])
+    if pts.size == 0:  # the route does not fit in the horizon (2.19)
+        return np.zeros(0), np.zeros(0), np.zeros((0, inst.n_pois * NT), dtype=bool)
     pts = pts[np.concatenate([[True], np.diff(pts) > 2 * PIECE_EPS])]
     lo = np.maximum(pts - PIECE_EPS, -EVAL_TOL)
     hi = np.minimum(pts + PIECE_EPS, t_end)
