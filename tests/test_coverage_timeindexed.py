@@ -13,8 +13,8 @@ from airsurv_opt.heuristics.moea import plan_coverage
 from airsurv_opt.instances.coverage_small import fixture, fixture_optima, small_instance
 from airsurv_opt.solve.coverage_solve import solve_coverage
 from airsurv_opt.solve.coverage_timeindexed import (
-    TooLarge,
     DEFAULT_F3_GRID_H,
+    TooLarge,
     _pattern,
     flight_routes,
     revisit_patterns,

@@ -92,7 +92,8 @@ def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
     if res.objective is not None and bound is not None and status is not Status.ERROR \
             and res.objective >= bound - PROOF_TOL * max(1.0, abs(bound)):
         if status is not Status.OPTIMAL:
-            message = "; ".join(x for x in (message, f"optimal: the plan reaches the bound of the {source}") if x)
+            name = "relaxation" if source == RELAXATION else source
+            message = "; ".join(x for x in (message, f"optimal: the plan reaches the {name} bound") if x)
         status = Status.OPTIMAL
     gap = None if res.objective is None else relative_gap(res.objective, bound)
     return res.model_copy(update={"bound": bound, "gap": gap, "status": status, "message": message,

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import optimize, sparse
@@ -47,6 +48,9 @@ from scipy import optimize, sparse
 from airsurv_opt.evaluation.coverage import TOL as EVAL_TOL
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.models.coverage import interchangeable_groups
+
+if TYPE_CHECKING:
+    from airsurv_opt.evaluation.coverage import MissionPlan
 
 DEFAULT_GRID_H = 0.1  # clique-point grid step D (h): the relaxation's looseness per flight, chosen here
 DEFAULT_F3_GRID_H = 0.25  # step h3 of the revisit relaxation's points (h), chosen here
@@ -446,7 +450,7 @@ def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Rou
 
 
 def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Routes], cols: Columns,
-                count: np.ndarray):
+                count: np.ndarray) -> MissionPlan:
     """A plan from a master solution (``count`` per column): each group's chosen flights in take-off
     order, each to the group's aircraft free the longest, taking off at the middle of its range or
     as soon after as (2.17) allows. Often infeasible for the problem as stated ((2.18) is not in the
