@@ -219,3 +219,16 @@ def test_front_sweep_finds_plans_of_more_visits():
     assert me.stats["memetic"]["front_sweep"] >= 2
     front = np.array(me.stats["pareto_front"])
     assert front[:, 1].max() >= ev["f2"]  # the sweep reaches at least as many visits as this search
+
+
+def test_target_stops_the_generations_once_reached(seed0):
+    """``target`` (an upper bound, e.g. the time-indexed relaxation's) ends the memetic stage at the
+    first generation whose incumbent reaches it; without it the same seed runs on."""
+    free = plan_memetic(seed0, seed=3, node_limit=30, memetic=QUICK, **EA)
+    first = free.stats["memetic"]["incumbent_ws"][0]
+    hit = plan_memetic(seed0, seed=3, node_limit=30, memetic=QUICK, target=first, **EA)
+    assert hit.stats["memetic"]["stop"] == "target" and hit.stats["memetic"]["generations"] == 1
+    assert hit.objective >= first - 1e-12 and hit.evaluation["feasible"]
+    assert free.stats["memetic"]["stop"] != "target"
+    with pytest.raises(ParameterError, match="target"):
+        plan_memetic(seed0, seed=3, memetic=QUICK, target=float("nan"), **EA)

@@ -236,12 +236,13 @@ def plan_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024,
                  time_cap: float = TIME_CAP_S, kappa: int = KAPPA, max_arcs: int = MAX_ARCS,
                  slices: int = SLICES, branch_k: int = BRANCH_K, sp_params: SPParams | None = None,
                  library: list[list[list[int]]] | None = None,
-                 on_generation: Callable[[int, float], None] | None = None, t_start: float | None = None) -> Result:
+                 on_generation: Callable[[int, float], None] | None = None, t_start: float | None = None,
+                 target: float | None = None) -> Result:
     """``coverage plan --method memetic`` (module docstring): a :class:`Result` like the EA's, scored by
     the evaluator, method ``memetic``. ``time_limit`` (s, None: none) is the wall time of the whole call,
     counted from ``t_start`` (a ``time.perf_counter()`` instant; default: now; the CLI passes its own
-    start, so reading the instance counts); ``exact=False`` runs the local search only. Every parameter
-    is checked before any work."""
+    start, so reading the instance counts); ``exact=False`` runs the local search only; ``target``: stop
+    once a plan reaches this ws (an upper bound). Every parameter is checked before any work."""
     t0 = time.perf_counter() if t_start is None else t_start
     check_memetic_parameters(seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
                              select=select, first_wait=first_wait, time_limit=time_limit, mp=memetic)
@@ -252,7 +253,7 @@ def plan_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024,
     res = run_memetic(inst, seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
                       select=select, first_wait=first_wait, time_limit=time_limit, memetic=memetic, exact=improver,
                       sp_params=sp_params, library=library, on_generation=on_generation,
-                      solver="pymoo+highs" if exact else "pymoo", t_start=t0)
+                      solver="pymoo+highs" if exact else "pymoo", t_start=t0, target=target)
     res.stats["memetic"]["exact"] = None if improver is None else {
         "node_limit": node_limit, "time_cap_s": time_cap, "kappa": kappa, "max_arcs": max_arcs, "slices": slices,
         "branch_k": branch_k, "model_kappa": improver.built_kappa or None, "time_build_s": improver.time_build_s}

@@ -12,7 +12,7 @@ bound    the cyclic patrol heuristic with local search
          is too large to build
 ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.coverage_timeindexed`,
          small instances: its routes are enumerated) for up to ``TI_SHARE`` of the time, the patrol
-         heuristic against that bound for up to ``PATROL_SHARE``, then, while no plan reaches the
+         heuristic against that bound for up to ``PATROL_SHARE`` (at most ``PATROL_MAX_S``), then, while no plan reaches the
          bound, the memetic method for up to ``MEMETIC_SHARE``, the relaxation again with its
          revisit rows (the rest of ``TI_SHARE``) and the MILP from the best plan for the time left;
          the bound is the smallest of these bounds
@@ -37,7 +37,7 @@ from airsurv_opt.result import Result, Status, relative_gap
 
 METHODS = ("auto", "milp", "bound", "ti")
 TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
-PATROL_SHARE = 0.1  # of the time limit for the patrol heuristic (``ti``)
+PATROL_SHARE, PATROL_MAX_S = 0.1, 20.0  # of the time limit (at most) for the patrol heuristic (``ti``)
 MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
 MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
@@ -172,12 +172,13 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
         if ev["feasible"]:
             offer(ti["plan"].to_dict(inst), float(ev["ws"]))
     say(f"patrol heuristic against the bound {bound}")
-    res = plan_patrol(inst, seed=seed, time_limit=max(min(PATROL_SHARE * time_limit, left() - BOUND_RESERVE_S), 1e-3),
+    res = plan_patrol(inst, seed=seed, time_limit=max(min(PATROL_SHARE * time_limit, PATROL_MAX_S,
+                                                          left() - BOUND_RESERVE_S), 1e-3),
                       target=bound, on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
     offer(res.solution, res.objective)
     if not reached() and left() > BOUND_RESERVE_S + 1.0:
         say("memetic method")
-        mem = plan_memetic(inst, seed=seed, pop_size=MEMETIC_POP, max_gen=MEMETIC_GENS, select="ws",
+        mem = plan_memetic(inst, seed=seed, pop_size=MEMETIC_POP, max_gen=MEMETIC_GENS, select="ws", target=bound,
                            time_limit=max(min(MEMETIC_SHARE * time_limit, left() - BOUND_RESERVE_S), 1e-3))
         if mem.evaluation and mem.evaluation["feasible"]:
             offer(mem.solution, mem.objective)

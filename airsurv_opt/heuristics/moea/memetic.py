@@ -62,6 +62,7 @@ from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.result import Result, Status
 
 METHOD = "memetic"
+TARGET_TOL = 1e-9  # relative: an incumbent this close to ``target`` has reached it
 DEFAULT_MEM_GEN, DEFAULT_STALL = 30, 8  # MemeticParams' budgets without a time limit
 
 
@@ -120,13 +121,17 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
                  memetic: MemeticParams | None = None, exact: ExactImprover | None = None,
                  sp_params: SPParams | None = None, library: list[list[list[int]]] | None = None,
                  on_generation: Callable[[int, float], None] | None = None, solver: str = "pymoo",
-                 t_start: float | None = None) -> Result:
+                 t_start: float | None = None, target: float | None = None) -> Result:
     """Run the memetic method (module docstring); a :class:`Result` like :func:`plan_coverage`'s
     (method ``memetic``). ``time_limit`` (s): wall time of the whole call, counted from ``t_start``
     (a ``time.perf_counter()`` instant, default now). ``exact``: the exact improver (None: local
-    search only). Parameters as :func:`~airsurv_opt.heuristics.moea.methods.plan_coverage`."""
+    search only). ``target``: stop the memetic generations (and skip the front sweep) once the
+    incumbent's ws (2.36) reaches it (an upper bound: nothing better exists). Parameters as
+    :func:`~airsurv_opt.heuristics.moea.methods.plan_coverage`."""
     mp = check_memetic_parameters(seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
                                   select=select, first_wait=first_wait, time_limit=time_limit, mp=memetic)
+    if target is not None:
+        params.number(target, "target")
     from pymoo.core.population import Population
     from pymoo.core.termination import NoTermination
 
@@ -299,9 +304,12 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
         if max_stall is not None and stall >= max_stall:
             log["stop"] = "stall"
             break
+        if target is not None and inc_ws >= target - TARGET_TOL * max(1.0, abs(target)):
+            log["stop"] = "target"
+            break
 
     # ---- 3. the front sweep: epsilon-constraint local searches fill the front beyond the largest ws
-    if mp.front_ls and not soon():
+    if mp.front_ls and not soon() and log["stop"] != "target":
         swept = front_sweep(ctx, inst, weights, [x[0] for x in algo.pop.get("X")] + [inc], rng, moves,
                             mp.front_ls, mp.ls_evals, soon)
         log["front_sweep"] = len(swept)
@@ -310,7 +318,7 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
             algo.evaluator.eval(problem, extra, algorithm=algo)
             extra.set("n_gen", algo.n_iter)
             algo.tell(infills=extra)
-    elif mp.front_ls:
+    elif mp.front_ls and log["stop"] != "target":
         struck.append("front sweep")
 
     # ---- the §2.5.6 choice among the final population, the incumbent and the EA stage's choice
