@@ -12,10 +12,10 @@ bound    the cyclic patrol heuristic with local search
          is too large to build
 ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.coverage_timeindexed`,
          small instances: its routes are enumerated) for up to ``TI_SHARE`` of the time, the patrol
-         heuristic against that bound for up to ``PATROL_SHARE`` (at most ``PATROL_MAX_S``), then, while no plan reaches the
-         bound, the memetic method for up to ``MEMETIC_SHARE``, the relaxation again with its
-         revisit rows (the rest of ``TI_SHARE``) and the MILP from the best plan for the time left;
-         the bound is the smallest of these bounds
+         heuristic against that bound for up to ``PATROL_SHARE`` (at most ``PATROL_MAX_S``), then,
+         while no plan reaches the bound, the memetic method for up to ``MEMETIC_SHARE``, the
+         relaxation again with its revisit rows (the rest of ``TI_SHARE``) and the MILP from the
+         best plan for the time left; the bound is the smallest of these bounds
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``
 =======  ====================================================================================
@@ -84,7 +84,8 @@ def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
         return res
     if rb is None:
         rb = objective_bound(inst, objective, weights)
-    stats = {**res.stats, "relaxation_bound": rb, "bound_source": res.stats.get("bound_source", "milp")}
+    stats = {**res.stats, "bound_source": res.stats.get("bound_source", "milp")}
+    stats["relaxation_bound" if source == RELAXATION else "time_indexed_bound"] = rb
     bound = res.bound
     if rb is not None and (bound is None or rb < bound):
         bound, stats["bound_source"] = rb, source
@@ -204,7 +205,8 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
                                warm_start=MissionPlan.from_dict(inst, plan) if plan is not None else None,
                                on_phase=on_phase)
     milp = milp.model_copy(update={"method": "ti-ws", "time_s": time.perf_counter() - t0,
-                                   "stats": {**milp.stats, "method": "ti", "time_indexed": ti_stats}})
+                                   "stats": {**milp.stats, "method": "ti", "time_indexed": ti_stats,
+                                             "relaxation_bound": rb}})
     return with_relaxation_bound(inst, milp, "ws", None, bound, source)
 
 
