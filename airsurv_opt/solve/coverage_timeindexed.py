@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import optimize, sparse
 
+from airsurv_opt import params
 from airsurv_opt.evaluation.coverage import TOL as EVAL_TOL
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.models.coverage import interchangeable_groups
@@ -194,7 +195,7 @@ def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: floa
     first = _first_point(hi, grid_h)
     # better = more: windows covered, revisit points possibly covered, fewer sure later visits
     merit = np.concatenate([pat, poss, ~after], axis=1)
-    keep = _undominated(merit, first, n, busy_end)
+    keep = _undominated(merit, first, n, busy_end)  # equal merits first: cheap, and most of the drop
     keep = keep[_not_covered_by_others(merit[keep], first[keep], n[keep], busy_end[keep])]
     return Columns(np.full(keep.size, group), route[keep], lo[keep], hi[keep], n[keep], busy_end[keep],
                    sparse.csr_matrix(pat[keep], dtype=float), sparse.csr_matrix(poss[keep], dtype=float),
@@ -274,7 +275,7 @@ class _Master:
     def __init__(self) -> None:
         self.cost, self.ub, self.integer = [], [], []
         self.n = 0
-        self.r, self.c, self.v, self.lo, self.hi = [], [], [], [], []
+        self.r, self.c, self.v, self.hi = [], [], [], []
         self.m = 0
 
     def var(self, size: int, cost: float | np.ndarray, ub: float | np.ndarray, integer: bool) -> np.ndarray:
@@ -353,13 +354,10 @@ def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H
     ``DEFAULT_F3_GRID_H`` is a sensible step).
     :class:`TooLarge` when there are more than ``max_routes`` routes per aircraft group."""
     t0 = time.perf_counter()
-    from airsurv_opt.errors import ParameterError
-
-    if not (grid_h > 0 and math.isfinite(grid_h)):
-        raise ParameterError(f"grid_h: must be a positive number of hours, got {grid_h!r}")
-    if f3_grid_h is not None and not (0 < f3_grid_h <= inst.revisit_h and math.isfinite(f3_grid_h)):
-        raise ParameterError(f"f3_grid_h: must be in (0, Tr] hours, got {f3_grid_h!r}")
-    w3 = float(inst.weights[2])
+    params.number(grid_h, "grid_h", minimum=0.0, strict_minimum=True)
+    if f3_grid_h is not None:
+        params.number(f3_grid_h, "f3_grid_h", minimum=0.0, maximum=float(inst.revisit_h), strict_minimum=True)
+    w1, w2, w3 = (float(x) for x in inst.weights)
     points = revisit_points(inst, f3_grid_h) if f3_grid_h is not None and w3 > 0 else np.zeros(0)
     points = points if points.size > 1 else np.zeros(0)
     try:
@@ -369,7 +367,6 @@ def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H
                 "grid_h": grid_h, "time_s": time.perf_counter() - t0}
     S, NT = inst.n_pois, inst.n_windows
     Tm, Tr = float(inst.horizon_h), float(inst.revisit_h)
-    w1, w2, w3 = (float(x) for x in inst.weights)
     nc = cols.t_lo.size
     M = _Master()
     lam = M.var(nc, w2 * cols.n_visits / inst.f2_norm, [len(groups[g]) for g in cols.group], True)  # (2.11)
