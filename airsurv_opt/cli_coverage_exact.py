@@ -225,6 +225,9 @@ SUMMARY_LABELS = {
     "max_memetic_gap_abs_proven": "largest memetic gap, absolute ws (proven instances)",
     "mean_hv_ratio_memetic": "mean hypervolume ratio memetic / exact front",
     "min_hv_ratio_memetic": "smallest hypervolume ratio memetic / exact front",
+    "min_hv_ratio_memetic_certified": "smallest certified hypervolume ratio memetic / exact front (--front-method ti)",
+    "fronts_proven": "exact fronts proven complete",
+    "mean_hv_ratio_certified": "mean certified hypervolume ratio EA / exact front (--front-method ti)",
     "issues": "issues (see stderr)",
 }
 
@@ -252,7 +255,13 @@ def crossval(
     max_gen: int = typer.Option(100, "--max-gen", help="EA generation cap (>= 1)."),
     front: bool = typer.Option(False, help="Also the epsilon-constraint Pareto front and hypervolume ratio."),
     front_time_limit: float = typer.Option(20.0, "--front-time-limit", help="Time limit per sub-MILP of the "
-                                                                            "front (s, > 0)."),
+                                                                            "front (s, > 0; ti: per level)."),
+    front_method: str = typer.Option("milp", "--front-method", help="milp: the epsilon-constraint MILP sweep | ti: "
+                                     "the certified front (time-indexed bounds per level, the MILP where they stay "
+                                     "open, the heuristics' points as known plans; HV ratios with proven lower "
+                                     "bounds)."),
+    front_total_limit: float = typer.Option(600.0, "--front-total-limit", help="With --front-method ti: time limit "
+                                            "of the whole front per instance (s, > 0)."),
     ea_space: bool = typer.Option(False, "--ea-space",
                                   help="Also solve over the EA's schedule space (representation vs search gap)."),
     warm_start: bool = typer.Option(False, "--warm-start", help="The EA's best plan as the MILP's MIP start."),
@@ -271,7 +280,8 @@ def crossval(
 
     kw = dict(suite=suite, seeds=seeds, time_limit=time_limit, solver=solver, kappa=_kappa(kappa), ea_seeds=ea_seeds,
               pop_size=pop_size, max_gen=max_gen, front=front, front_time_limit=front_time_limit, out=out,
-              ea_space=ea_space, warm_start=warm_start, first_wait=first_wait, exact_method=exact_method)
+              ea_space=ea_space, warm_start=warm_start, first_wait=first_wait, exact_method=exact_method,
+              front_method=front_method, front_total_limit=front_total_limit)
     check_crossval_parameters(**kw)
     kw["memetic"] = memetic
     with json_stdout(as_json) as emit:
@@ -288,8 +298,12 @@ def crossval(
                     f"{time_limit:g} s vs EA pop {pop_size} x {ea_seeds} seed(s))")
     cols = ["instance", "cells", "ac", "status", "bound scope", "exact ws", "bound", "gap", "t exact", "EA ws",
             "EA gap abs", "EA gap rel", "EA-space opt", "EA gap rel (EA space)", "t EA", "HV ratio"]
+    certified = front and front_method == "ti"
+    if certified:
+        cols += ["front proven", "HV ratio certified"]
     if memetic:
         cols += ["memetic ws", "memetic gap abs", "t memetic", "HV ratio memetic"]
+        cols += ["HV ratio memetic certified"] if certified else []
     for c in cols:
         t.add_column(c)
     for r in rows:
@@ -298,9 +312,12 @@ def crossval(
                  num(r.get("exact_gap")), num(r.get("exact_time_s"), ".1f"), num(r.get("ea_objective")),
                  num(r.get("ea_gap_abs")), num(r.get("ea_gap_rel")), num(r.get("ea_space_objective")),
                  num(r.get("ea_space_gap_rel")), num(r.get("ea_time_s"), ".1f"), num(r.get("hv_ratio"))]
+        if certified:
+            cells += [str(r.get("front_exact_proven")), num(r.get("hv_ratio_ea_certified"))]
         if memetic:
             cells += [num(r.get("memetic_objective")), num(r.get("memetic_gap_abs")),
                       num(r.get("memetic_time_s"), ".1f"), num(r.get("hv_ratio_memetic"))]
+            cells += [num(r.get("hv_ratio_memetic_certified"))] if certified else []
         t.add_row(*cells)
     console().print(t)
     console().print("ws = weighted sum (2.36), higher is better; EA gap = reference - EA ws (rel: over |reference|); "

@@ -71,6 +71,7 @@ if TYPE_CHECKING:
 
 SUITES = ("small", "fixtures")
 EXACT_METHODS = ("milp", "ti")
+FRONT_METHODS = ("milp", "ti")
 
 
 def suite_specs(suite: str, seeds: int) -> list[str]:
@@ -88,7 +89,8 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
                               solver: str = "highs", kappa: int | str | None = "auto", ea_seeds: int = 1, pop_size: int = 128,
                               max_gen: int = 100, front: bool = False, front_time_limit: float = 20.0,
                               out: Path | str | None = None, ea_space: bool = False, warm_start: bool = False,
-                              first_wait: str = "downtime", exact_method: str = "milp") -> None:
+                              first_wait: str = "downtime", exact_method: str = "milp", front_method: str = "milp",
+                              front_total_limit: float = 600.0) -> None:
     """Refuse a bad parameter of :func:`run_crossval_coverage` before any work (one line naming it)."""
     from airsurv_opt.heuristics.moea.methods import check_plan_parameters
     from airsurv_opt.solve.coverage_milp import check_milp_parameters
@@ -101,6 +103,8 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
         raise ParameterError("warm_start: the exact method 'ti' makes its own start; drop --warm-start")
     check_milp_parameters(solver=solver, time_limit=time_limit, kappa=kappa, first_wait=first_wait)
     params.time_limit(front_time_limit, "front_time_limit")
+    params.choice(front_method, "front_method", FRONT_METHODS)
+    params.time_limit(front_total_limit, "front_total_limit")
     params.integer(ea_seeds, "ea_seeds", minimum=1)
     check_plan_parameters(pop_size=pop_size, max_gen=max_gen, first_wait=first_wait)
     params.output_file(out, "out")
@@ -136,7 +140,8 @@ def _front_points(results: list) -> list:
     pts = []
     for r in results:
         pts += [p[:3] for p in r.stats.get("pareto_front", [])]
-        pts.append([r.evaluation[k] for k in ("f1", "f2", "f3")])
+        if r.evaluation and r.evaluation["feasible"]:
+            pts.append([r.evaluation[k] for k in ("f1", "f2", "f3")])
     return nondominated(pts) if pts else []
 
 
@@ -144,7 +149,8 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
                           ea_seeds: int = 1, pop_size: int = 128, max_gen: int = 100, front: bool = False,
                           front_time_limit: float = 20.0, ea_space: bool = False,
                           warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False,
-                          exact_method: str = "milp") -> dict[str, Any]:
+                          exact_method: str = "milp", front_method: str = "milp",
+                          front_total_limit: float = 600.0) -> dict[str, Any]:
     from airsurv_opt.evaluation.coverage import MissionPlan
     from airsurv_opt.heuristics.moea import plan_coverage
 
@@ -204,7 +210,10 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
         if proven_for_model(sub) and row["ea_objective"] is not None:
             row["ea_space_gap_abs"] = sub.objective - row["ea_objective"]
             row["ea_space_gap_rel"] = (sub.objective - row["ea_objective"]) / max(abs(sub.objective), 1e-9)
-    if front:
+    if front and front_method == "ti":
+        row.update(_certified_front_fields(inst, _front_points(eas), _front_points(mems), front_time_limit,
+                                           front_total_limit))
+    elif front:
         pf = pareto_front(inst, solver=solver, time_limit=front_time_limit, kappa=kappa)
         ea_nd = _front_points(eas)
         mem_nd = _front_points(mems)
@@ -237,6 +246,25 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
     return row
 
 
+def _certified_front_fields(inst, ea_nd: list, mem_nd: list, level_time_limit: float, total: float) -> dict:
+    """``front_method="ti"``: the certified front (:func:`~airsurv_opt.solve.coverage_front.certified_front`,
+    the heuristics' points given as known plans) and the hypervolumes: ``hv_ratio_*`` over the lower
+    points (the exact front when ``front_exact_proven``), ``hv_ratio_*_certified`` over the upper
+    points (a proven lower bound of the ratio to the exact front)."""
+    from airsurv_opt.solve.coverage_front import certified_front, front_hypervolumes
+
+    cf = certified_front(inst, ea_nd + mem_nd, time_limit=total, level_time_limit=level_time_limit)
+    fronts = {"ea": ea_nd, **({"memetic": mem_nd} if mem_nd else {})}
+    hv = front_hypervolumes(cf["lower"], cf["upper"], fronts)
+    out = {"front_method": "ti", "front_exact": cf["lower"], "front_upper": cf["upper"],
+           "front_exact_proven": cf["exact"], "front_complete": cf["complete"], "front_levels": cf["levels"],
+           "front_time_s": cf["time_s"], "front_ea": ea_nd, **({"front_memetic": mem_nd} if mem_nd else {}), **hv,
+           "hv_exact": hv.get("hv_lower")}
+    for name in fronts:
+        out["hv_ratio" if name == "ea" else f"hv_ratio_{name}"] = hv.get(f"hv_ratio_{name}_known")
+    return out
+
+
 def _task(task: dict) -> dict:
     kw = {k: v for k, v in task.items() if k not in ("key", "version")}
     kw.setdefault("ea_space", False)
@@ -244,6 +272,7 @@ def _task(task: dict) -> dict:
     kw.setdefault("first_wait", "downtime")
     kw.setdefault("memetic", False)
     kw.setdefault("exact_method", "milp")
+    kw.setdefault("front_method", "milp")
     return crossval_coverage_row(kw.pop("spec"), **kw)
 
 
@@ -253,7 +282,8 @@ def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "s
                           front_time_limit: float = 20.0, out: Path | str | None = None,
                           progress: bool = False, ea_space: bool = False,
                           warm_start: bool = False, first_wait: str = "downtime", memetic: bool = False,
-                          exact_method: str = "milp") -> RunRecords:
+                          exact_method: str = "milp", front_method: str = "milp",
+                          front_total_limit: float = 600.0) -> RunRecords:
     """:func:`crossval_coverage_row` for each instance (``specs``, or the ``suite`` with
     ``seeds`` instances), one at a time (timings stay comparable), streamed to the JSON-lines
     file ``out``; a rerun reuses the rows whose whole task (parameters and code version) matches.
@@ -264,19 +294,23 @@ def run_crossval_coverage(specs: Sequence[str] | None = None, *, suite: str = "s
     check_crossval_parameters(suite=suite, seeds=seeds, time_limit=time_limit, solver=solver, kappa=kappa,
                               ea_seeds=ea_seeds, pop_size=pop_size, max_gen=max_gen, front=front,
                               front_time_limit=front_time_limit, out=out, ea_space=ea_space, warm_start=warm_start,
-                              first_wait=first_wait, exact_method=exact_method)
+                              first_wait=first_wait, exact_method=exact_method, front_method=front_method,
+                              front_total_limit=front_total_limit)
     specs = list(specs) if specs else suite_specs(suite, seeds)
     for s in specs:
         open_instance("coverage", s)  # a bad name is refused now, not as a failed row
     tasks = [{"key": f"{s}|tl={time_limit}|{solver}|k={kappa}|ea={ea_seeds}x{pop_size}x{max_gen}|front={front}"
                      + ("|ea_space" if ea_space else "") + ("|warm" if warm_start else "")
                      + ("" if first_wait == "downtime" else f"|first_wait={first_wait}")
-                     + ("|memetic" if memetic else "") + ("" if exact_method == "milp" else f"|exact={exact_method}"),
+                     + ("|memetic" if memetic else "") + ("" if exact_method == "milp" else f"|exact={exact_method}")
+                     + ("" if not front or front_method == "milp" else f"|front={front_method}x{front_total_limit}"),
               "spec": s, "time_limit": time_limit, "solver": solver, "kappa": kappa, "ea_seeds": ea_seeds,
               "pop_size": pop_size, "max_gen": max_gen, "front": front, "front_time_limit": front_time_limit,
               "ea_space": ea_space, "warm_start": warm_start, "first_wait": first_wait,
               **({"memetic": True} if memetic else {}),
-              **({} if exact_method == "milp" else {"exact_method": exact_method}), "version": __version__}
+              **({} if exact_method == "milp" else {"exact_method": exact_method}),
+              **({} if front_method == "milp" else {"front_method": front_method, "front_total_limit": front_total_limit}),
+              "version": __version__}
              for s in specs]
     records = run_many(tasks, _task, out=out, executor="serial", progress=progress)
     rows = [r["result"] if "result" in r else {"instance": r["task"]["spec"], "issues": [r["error"]]} for r in records]
@@ -299,12 +333,15 @@ def summarise(rows: list[dict]) -> dict:
               for r in rows if r.get("front_ea_space") and r.get("front_ea_space_proven") and r.get("hv_exact")]
     mem_abs = [r["memetic_gap_abs"] for r in proven if r.get("memetic_gap_abs") is not None]
     hvm = [r["hv_ratio_memetic"] for r in rows if r.get("hv_ratio_memetic") is not None]
+    hvm_c = [r["hv_ratio_memetic_certified"] for r in rows if r.get("hv_ratio_memetic_certified") is not None]
+    hv_c = [r["hv_ratio_ea_certified"] for r in rows if r.get("hv_ratio_ea_certified") is not None]
     memetic = {} if not any("memetic_objective" in r for r in rows) else {
         "memetic_exceeds_optimum": sum(bool(r.get("memetic_exceeds_optimum")) for r in rows),
         "mean_memetic_gap_abs_proven": float(np.mean(mem_abs)) if mem_abs else None,
         "max_memetic_gap_abs_proven": float(np.max(mem_abs)) if mem_abs else None,
         "mean_hv_ratio_memetic": float(np.mean(hvm)) if hvm else None,
         "min_hv_ratio_memetic": float(np.min(hvm)) if hvm else None,
+        "min_hv_ratio_memetic_certified": float(np.min(hvm_c)) if hvm_c else None,
     }
     return {
         "instances": len(rows), "proven_optimal": len(proven),
@@ -317,6 +354,8 @@ def summarise(rows: list[dict]) -> dict:
         "mean_hv_ratio": float(np.mean(hv)) if hv else None,
         "mean_hv_ratio_union": float(np.mean(hvu)) if hvu else None,
         "mean_hv_ratio_ea_space": float(np.mean(hvs)) if hvs else None,
+        "fronts_proven": sum(bool(r.get("front_exact_proven")) for r in rows),
+        "mean_hv_ratio_certified": float(np.mean(hv_c)) if hv_c else None,
         # the best any search in the chromosome's space can do (proven EA-space optima / fronts)
         "representable_gap_abs": [float(x) for x in rep_gap],
         "mean_representable_gap_abs": float(np.mean(rep_gap)) if rep_gap else None,

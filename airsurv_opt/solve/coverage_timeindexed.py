@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import optimize, sparse
+from scipy import sparse
 
 from airsurv_opt import params
 from airsurv_opt.evaluation.coverage import TOL as EVAL_TOL
@@ -270,18 +270,17 @@ def build_columns(inst: CoverageInstance, grid_h: float = DEFAULT_GRID_H, max_ro
 
 
 class _Master:
-    """The master MILP as scipy.optimize.milp arrays: variables added by blocks, rows as COO triplets."""
+    """The master MILP as arrays: variables added by blocks, rows as COO triplets."""
 
     def __init__(self) -> None:
-        self.cost, self.ub, self.integer = [], [], []
+        self.ub, self.integer = [], []
         self.n = 0
         self.r, self.c, self.v, self.hi = [], [], [], []
         self.m = 0
 
-    def var(self, size: int, cost: float | np.ndarray, ub: float | np.ndarray, integer: bool) -> np.ndarray:
+    def var(self, size: int, ub: float | np.ndarray, integer: bool) -> np.ndarray:
         """Add ``size`` variables in [0, ub]; their indices."""
         idx = np.arange(self.n, self.n + size)
-        self.cost.append(np.broadcast_to(np.asarray(cost, dtype=float), (size,)))
         self.ub.append(np.broadcast_to(np.asarray(ub, dtype=float), (size,)))
         self.integer.append(np.full(size, 1 if integer else 0))
         self.n += size
@@ -296,14 +295,55 @@ class _Master:
         self.hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (n_rows,)))
         self.m += n_rows
 
-    def solve(self, time_limit: float):
-        A = sparse.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
-                              shape=(self.m, self.n))
-        return optimize.milp(-np.concatenate(self.cost),  # milp minimises; the master maximises
-                             constraints=optimize.LinearConstraint(A, -np.inf, np.concatenate(self.hi)),
-                             integrality=np.concatenate(self.integer),
-                             bounds=optimize.Bounds(np.zeros(self.n), np.concatenate(self.ub)),
-                             options={"time_limit": time_limit, "mip_rel_gap": 0.0})
+    def matrix(self) -> sparse.csr_matrix:
+        return sparse.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
+                                 shape=(self.m, self.n))
+
+    def upper(self) -> np.ndarray:
+        return np.concatenate(self.hi).copy()
+
+    def ub_array(self) -> np.ndarray:
+        return np.concatenate(self.ub)
+
+    def integrality(self) -> np.ndarray:
+        return np.concatenate(self.integer)
+
+
+def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+               integrality: np.ndarray, time_limit: float) -> dict:
+    """max cost x s.t. A x <= row_hi, lb <= x <= ub, integrality, by HiGHS through highspy (rather
+    than scipy.optimize.milp, which drops HiGHS's dual bound when the limit strikes before an
+    incumbent): status ("optimal" | "time_limit" | "infeasible" | "error"), x, value, dual bound."""
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("time_limit", float(time_limit))
+    h.setOptionValue("mip_rel_gap", 0.0)
+    h.setOptionValue("threads", 1)
+    csc = A.tocsc()
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = A.shape[1], A.shape[0]
+    lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, lb, ub
+    lp.row_lower_, lp.row_upper_ = np.full(A.shape[0], -np.inf), row_hi
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = A.shape[1], A.shape[0]
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = csc.indptr, csc.indices, csc.data
+    lp.integrality_ = [highspy.HighsVarType.kInteger if k else highspy.HighsVarType.kContinuous for k in integrality]
+    lp.sense_ = highspy.ObjSense.kMaximize
+    h.passModel(lp)
+    h.run()
+    ms, info = h.getModelStatus(), h.getInfo()
+    status = {highspy.HighsModelStatus.kOptimal: "optimal", highspy.HighsModelStatus.kTimeLimit: "time_limit",
+              highspy.HighsModelStatus.kInfeasible: "infeasible"}.get(ms, "error")
+    has_x = info.primal_solution_status >= 2 and status != "infeasible"
+    value = float(info.objective_function_value) if has_x else None
+    dual = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None
+    if status == "optimal":
+        dual = value if dual is None else dual
+    return {"status": status, "x": np.asarray(h.getSolution().col_value) if has_x else None, "value": value,
+            "dual": dual if status in ("optimal", "time_limit") else None,
+            "message": f"HiGHS: {h.modelStatusToString(ms)}"}
 
 
 def _coo(mat: sparse.spmatrix) -> tuple[np.ndarray, np.ndarray]:
@@ -344,7 +384,7 @@ def _max_flights(inst: CoverageInstance, routes: list[Routes], groups: list[list
 
 def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H, time_limit: float = 60.0,
                        max_routes: int = MAX_ROUTES, f3_grid_h: float | None = None) -> dict:
-    """Solve the master (module docstring) with HiGHS (scipy.optimize.milp); the ws bound (2.36) that
+    """Solve the master (module docstring) with HiGHS (highspy); the ws bound (2.36) that
     holds for every feasible plan, the master's own optimum when it was proven, sizes and times.
 
     ``time_limit`` (s) counts from the call, the enumeration included; on the limit the HiGHS dual
@@ -354,71 +394,125 @@ def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H
     ``DEFAULT_F3_GRID_H`` is a sensible step).
     :class:`TooLarge` when there are more than ``max_routes`` routes per aircraft group."""
     t0 = time.perf_counter()
-    params.number(grid_h, "grid_h", minimum=0.0, strict_minimum=True)
-    if f3_grid_h is not None:
-        params.number(f3_grid_h, "f3_grid_h", minimum=0.0, maximum=float(inst.revisit_h), strict_minimum=True)
-    w1, w2, w3 = (float(x) for x in inst.weights)
-    points = revisit_points(inst, f3_grid_h) if f3_grid_h is not None and w3 > 0 else np.zeros(0)
-    points = points if points.size > 1 else np.zeros(0)
     try:
-        groups, routes, cols = build_columns(inst, grid_h, max_routes, t0 + time_limit, points)
+        master = TimeIndexedMaster(inst, grid_h=grid_h, max_routes=max_routes, deadline=t0 + time_limit,
+                                   f3_grid_h=f3_grid_h if float(inst.weights[2]) > 0 else None)
     except DeadlinePassed as e:
         return {"ws_bound": None, "master_value": None, "status": "time_limit", "message": str(e), "plan": None,
                 "grid_h": grid_h, "time_s": time.perf_counter() - t0}
-    S, NT = inst.n_pois, inst.n_windows
-    Tm, Tr = float(inst.horizon_h), float(inst.revisit_h)
-    nc = cols.t_lo.size
-    M = _Master()
-    lam = M.var(nc, w2 * cols.n_visits / inst.f2_norm, [len(groups[g]) for g in cols.group], True)  # (2.11)
-    y = M.var(S * NT, 0.0, 1.0, False)  # (2.8)
-    f1 = M.var(1, w1 / S, S, True)  # (2.9)
-    pen = w3 * max(Tm - Tr, 0.0) / (S * Tr)
-    vis = M.var(S, pen, 1.0, False)  # ws holds -pen * (S - sum vis): the constant is added back below
-    # (2.17) relaxed: per group and point P_j, the columns whose certain busy interval [t_hi, busy_end)
-    # holds P_j, at most |group|
-    n_points = int(math.floor((Tm + EVAL_TOL) / grid_h)) + 2
-    for gi, members in enumerate(groups):
-        sel = np.flatnonzero(cols.group == gi)
-        start = _first_point(cols.t_hi[sel], grid_h)
-        stop = np.ceil((cols.busy_end[sel] - POINT_EPS) / grid_h - 1e-12).astype(np.int64)  # P_j < busy_end
-        holds = [sel[(start <= j) & (j < stop)] for j in range(n_points)]
-        holds = [h for h in holds if h.size > len(members)]
-        M.rows(len(holds), np.concatenate([np.full(h.size, r) for r, h in enumerate(holds)] or [np.zeros(0)]),
-               lam[np.concatenate(holds or [np.zeros(0, dtype=np.int64)])], 1.0, float(len(members)))
-    # (2.8): y(i, tau) - sum_c cover(c, i tau) lambda_c <= 0
-    cr, cc = _coo(cols.cover)
-    M.rows(S * NT, np.concatenate([np.arange(S * NT), cc]), np.concatenate([y, lam[cr]]),
-           np.concatenate([np.ones(S * NT), -np.ones(cr.size)]), 0.0)
-    # (2.9): f1 - sum_i y(i, tau) <= 0
-    tau = np.arange(NT)
-    M.rows(NT, np.concatenate([tau, np.repeat(tau, S)]),
-           np.concatenate([np.full(NT, f1[0]), y[(np.arange(S)[None, :] * NT + tau[:, None]).ravel()]]),
-           np.concatenate([np.ones(NT), -np.ones(NT * S)]), 0.0)
-    # vis_i - sum_c visits(c, i) lambda_c <= 0: a POI counts as visited only if a chosen column visits it
-    vr, vc = _coo(_visit_rows(cols.cover, S, NT))
-    M.rows(S, np.concatenate([np.arange(S), vr]), np.concatenate([vis, lam[vc]]),
-           np.concatenate([np.ones(S), -np.ones(vr.size)]), 0.0)
-    if points.size:
-        _add_revisit_relaxation(M, inst, routes, groups, cols, lam, points, w3 * f3_grid_h / (S * Tr))
-    size = {"n_columns": int(nc), "n_rows": int(M.m), "grid_h": grid_h, "f3_grid_h": f3_grid_h,
-            "build_s": time.perf_counter() - t0}
-    left = time_limit - (time.perf_counter() - t0)
-    if left <= 0:
-        return {"ws_bound": None, "master_value": None, "status": "time_limit", "plan": None,
-                "message": "the time limit struck before the master solve", **size, "time_s": time.perf_counter() - t0}
-    res = M.solve(left)
-    const = -pen * S
-    dual = getattr(res, "mip_dual_bound", None)
-    bound = None if dual is None or not np.isfinite(dual) else -float(dual) + const
-    value = None if res.x is None else -float(res.fun) + const
-    status = "optimal" if res.status == 0 else "time_limit" if res.status == 1 else "error"
-    plan = None if res.x is None else master_plan(inst, groups, routes, cols, np.round(res.x[lam]).astype(int))
-    return {"ws_bound": bound, "master_value": value, "status": status, "message": res.message,
-            "plan": plan, **size, "time_s": time.perf_counter() - t0}
+    out = master.solve("ws", time_limit=time_limit - (time.perf_counter() - t0))
+    out["ws_bound"] = out.pop("bound")
+    return {**out, **master.size, "time_s": time.perf_counter() - t0}
+
+
+class TimeIndexedMaster:
+    """The master (module docstring), built once and solved for any objective of (2.36), (2.9), (2.11)
+    or (2.34) and any epsilon levels f1 >= e1, f2 >= e2: every solve bounds the problem as stated.
+
+    In the master, f1 is its variable (2.9), f2 the chosen columns' visits (2.11) and f3 the revisit
+    relaxation: -(Tm - Tr) per POI no chosen column visits, and -h3 per violated cell with
+    ``f3_grid_h`` (else f3 <= 0 for every visited POI)."""
+
+    def __init__(self, inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H, max_routes: int = MAX_ROUTES,
+                 f3_grid_h: float | None = None, deadline: float = math.inf) -> None:
+        t0 = time.perf_counter()
+        params.number(grid_h, "grid_h", minimum=0.0, strict_minimum=True)
+        if f3_grid_h is not None:
+            params.number(f3_grid_h, "f3_grid_h", minimum=0.0, maximum=float(inst.revisit_h), strict_minimum=True)
+        self.inst = inst
+        points = revisit_points(inst, f3_grid_h) if f3_grid_h is not None else np.zeros(0)
+        points = points if points.size > 1 else np.zeros(0)
+        groups, routes, cols = build_columns(inst, grid_h, max_routes, deadline, points)
+        self.groups, self.routes, self.cols = groups, routes, cols
+        S, NT = inst.n_pois, inst.n_windows
+        Tm = float(inst.horizon_h)
+        nc = cols.t_lo.size
+        M = _Master()
+        self.lam = M.var(nc, [len(groups[g]) for g in cols.group], True)
+        y = M.var(S * NT, 1.0, False)  # (2.8)
+        self.f1 = M.var(1, S, True)  # (2.9)
+        self.vis = M.var(S, 1.0, False)  # POI visited
+        lam = self.lam
+        # (2.17) relaxed: per group and point P_j, the columns whose certain busy interval [t_hi, busy_end)
+        # holds P_j, at most |group|
+        n_points = int(math.floor((Tm + EVAL_TOL) / grid_h)) + 2
+        for gi, members in enumerate(groups):
+            sel = np.flatnonzero(cols.group == gi)
+            start = _first_point(cols.t_hi[sel], grid_h)
+            stop = np.ceil((cols.busy_end[sel] - POINT_EPS) / grid_h - 1e-12).astype(np.int64)  # P_j < busy_end
+            holds = [sel[(start <= j) & (j < stop)] for j in range(n_points)]
+            holds = [h for h in holds if h.size > len(members)]
+            M.rows(len(holds), np.concatenate([np.full(h.size, r) for r, h in enumerate(holds)] or [np.zeros(0)]),
+                   lam[np.concatenate(holds or [np.zeros(0, dtype=np.int64)])], 1.0, float(len(members)))
+        # (2.8): y(i, tau) - sum_c cover(c, i tau) lambda_c <= 0
+        cr, cc = _coo(cols.cover)
+        M.rows(S * NT, np.concatenate([np.arange(S * NT), cc]), np.concatenate([y, lam[cr]]),
+               np.concatenate([np.ones(S * NT), -np.ones(cr.size)]), 0.0)
+        # (2.9): f1 - sum_i y(i, tau) <= 0
+        tau = np.arange(NT)
+        M.rows(NT, np.concatenate([tau, np.repeat(tau, S)]),
+               np.concatenate([np.full(NT, self.f1[0]), y[(np.arange(S)[None, :] * NT + tau[:, None]).ravel()]]),
+               np.concatenate([np.ones(NT), -np.ones(NT * S)]), 0.0)
+        # vis_i - sum_c visits(c, i) lambda_c <= 0: a POI counts as visited only if a chosen column visits it
+        vr, vc = _coo(_visit_rows(cols.cover, S, NT))
+        M.rows(S, np.concatenate([np.arange(S), vr]), np.concatenate([self.vis, lam[vc]]),
+               np.concatenate([np.ones(S), -np.ones(vr.size)]), 0.0)
+        # the f2 level (2.11): -sum_c visits_c lambda_c <= -e2 (right-hand side set per solve)
+        self.f2_row = M.m
+        M.rows(1, np.zeros(nc), lam, -cols.n_visits, 0.0)
+        self.cells = M.var(0, 1.0, False)
+        self.h3 = f3_grid_h
+        if points.size:
+            self.cells = _add_revisit_relaxation(M, inst, routes, groups, cols, lam, points)
+        self.M = M
+        self.A = M.matrix()
+        self.size = {"n_columns": int(nc), "n_rows": int(M.m), "grid_h": grid_h,
+                     "f3_grid_h": f3_grid_h if points.size else None, "build_s": time.perf_counter() - t0}
+
+    def solve(self, objective: str = "ws", eps: dict | None = None, time_limit: float = 60.0) -> dict:
+        """Maximise ``objective`` ("ws", "f1", "f2", "f3") subject to f >= ``eps`` (keys f1, f2); the
+        bound (valid for every feasible plan at those levels, None when the limit struck first or the
+        master is infeasible: then ``status`` is "infeasible", proven), the master's value and its
+        solution's (f1, f2, f3) in the master's terms, and its flights as a plan."""
+        inst, S = self.inst, self.inst.n_pois
+        Tm, Tr = float(inst.horizon_h), float(inst.revisit_h)
+        w1, w2, w3 = (float(x) for x in inst.weights)
+        c = {"ws": (w1 / S, w2 / inst.f2_norm, w3 / (S * Tr)), "f1": (1.0, 0.0, 0.0), "f2": (0.0, 1.0, 0.0),
+             "f3": (0.0, 0.0, 1.0)}[params.choice(objective, "objective", ("ws", "f1", "f2", "f3"))]
+        eps = eps or {}
+        cost = np.zeros(self.M.n)
+        cost[self.f1] = c[0]
+        cost[self.lam] = c[1] * self.cols.n_visits
+        pen = c[2] * max(Tm - Tr, 0.0)  # f3 holds -(Tm - Tr) (S - sum vis): the constant is added back below
+        cost[self.vis] = pen
+        if self.cells.size:
+            cost[self.cells] = -c[2] * self.h3
+        lb = np.zeros(self.M.n)
+        lb[self.f1] = math.ceil(float(eps.get("f1", 0.0)) - 1e-9)  # f1 is an integer
+        hi = self.M.upper()
+        hi[self.f2_row] = -math.ceil(float(eps.get("f2", 0.0)) - 1e-9)  # so is f2
+        t0 = time.perf_counter()
+        if time_limit <= 0:
+            return {"bound": None, "master_value": None, "status": "time_limit", "plan": None, "master_f": None,
+                    "message": "the time limit struck before the master solve", "solve_s": 0.0}
+        res = _highs_max(cost, self.A, hi, lb, self.M.ub_array(), self.M.integrality(), time_limit)
+        const = -pen * S
+        bound = None if res["dual"] is None else res["dual"] + const
+        value = None if res["x"] is None else res["value"] + const
+        status = res["status"]
+        plan = master_f = None
+        if res["x"] is not None:
+            x = res["x"]
+            count = np.round(x[self.lam]).astype(int)
+            f3 = -max(Tm - Tr, 0.0) * (S - x[self.vis].sum()) - (self.h3 or 0.0) * x[self.cells].sum()
+            master_f = [float(round(x[self.f1][0])), float(count @ self.cols.n_visits), float(f3)]
+            plan = master_plan(inst, self.groups, self.routes, self.cols, count)
+        return {"bound": bound, "master_value": value, "status": status, "message": res["message"], "plan": plan,
+                "master_f": master_f, "objective": objective, "eps": dict(eps), "solve_s": time.perf_counter() - t0}
 
 
 def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Routes], groups: list[list[int]],
-                            cols: Columns, lam: np.ndarray, points: np.ndarray, pen_cell: float) -> None:
+                            cols: Columns, lam: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(2.6), (2.34) relaxed on the points s_j (module docstring): the cell [s_j, s_(j+1)] is revisit
     violation of POI i when neither end is covered (no visit in (s - Tr, s]) and a chosen column
     surely visits i after s_(j+1). ``later`` is binary: the chosen columns that surely visit i after
@@ -427,10 +521,10 @@ def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Rou
     poss, after = cols.may_cover_point, cols.visits_after
     K = _max_flights(inst, routes, groups)
     n = S * NP
-    u_poss = M.var(n, 0.0, 1.0, False)
-    later = M.var(n, 0.0, 1.0, True)
+    u_poss = M.var(n, 1.0, False)
+    later = M.var(n, 1.0, True)
     ij = [(i, j) for i in range(S) for j in range(NP - 1)]
-    w = M.var(len(ij), -pen_cell, 1.0, False)
+    w = M.var(len(ij), 1.0, False)
     pr, pc = _coo(poss)
     M.rows(n, np.concatenate([np.arange(n), pc]), np.concatenate([u_poss, lam[pr]]),
            np.concatenate([np.ones(n), -np.ones(pr.size)]), 0.0)  # u_poss <= possible cover
@@ -444,6 +538,7 @@ def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Rou
            np.array([[later[i * NP + j + 1], u_poss[i * NP + j], u_poss[i * NP + j + 1], w[k]]
                      for k, (i, j) in enumerate(ij)]).ravel(),
            np.tile([1.0, -1.0, -1.0, -1.0], len(ij)), 0.0)  # w_ij >= later_i(j+1) - u_poss_ij - u_poss_i(j+1)
+    return w
 
 
 def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Routes], cols: Columns,

@@ -89,7 +89,7 @@ class MemeticParams:
     exact_every: int = 1  # exact step every this many memetic generations (0: never)
     ea_share: float = 0.5  # with a time limit: share of the time left after Algorithm 1 the EA stage may use
     patrol: int = 2  # cyclic patrol plans (heuristics.coverage_patrol) that join the first memetic generation
-    front_ls: int = 6  # local searches of the final front sweep (epsilon-constraint keys; 0: none)
+    front_ls: int = 24  # local searches of the final front sweep (epsilon-constraint keys; 0: none)
 
 
 def check_memetic_parameters(*, seed: int = 0, pop_size: int = 1024, max_gen: int = 200, n_last: int = 10,
@@ -358,26 +358,47 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
 
 def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], plans: list[Plan], rng: np.random.Generator,
                 moves: _Moves, n_ls: int, ls_evals: int, soon: Callable[[], bool]) -> list[Plan]:
-    """Local searches under epsilon-constraint keys (:class:`EpsilonScorer`): for the front's f1 levels,
-    largest first, the largest f2 with f1 >= level, then the largest f3 with that f2; at most ``n_ls``
-    searches. Returns the plans found (the caller lets NSGA-II's survival sort them into the front)."""
+    """Local searches under epsilon-constraint keys (:class:`EpsilonScorer`), at most ``n_ls`` of them,
+    in the order of the exact sweep's levels:
+
+    1. f1 levels from the front's largest f1 down (to 0, or until a level's largest f2 is no larger
+       than the level above's): the largest f2 with f1 >= level, then the largest f3 with that f2;
+    2. the f2 levels of the plans found, largest first: the largest f1 with f2 >= level, then the
+       largest f3 with both.
+
+    Returns the plans found (the caller lets NSGA-II's survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
     ok = np.flatnonzero(np.isfinite(rows[:, 4]))
     if not len(ok):
         return []
-    levels = sorted({float(f) for f in rows[ok, 0]}, reverse=True)
     out: list[Plan] = []
-    for level in levels:
+    pool = [(plans[k], rows[k, :3]) for k in ok]  # (plan, (f1, f2, f3)) of feasible plans
+
+    def search(start: Plan, scorer: EpsilonScorer) -> tuple[Plan, np.ndarray]:
+        q, _, _ = local_search(ctx, scorer, start, rng, ls_evals, moves, deadline_passed=soon)
+        row = evaluate_rows(inst, [q])[0]
+        out.append(q)
+        if np.isfinite(row[4]):
+            pool.append((q, row[:3]))
+        return q, row[:3]
+
+    def start_at(f1_min: float = -1.0, f2_min: float = -1.0, by: tuple[int, ...] = (1, 2)) -> Plan | None:
+        at = [(p, f) for p, f in pool if f[0] >= f1_min - 0.5 and f[1] >= f2_min - 0.5]
+        return max(at, key=lambda x: tuple(x[1][c] for c in by))[0] if at else None
+
+    level, last_f2 = int(round(max(f[0] for _, f in pool))), -np.inf
+    while level >= 0 and len(out) + 2 <= n_ls and not soon():
+        q, f = search(start_at(f1_min=level), EpsilonScorer(inst, weights, "ws", f1_min=level))
+        search(q, EpsilonScorer(inst, weights, "ws", f1_min=level, f2_min=float(f[1])))
+        if f[1] <= last_f2 + 0.5:
+            break
+        level, last_f2 = level - 1, float(f[1])
+    for f2_level in sorted({int(round(f[1])) for _, f in pool}, reverse=True):
         if len(out) + 2 > n_ls or soon():
             break
-        at = ok[rows[ok, 0] >= level - 0.5]
-        k = int(at[np.lexsort((-rows[at, 2], -rows[at, 1]))[0]])  # the most visits, then the least violation
-        f2_scorer = EpsilonScorer(inst, weights, "ws", f1_min=level)
-        q, kq, _ = local_search(ctx, f2_scorer, plans[k], rng, ls_evals, moves, deadline_passed=soon)
-        out.append(q)
-        f3_scorer = EpsilonScorer(inst, weights, "ws", f1_min=level, f2_min=float(kq[2]))
-        q, _, _ = local_search(ctx, f3_scorer, q, rng, ls_evals, moves, deadline_passed=soon)
-        out.append(q)
+        q, f = search(start_at(f2_min=f2_level, by=(0, 2)),
+                      EpsilonScorer(inst, weights, "ws", f2_min=float(f2_level), raise_f1=True))
+        search(q, EpsilonScorer(inst, weights, "ws", f1_min=float(f[0]), f2_min=float(f2_level)))
     return out
 
 
