@@ -107,16 +107,19 @@ class _Sweep:
         return max(at, key=lambda p: (p[2], p[1])) if at else None
 
     def f2_cap(self, e1: int) -> float:
-        """An upper bound on f2 over the plans with f1 >= e1 (the plain master's; -1: none exists)."""
+        """An upper bound on f2 over the plans with f1 >= e1 (the plain master's, and no more than at a
+        lower f1 level; -1: none exists)."""
         if e1 not in self.f2_caps:
             m = self.master("plain").solve("f2", {"f1": e1}, time_limit=self.budget())
-            self.f2_caps[e1] = (-1.0 if m["status"] == "infeasible" else math.inf if m["bound"] is None
-                                else float(math.floor(m["bound"] + 1e-6)))
+            cap = (-1.0 if m["status"] == "infeasible" else math.inf if m["bound"] is None
+                   else float(math.floor(m["bound"] + 1e-6)))
+            self.f2_caps[e1] = min([cap] + [c for k, c in self.f2_caps.items() if k < e1])
         return self.f2_caps[e1]
 
     def level(self, e1: int, e2: int) -> dict:
         """One level's record: ``empty`` (proven), or ``upper`` (its upper point), ``next_e2`` and
-        ``closed`` (a lower point reaches the bound); neither when the limit struck before a bound."""
+        ``closed`` (a lower point reaches the bound). A solve the time limit stops still bounds the
+        level (its dual bound, else f3 <= 0)."""
         from airsurv_opt.solve.coverage_milp import solve_coverage_milp
 
         rec: dict = {"e1": e1, "e2": e2}
@@ -131,11 +134,12 @@ class _Sweep:
         rec.update({"master_status": m["status"], "master_bound": m["bound"], "master_s": m["solve_s"]})
         if m["status"] == "infeasible":
             return {**rec, "empty": "revisit master"}
-        if m["bound"] is None:
-            return rec
         self.offer(m["plan"])
-        u = m["bound"]
-        m2 = int(round(m["master_f"][1])) if m["status"] == "optimal" else e2
+        cap = self.f2_cap(e1)
+        u = min(0.0, m["bound"] if m["bound"] is not None else 0.0)  # f3 <= 0 for every plan (2.34)
+        # the levels up to m2 share the master's optimum; without its bound, u = 0 holds up to the cap
+        m2 = (int(round(m["master_f"][1])) if m["status"] == "optimal" else
+              e2 if m["bound"] is not None or not math.isfinite(cap) else int(cap))
         p = self.best_at(e1, e2)
         if self.milp and (p is None or p[2] < u - F3_TOL) and self.left() > 1.0:
             self.say(f"level f1 >= {e1}, f2 >= {e2}: MILP (best known f3 {'-' if p is None else round(p[2], 4)}, "
@@ -174,9 +178,6 @@ class _Sweep:
                     rec = self.level(e1, e2)
                     levels.append(rec)
                     if "empty" in rec:
-                        break
-                    if "upper" not in rec:  # the limit struck before a bound
-                        complete = False
                         break
                     upper.append(rec.pop("upper"))
                     e2 = rec["next_e2"]

@@ -122,13 +122,11 @@ class Scorer:
 @dataclass
 class EpsilonScorer(Scorer):
     """Keys of the epsilon-constraint method on (f1, f2, f3): f1 >= ``f1_min`` first, then the larger
-    f2 (``f2_min`` None), or f2 >= ``f2_min`` and then the larger f3; with ``raise_f1``, f2 >= ``f2_min``
-    first, then the larger f1; ties: the larger f3, then ws. Used by the memetic method's front
-    sweep, which fills the front between the plans of largest ws."""
+    f2 (``f2_min`` None), or f2 >= ``f2_min`` and then the larger f3; ties: the larger ws. Used by the
+    memetic method's front sweep, which fills the front between the plans of largest ws."""
 
     f1_min: float = 0.0
     f2_min: float | None = None
-    raise_f1: bool = False
 
     def keys(self, plans: Sequence) -> np.ndarray:
         self.n_evals += len(plans)
@@ -136,10 +134,7 @@ class EpsilonScorer(Scorer):
         ws = weighted_sum(self.inst, r["f1"], r["f2"], r["f3"], self.weights)
         feas = r["feasible"].astype(float)
         lvl1 = (r["f1"] >= self.f1_min - 0.5).astype(float)
-        if self.raise_f1:
-            lvl2 = (r["f2"] >= (self.f2_min or 0.0) - 0.5).astype(float)
-            cols, tol = [feas, lvl2, r["f1"], r["f3"], ws], [0.5, 0.5, 0.5, _TOL_F3, _TOL_WS]
-        elif self.f2_min is None:
+        if self.f2_min is None:
             cols, tol = [feas, lvl1, r["f2"], r["f3"], ws], [0.5, 0.5, 0.5, _TOL_F3, _TOL_WS]
         else:
             lvl2 = (r["f2"] >= self.f2_min - 0.5).astype(float)

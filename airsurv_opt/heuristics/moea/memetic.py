@@ -359,14 +359,11 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
 def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], plans: list[Plan], rng: np.random.Generator,
                 moves: _Moves, n_ls: int, ls_evals: int, soon: Callable[[], bool]) -> list[Plan]:
     """Local searches under epsilon-constraint keys (:class:`EpsilonScorer`), at most ``n_ls`` of them,
-    in the order of the exact sweep's levels:
-
-    1. f1 levels from the front's largest f1 down (to 0, or until a level's largest f2 is no larger
-       than the level above's): the largest f2 with f1 >= level, then the largest f3 with that f2;
-    2. the f2 levels of the plans found, largest first: the largest f1 with f2 >= level, then the
-       largest f3 with both.
-
-    Returns the plans found (the caller lets NSGA-II's survival sort them into the front)."""
+    along the levels of the exact sweep (:func:`~airsurv_opt.solve.coverage_milp.pareto_front`): for
+    f1 levels L from the front's largest f1 down (to 0, or until a level's largest f2 is no larger
+    than the level above's), the largest f2 with f1 >= L (F), then for e2 = 0, ... <= F the largest
+    f3 with f1 >= L, f2 >= e2 (next e2: the f2 found + 1). Returns the plans found (the caller lets
+    NSGA-II's survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
     ok = np.flatnonzero(np.isfinite(rows[:, 4]))
     if not len(ok):
@@ -374,31 +371,37 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
     out: list[Plan] = []
     pool = [(plans[k], rows[k, :3]) for k in ok]  # (plan, (f1, f2, f3)) of feasible plans
 
-    def search(start: Plan, scorer: EpsilonScorer) -> tuple[Plan, np.ndarray]:
-        q, _, _ = local_search(ctx, scorer, start, rng, ls_evals, moves, deadline_passed=soon)
+    def search(start: Plan, f1_min: float, f2_min: float | None) -> np.ndarray | None:
+        """Local search at the level; the (f1, f2, f3) reached (None: infeasible)."""
+        q, _, _ = local_search(ctx, EpsilonScorer(inst, weights, "ws", f1_min=f1_min, f2_min=f2_min), start, rng,
+                               ls_evals, moves, deadline_passed=soon)
         row = evaluate_rows(inst, [q])[0]
         out.append(q)
-        if np.isfinite(row[4]):
-            pool.append((q, row[:3]))
-        return q, row[:3]
+        if not np.isfinite(row[4]):
+            return None
+        pool.append((q, row[:3]))
+        return row[:3]
 
-    def start_at(f1_min: float = -1.0, f2_min: float = -1.0, by: tuple[int, ...] = (1, 2)) -> Plan | None:
-        at = [(p, f) for p, f in pool if f[0] >= f1_min - 0.5 and f[1] >= f2_min - 0.5]
-        return max(at, key=lambda x: tuple(x[1][c] for c in by))[0] if at else None
+    def start_at(f1_min: float, f2_min: float = -1.0) -> Plan:
+        """The pool's plan of highest (f2, f3) at the level, else of highest f2 at f1 >= f1_min."""
+        at = [x for x in pool if x[1][0] >= f1_min - 0.5 and x[1][1] >= f2_min - 0.5] \
+            or [x for x in pool if x[1][0] >= f1_min - 0.5] or pool
+        return max(at, key=lambda x: (x[1][2], x[1][1]) if f2_min >= 0 else (x[1][1], x[1][2]))[0]
 
-    level, last_f2 = int(round(max(f[0] for _, f in pool))), -np.inf
-    while level >= 0 and len(out) + 2 <= n_ls and not soon():
-        q, f = search(start_at(f1_min=level), EpsilonScorer(inst, weights, "ws", f1_min=level))
-        search(q, EpsilonScorer(inst, weights, "ws", f1_min=level, f2_min=float(f[1])))
-        if f[1] <= last_f2 + 0.5:
+    level, last_top = int(round(max(f[0] for _, f in pool))), -np.inf
+    while level >= 0 and len(out) < n_ls and not soon():
+        f = search(start_at(level), float(level), None)
+        if f is None or f[0] < level - 0.5:
             break
-        level, last_f2 = level - 1, float(f[1])
-    for f2_level in sorted({int(round(f[1])) for _, f in pool}, reverse=True):
-        if len(out) + 2 > n_ls or soon():
+        top, e2 = float(f[1]), 0.0
+        while e2 <= top + 0.5 and len(out) < n_ls and not soon():
+            g = search(start_at(level, e2), float(level), e2)
+            if g is None or g[0] < level - 0.5 or g[1] < e2 - 0.5:
+                break
+            e2 = float(round(g[1])) + 1.0
+        if top <= last_top + 0.5:
             break
-        q, f = search(start_at(f2_min=f2_level, by=(0, 2)),
-                      EpsilonScorer(inst, weights, "ws", f2_min=float(f2_level), raise_f1=True))
-        search(q, EpsilonScorer(inst, weights, "ws", f1_min=float(f[0]), f2_min=float(f2_level)))
+        level, last_top = level - 1, top
     return out
 
 
