@@ -36,6 +36,14 @@ seeds, population and generation cap, then local search, patrol immigrants and M
 same fields (``memetic_*``) and, with ``front``, its hypervolume ratio to the exact front
 (``hv_ratio_memetic``).
 
+``front_method`` "ti" (with ``front``) computes the certified front instead
+(:func:`~airsurv_opt.solve.coverage_front.certified_front`: the time-indexed master bounds each (f1, f2)
+level, the MILP closes the levels it leaves open, within ``front_total_limit`` s per instance and
+``front_time_limit`` s per solve; the EA's and the memetic method's points are its known plans):
+``front_exact`` are the lower points (the exact front when ``front_exact_proven``), ``front_upper`` the
+upper points, and ``hv_ratio_<name>_certified`` = HV(front) / HV(upper points) is a proven lower bound
+of the ratio to the exact front (``hv_ratio``, ``hv_ratio_memetic``: over the lower points).
+
 Each row names the bound's scope (``exact_bound_scope``; "full" = (2.1)-(2.25) as stated).
 
 ``exact_method`` "milp" (default) solves the MILP; "ti" is ``coverage solve --method ti`` (the

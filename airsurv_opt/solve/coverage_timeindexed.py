@@ -299,10 +299,10 @@ class _Master:
         return sparse.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
                                  shape=(self.m, self.n))
 
-    def upper(self) -> np.ndarray:
+    def row_upper(self) -> np.ndarray:
         return np.concatenate(self.hi).copy()
 
-    def ub_array(self) -> np.ndarray:
+    def var_upper(self) -> np.ndarray:
         return np.concatenate(self.ub)
 
     def integrality(self) -> np.ndarray:
@@ -489,13 +489,13 @@ class TimeIndexedMaster:
             cost[self.cells] = -c[2] * self.h3
         lb = np.zeros(self.M.n)
         lb[self.f1] = math.ceil(float(eps.get("f1", 0.0)) - 1e-9)  # f1 is an integer
-        hi = self.M.upper()
+        hi = self.M.row_upper()
         hi[self.f2_row] = -math.ceil(float(eps.get("f2", 0.0)) - 1e-9)  # so is f2
         t0 = time.perf_counter()
         if time_limit <= 0:
             return {"bound": None, "master_value": None, "status": "time_limit", "plan": None, "master_f": None,
                     "message": "the time limit struck before the master solve", "solve_s": 0.0}
-        res = _highs_max(cost, self.A, hi, lb, self.M.ub_array(), self.M.integrality(), time_limit)
+        res = _highs_max(cost, self.A, hi, lb, self.M.var_upper(), self.M.integrality(), time_limit)
         const = -pen * S
         bound = None if res["dual"] is None else res["dual"] + const
         value = None if res["x"] is None else res["value"] + const
