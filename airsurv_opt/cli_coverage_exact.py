@@ -136,7 +136,8 @@ def solve(
                                "with the relaxation bound (for instances whose MILP is too large) | ti: the "
                                "time-indexed flight-column relaxation, the patrol heuristic, then the MILP from "
                                "the best plan (small instances) | auto: milp when the full model stays small or "
-                               "caps are given, else bound."),
+                               "caps are given (for ws as stated: the MILP for a quarter of the time, then ti "
+                               "with its plan and bound), else bound."),
     seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound or ti, --warm-start patrol)."),
     ea_schedule_space: bool = typer.Option(False, "--ea-space", help="Restrict the schedule to the EA's: integer "
                                            "wait slots of T_h, at most l_max (§2.5.3)."),

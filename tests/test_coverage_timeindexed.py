@@ -138,3 +138,14 @@ def test_cli_ti_json_is_the_result():
     d = json.loads(out.stdout)
     assert d["status"] == "optimal" and d["objective"] == pytest.approx(0.4)
     assert d["stats"]["bound_source"] in ("time-indexed relaxation", "relaxation (2.16)-(2.19)")
+
+
+def test_auto_hands_over_to_ti_when_the_milp_proves_nothing():
+    """small/seed-7: the MILP alone stops at its limit (crossval), the time-indexed relaxation proves
+    the optimum at once; ``auto`` runs the MILP for its share, then ``ti`` with the MILP's plan."""
+    res = solve_coverage(small_instance(7), time_limit=40, seed=0)
+    assert res.status.value == "optimal" and res.stats["auto"] == "milp, then ti"
+    assert res.objective == pytest.approx(0.3359375, abs=1e-9) and res.stats["bound_scope"] == "full"
+    assert res.time_s <= 40 + 5
+    quick = solve_coverage(fixture("one-cell"), time_limit=30)  # the MILP proves it: no hand-over
+    assert quick.status.value == "optimal" and quick.stats["auto"] == "milp"

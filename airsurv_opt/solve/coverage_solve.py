@@ -17,7 +17,10 @@ ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.cov
          relaxation again with its revisit rows (the rest of ``TI_SHARE``) and the MILP from the
          best plan for the time left; the bound is the smallest of these bounds
 auto     ``milp`` when the model with the derived caps (full scope) stays within
-         ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``
+         ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``; for
+         ws (2.36) of the problem as stated, the MILP gets ``AUTO_MILP_SHARE`` of the time first
+         and, when it proves nothing, ``ti`` the rest with the MILP's plan and bound (the MILP
+         again, from its plan, when the routes are too many to enumerate)
 =======  ====================================================================================
 
 Both give one :class:`~airsurv_opt.result.Result` scored by the one evaluator. Status
@@ -40,6 +43,7 @@ TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
 PATROL_SHARE, PATROL_MAX_S = 0.1, 20.0  # of the time limit (at most) for the patrol heuristic (``ti``)
 MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
 MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
+AUTO_MILP_SHARE = 0.25  # of the time limit for ``auto``'s first MILP before ``ti`` (ws of the problem as stated)
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
 RELAXATION = "relaxation (2.16)-(2.19)"
@@ -127,8 +131,10 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
 
 
 def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0,
-                       t_start: float | None = None, on_phase: Callable[[str], None] | None = None) -> Result:
-    """``ti`` mode (module docstring)."""
+                       t_start: float | None = None, on_phase: Callable[[str], None] | None = None,
+                       start: Result | None = None) -> Result:
+    """``ti`` mode (module docstring); ``start``: an earlier Result (``auto``'s MILP) whose feasible
+    plan joins the candidates and whose bound, when it holds for the full problem, the bounds."""
     from airsurv_opt.errors import ParameterError
     from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
     from airsurv_opt.heuristics.coverage_patrol import plan_patrol
@@ -168,6 +174,11 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     def reached() -> bool:
         return best is not None and bound is not None and best >= bound - PROOF_TOL * max(1.0, abs(bound))
 
+    if start is not None:
+        if start.evaluation is not None and start.evaluation.get("feasible"):
+            offer(start.solution, start.objective)
+        if start.stats.get("bound_scope") == "full":
+            tighten(start.bound, start.stats.get("bound_source", "milp"))
     if ti.get("plan") is not None:  # the master's own flights, when the evaluator accepts them
         ev = evaluate_plan(inst, ti["plan"])
         if ev["feasible"]:
@@ -226,6 +237,11 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     params.seed(seed)
     check_bound_mode(method, objective=objective, weights=weights, **milp)
     chosen = choose_method(inst, method, kappa, flights)
+    as_stated = (objective == "ws" and weights is None and not milp.get("eps") and not milp.get("ea_schedule_space")
+                 and milp.get("revisit", "soft") == "soft" and milp.get("warm_start") is None
+                 and flights is None and kappa in ("auto", "full", None))
+    if method == "auto" and chosen == "milp" and as_stated:
+        return _milp_then_ti(inst, time_limit=time_limit, seed=seed, t0=t0, kappa=kappa, on_phase=on_phase, **milp)
     if chosen == "ti":
         return solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase)
     if chosen == "bound":
@@ -236,3 +252,27 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     if milp.get("eps") or milp.get("revisit", "soft") != "soft":
         return res  # the relaxation bounds the unconstrained problem only
     return with_relaxation_bound(inst, res, objective, weights)
+
+
+def _milp_then_ti(inst: CoverageInstance, *, time_limit: float, seed: int, t0: float, kappa: str | None,
+                  on_phase: Callable[[str], None] | None, **milp: object) -> Result:
+    """``auto`` on ws of the problem as stated (module docstring)."""
+    from airsurv_opt.errors import ParameterError
+    from airsurv_opt.evaluation.coverage import MissionPlan
+    from airsurv_opt.solve.coverage_milp import solve_coverage_milp
+
+    first = solve_coverage_milp(inst, time_limit=AUTO_MILP_SHARE * time_limit, kappa=kappa, on_phase=on_phase, **milp)
+    first = with_relaxation_bound(inst, first, "ws", None)
+    left = float(time_limit) - (time.perf_counter() - t0)
+    if first.status in (Status.OPTIMAL, Status.INFEASIBLE, Status.ERROR) or left <= 2 * BOUND_RESERVE_S + 1.0:
+        return first.model_copy(update={"time_s": time.perf_counter() - t0,
+                                        "stats": {**first.stats, "auto": "milp"}})
+    try:
+        res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, start=first)
+        return res.model_copy(update={"stats": {**res.stats, "auto": "milp, then ti"}})
+    except ParameterError:  # too many routes for ti: the MILP again, from its plan, for the time left
+        start = MissionPlan.from_dict(inst, first.solution) if first.solution is not None else None
+        res = solve_coverage_milp(inst, time_limit=max(float(time_limit) - (time.perf_counter() - t0), 1e-3),
+                                  kappa=kappa, warm_start=start, on_phase=on_phase, **milp)
+        res = with_relaxation_bound(inst, res, "ws", None)
+        return res.model_copy(update={"time_s": time.perf_counter() - t0, "stats": {**res.stats, "auto": "milp"}})
