@@ -387,8 +387,10 @@ def bench_bound(
     method: str = typer.Option("auto", help="`coverage solve --method` of every row (auto | milp | bound | ti); "
                                "the files are coverage_bound.* for auto, else coverage_bound_METHOD.*."),
     workers: int = typer.Option(1, help="Rows run at once (>= 1; each is single-threaded)."),
-    out_dir: Path = typer.Option(work_path("bench"), "--out", help="Folder of coverage_bound.jsonl/.json/.md (the "
-                                                                   "tracked tables only with --out benchmarks/results)."),
+    out_dir: Path = typer.Option(work_path("bench"), "--out", help="Folder of coverage_bound[_METHOD].jsonl/.json/.md "
+                                                                   "(coverage_bound: auto on the scenarios, else "
+                                                                   "_METHOD; the tracked tables only with --out "
+                                                                   "benchmarks/results)."),
     resume: bool = typer.Option(True, help="Reuse the rows already in the .jsonl whose whole task matches."),
     as_json: bool = typer.Option(False, "--json", help="Print only the summary as JSON."),
 ) -> None:
@@ -404,7 +406,7 @@ def bench_bound(
     check_bound_benchmark_parameters(**{k: kw[k] for k in ("instances", "time_limit", "seed", "method", "workers")})
     with json_stdout(as_json) as emit:
         res = run_coverage_bound_benchmark(**kw, progress=not as_json and sys.stderr.isatty())
-    print_bench(res, f"{report_stem(method)}.md", as_json, emit)
+    print_bench(res, f"{report_stem(method, kw['instances'])}.md", as_json, emit)
 
 
 #: ``python -m airsurv_opt.cli_coverage_exact solve|crossval ...`` (before/without cli.py registration)

@@ -149,3 +149,11 @@ def test_auto_hands_over_to_ti_when_the_milp_proves_nothing():
     assert res.time_s <= 40 + 5
     quick = solve_coverage(fixture("one-cell"), time_limit=30)  # the MILP proves it: no hand-over
     assert quick.status.value == "optimal" and quick.stats["auto"] == "milp"
+
+
+def test_bench_report_stems_keep_the_tracked_scenario_table_apart():
+    from airsurv_opt.benchmarks.coverage_bound import SCENARIOS, report_stem
+
+    assert report_stem("auto") == report_stem("auto", SCENARIOS) == "coverage_bound"
+    assert report_stem("auto", ["small/seed-0"]) == "coverage_bound_auto"
+    assert report_stem("ti", ["small/seed-0"]) == report_stem("ti") == "coverage_bound_ti"

@@ -10,7 +10,7 @@ from its reports in the same folder when present) is shown beside it.
 for small instances such as ``small/seed-N``) writes its own files.
 
 Records stream to ``<out>/STEM.jsonl`` (resumable); ``STEM.json`` and ``STEM.md`` hold the summary,
-STEM = :func:`report_stem` (``coverage_bound`` for ``auto``).
+STEM = :func:`report_stem` (``coverage_bound`` for ``auto`` on the thesis scenarios).
 """
 
 from __future__ import annotations
@@ -45,9 +45,10 @@ def _task(task: dict) -> dict:
             "kicks": len(r.stats.get("kicks", [])), "solution": r.solution}
 
 
-def report_stem(method: str) -> str:
-    """File stem of the reports of ``method``."""
-    return "coverage_bound" if method == "auto" else f"coverage_bound_{method}"
+def report_stem(method: str, instances: Sequence[str] = SCENARIOS) -> str:
+    """File stem of the reports of ``method`` on ``instances``: ``coverage_bound`` for ``auto`` on the
+    thesis scenarios (the tracked table), else ``coverage_bound_<method>``."""
+    return "coverage_bound" if method == "auto" and list(instances) == list(SCENARIOS) else f"coverage_bound_{method}"
 
 
 def check_bound_benchmark_parameters(*, instances: Sequence[str] = SCENARIOS, time_limit: float = 600.0,
@@ -71,7 +72,7 @@ def run_coverage_bound_benchmark(*, instances: Sequence[str] = SCENARIOS, time_l
 
     check_bound_benchmark_parameters(instances=instances, time_limit=time_limit, seed=seed, method=method,
                                      workers=workers)
-    stem = report_stem(method)
+    stem = report_stem(method, instances)
     for name in instances:
         open_instance("coverage", name)  # a bad name is refused now, not as a failed row
     out = Path(out_dir)
