@@ -18,7 +18,9 @@ f1 >= e1, f2 >= e2 with dominance filtering (the epsilon-constraint sweep of
 The sweep: for e1 = 0, 1, ... and e2 rising from 0, a level is *closed* when a lower point p reaches
 u (then every plan q with q1 = e1, e2 <= q2 <= p2 has q3 <= u <= p3 (+ ``F3_TOL``): p weakly
 dominates it and is the level's upper point, the next level is e2 = p2 + 1; a known p with f3 = 0
-closes its level at once, since f3 <= 0 for every plan) or when it is proven empty (the sweep goes to
+closes its level at once, since f3 <= 0 for every plan, and so does one that reaches the bound of a
+lower level, f1 >= e1' <= e1 and f2 >= e2' <= e2, whose plans include this level's) or when it is
+proven empty (the sweep goes to
 e1 + 1; e1 stops at an empty (e1, 0)); a level above the plain master's largest f2 at f1 >= e1 is
 empty. An open level adds the upper point (e1, m2, u) and goes on at m2 + 1, m2 the f2 of the
 master's solution (>= e2; the level's bound holds for every higher e2). Every plan of the problem is
@@ -74,6 +76,7 @@ class _Sweep:
         self.say = on_phase or (lambda text: None)
         self.lower = [[float(v) for v in p[:3]] for p in known]
         self.masters: dict[str, object] = {}
+        self.levels: list[dict] = []
         self.f2_caps: dict[int, float] = {}
 
     def left(self) -> float:
@@ -125,8 +128,14 @@ class _Sweep:
         rec: dict = {"e1": e1, "e2": e2}
         p = self.best_at(e1, e2)
         if p is not None and p[2] >= -F3_TOL:  # f3 <= 0 for every plan (2.34): p is the level's best
-            return {**rec, "closed": True, "by": "f3 = 0", "point": p, "upper": list(p),
+            return {**rec, "closed": True, "by": "f3 = 0", "bound": 0.0, "point": p, "upper": list(p),
                     "next_e2": int(round(p[1])) + 1}
+        # a level's plans are plans of every lower level: their bounds hold here too
+        inherited = min([r["bound"] for r in self.levels if "bound" in r and r["e1"] <= e1 and r["e2"] <= e2],
+                        default=0.0)
+        if p is not None and p[2] >= inherited - F3_TOL:
+            return {**rec, "closed": True, "by": "a lower level's bound", "bound": inherited, "point": p,
+                    "upper": list(p), "next_e2": int(round(p[1])) + 1}
         if e2 > self.f2_cap(e1):
             return {**rec, "empty": f"f2 <= {self.f2_cap(e1):g} (plain master)"}
         self.say(f"level f1 >= {e1}, f2 >= {e2}: master")
@@ -136,7 +145,7 @@ class _Sweep:
             return {**rec, "empty": "revisit master"}
         self.offer(m["plan"])
         cap = self.f2_cap(e1)
-        u = min(0.0, m["bound"] if m["bound"] is not None else 0.0)  # f3 <= 0 for every plan (2.34)
+        u = min(inherited, m["bound"] if m["bound"] is not None else 0.0)  # f3 <= 0 for every plan (2.34)
         # the levels up to m2 share the master's optimum; without its bound, u = 0 holds up to the cap
         m2 = (int(round(m["master_f"][1])) if m["status"] == "optimal" else
               e2 if m["bound"] is not None or not math.isfinite(cap) else int(cap))
@@ -167,7 +176,7 @@ class _Sweep:
         from airsurv_opt.solve.coverage_milp import nondominated
         from airsurv_opt.solve.coverage_timeindexed import DeadlinePassed
 
-        upper, levels, complete, e1 = [], [], True, 0
+        upper, levels, complete, e1 = [], self.levels, True, 0
         try:
             while complete:
                 e2 = 0
