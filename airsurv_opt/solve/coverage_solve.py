@@ -134,7 +134,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
                        t_start: float | None = None, on_phase: Callable[[str], None] | None = None,
                        start: Result | None = None) -> Result:
     """``ti`` mode (module docstring); ``start``: an earlier Result (``auto``'s MILP) whose feasible
-    plan joins the candidates and whose bound, when it holds for the full problem, the bounds."""
+    plan joins the candidates and whose bound joins the bounds when it holds for the full problem."""
     from airsurv_opt.errors import ParameterError
     from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
     from airsurv_opt.heuristics.coverage_patrol import plan_patrol
