@@ -123,7 +123,9 @@ def _markdown(meta: dict, s: dict) -> str:
              f"Rows: {meta['rows_computed']} computed in this run, {meta['rows_reused']} reused.", "",
              "Method auto on the scenarios: the cyclic patrol heuristic with local search and kicks "
              "(`heuristics.coverage_patrol`) for the whole time limit against the relaxation of (2.16)-(2.19) "
-             "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`). Method ti: the "
+             "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`); on instances "
+             "whose full MILP is small: the MILP for a quarter of the time, then method ti with its plan and bound "
+             "when it proves nothing. Method ti: the "
              "time-indexed flight-column relaxation (`solve.coverage_timeindexed`), the patrol heuristic and the "
              "memetic method against it, then the MILP from the best plan. Every bound here holds for every "
              "feasible plan of (2.1)-(2.25) (bound scope `full`). Gap = (bound - ws) / ws.", "",
