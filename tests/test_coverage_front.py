@@ -23,6 +23,7 @@ def test_hand_derived_front_is_proven_exact():
     assert np.allclose(cf["lower"], [[0.0, 1.0, -0.5], [1.0, 2.0, -3.0]], atol=1e-6)
     assert np.allclose(cf["upper"], cf["lower"], atol=1e-6)
     assert all(r.get("closed") or "empty" in r for r in cf["levels"])
+    assert cf["levels"][-1] == {"e1": 2, "e2": 0, "empty": "f1 <= 1 (plain master)"}  # the master's f1 cap ends it
 
 
 def test_upper_points_dominate_every_heuristic_plan_and_the_hypervolumes_nest():

@@ -21,8 +21,8 @@ dominates it and is the level's upper point, the next level is e2 = p2 + 1; a kn
 closes its level at once, since f3 <= 0 for every plan, and so does one that reaches the bound of a
 lower level, f1 >= e1' <= e1 and f2 >= e2' <= e2, whose plans include this level's) or when it is
 proven empty (the sweep goes to
-e1 + 1; e1 stops at an empty (e1, 0)); a level above the plain master's largest f2 at f1 >= e1 is
-empty. An open level adds the upper point (e1, m2, u) and goes on at m2 + 1, m2 the f2 of the
+e1 + 1; e1 stops at an empty (e1, 0)); a level above the plain master's largest f1, or above its
+largest f2 at f1 >= e1, is empty. An open level adds the upper point (e1, m2, u) and goes on at m2 + 1, m2 the f2 of the
 master's solution (>= e2; the level's bound holds for every higher e2). Every plan of the problem is
 then weakly dominated by an upper point, so
 
@@ -78,6 +78,7 @@ class _Sweep:
         self.masters: dict[str, object] = {}
         self.levels: list[dict] = []
         self.f2_caps: dict[int, float] = {}
+        self.f1_top: float | None = None
 
     def left(self) -> float:
         return self.time_limit - (time.perf_counter() - self.t0)
@@ -109,6 +110,14 @@ class _Sweep:
         at = [p for p in self.lower if p[0] >= e1 - 1e-9 and p[1] >= e2 - 1e-9]
         return max(at, key=lambda p: (p[2], p[1])) if at else None
 
+    def f1_cap(self) -> float:
+        """An upper bound on f1 over all plans (the plain master's; -1: no plan)."""
+        if self.f1_top is None:
+            m = self.master("plain").solve("f1", time_limit=self.budget())
+            self.f1_top = (-1.0 if m["status"] == "infeasible" else math.inf if m["bound"] is None
+                           else float(math.floor(m["bound"] + 1e-6)))
+        return self.f1_top
+
     def f2_cap(self, e1: int) -> float:
         """An upper bound on f2 over the plans with f1 >= e1 (the plain master's, and no more than at a
         lower f1 level; -1: none exists)."""
@@ -136,6 +145,8 @@ class _Sweep:
         if p is not None and p[2] >= inherited - F3_TOL:
             return {**rec, "closed": True, "by": "a lower level's bound", "bound": inherited, "point": p,
                     "upper": list(p), "next_e2": int(round(p[1])) + 1}
+        if e1 > self.f1_cap():
+            return {**rec, "empty": f"f1 <= {self.f1_cap():g} (plain master)"}
         if e2 > self.f2_cap(e1):
             return {**rec, "empty": f"f2 <= {self.f2_cap(e1):g} (plain master)"}
         self.say(f"level f1 >= {e1}, f2 >= {e2}: master")
