@@ -113,18 +113,14 @@ class _Sweep:
     def f1_cap(self) -> float:
         """An upper bound on f1 over all plans (the plain master's; -1: no plan)."""
         if self.f1_top is None:
-            m = self.master("plain").solve("f1", time_limit=self.budget())
-            self.f1_top = (-1.0 if m["status"] == "infeasible" else math.inf if m["bound"] is None
-                           else float(math.floor(m["bound"] + 1e-6)))
+            self.f1_top = _integer_cap(self.master("plain").solve("f1", time_limit=self.budget()))
         return self.f1_top
 
     def f2_cap(self, e1: int) -> float:
         """An upper bound on f2 over the plans with f1 >= e1 (the plain master's, and no more than at a
         lower f1 level; -1: none exists)."""
         if e1 not in self.f2_caps:
-            m = self.master("plain").solve("f2", {"f1": e1}, time_limit=self.budget())
-            cap = (-1.0 if m["status"] == "infeasible" else math.inf if m["bound"] is None
-                   else float(math.floor(m["bound"] + 1e-6)))
+            cap = _integer_cap(self.master("plain").solve("f2", {"f1": e1}, time_limit=self.budget()))
             self.f2_caps[e1] = min([cap] + [c for k, c in self.f2_caps.items() if k < e1])
         return self.f2_caps[e1]
 
@@ -210,6 +206,14 @@ class _Sweep:
                 "exact": complete and all(r.get("closed") or "empty" in r for r in levels), "complete": complete,
                 "levels": levels, "n_levels": len(levels), "time_s": time.perf_counter() - self.t0,
                 "masters": {k: m.size for k, m in self.masters.items()}}
+
+
+def _integer_cap(solve: dict) -> float:
+    """The largest integer value a master solve allows its (integer) objective: -1 when infeasible,
+    inf without a bound."""
+    if solve["status"] == "infeasible":
+        return -1.0
+    return math.inf if solve["bound"] is None else float(math.floor(solve["bound"] + 1e-6))
 
 
 def front_hypervolumes(lower: Sequence[Sequence[float]], upper: Sequence[Sequence[float]],
