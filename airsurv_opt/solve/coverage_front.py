@@ -20,10 +20,10 @@ u (then every plan q with q1 = e1, e2 <= q2 <= p2 has q3 <= u <= p3 (+ ``F3_TOL`
 dominates it and is the level's upper point, the next level is e2 = p2 + 1; a known p with f3 = 0
 closes its level at once, since f3 <= 0 for every plan, and so does one that reaches the bound of a
 lower level, f1 >= e1' <= e1 and f2 >= e2' <= e2, whose plans include this level's) or when it is
-proven empty (the sweep goes to
-e1 + 1; e1 stops at an empty (e1, 0)); a level above the plain master's largest f1, or above its
-largest f2 at f1 >= e1, is empty. An open level adds the upper point (e1, m2, u) and goes on at m2 + 1, m2 the f2 of the
-master's solution (>= e2; the level's bound holds for every higher e2). Every plan of the problem is
+proven empty (the sweep goes to e1 + 1; e1 stops at an empty (e1, 0)); a level above the plain
+master's largest f1, or above its largest f2 at f1 >= e1, is empty. An open level adds the upper
+point (e1, m2, u) and goes on at m2 + 1, m2 the f2 of the master's solution (>= e2; the level's
+bound holds for every higher e2). Every plan of the problem is
 then weakly dominated by an upper point, so
 
     HV(lower points) <= HV(the exact front) <= HV(upper points)
@@ -98,12 +98,16 @@ class _Sweep:
         return self.masters[kind]
 
     def offer(self, plan) -> None:
+        """A plan, scored by the evaluator, joins the lower points when feasible."""
         from airsurv_opt.evaluation.coverage import evaluate_plan
 
         if plan is not None:
-            ev = evaluate_plan(self.inst, plan)
-            if ev["feasible"]:
-                self.lower.append([float(ev[k]) for k in ("f1", "f2", "f3")])
+            self.add(evaluate_plan(self.inst, plan))
+
+    def add(self, ev: dict | None) -> None:
+        """An evaluation (the evaluator's dict) joins the lower points when feasible."""
+        if ev is not None and ev["feasible"]:
+            self.lower.append([float(ev[k]) for k in ("f1", "f2", "f3")])
 
     def best_at(self, e1: int, e2: int) -> list[float] | None:
         """The known point of highest f3 (then f2) at the level."""
@@ -133,14 +137,12 @@ class _Sweep:
         rec: dict = {"e1": e1, "e2": e2}
         p = self.best_at(e1, e2)
         if p is not None and p[2] >= -F3_TOL:  # f3 <= 0 for every plan (2.34): p is the level's best
-            return {**rec, "closed": True, "by": "f3 = 0", "bound": 0.0, "point": p, "upper": list(p),
-                    "next_e2": int(round(p[1])) + 1}
+            return _closed(rec, p, "f3 = 0", 0.0)
         # a level's plans are plans of every lower level: their bounds hold here too
         inherited = min([r["bound"] for r in self.levels if "bound" in r and r["e1"] <= e1 and r["e2"] <= e2],
                         default=0.0)
         if p is not None and p[2] >= inherited - F3_TOL:
-            return {**rec, "closed": True, "by": "a lower level's bound", "bound": inherited, "point": p,
-                    "upper": list(p), "next_e2": int(round(p[1])) + 1}
+            return _closed(rec, p, "a lower level's bound", inherited)
         if e1 > self.f1_cap():
             return {**rec, "empty": f"f1 <= {self.f1_cap():g} (plain master)"}
         if e2 > self.f2_cap(e1):
@@ -164,20 +166,17 @@ class _Sweep:
                                     time_limit=self.budget())
             rec.update({"milp_status": r.status.value, "milp_bound": r.bound, "milp_s": r.time_s,
                         "milp_scope": r.stats.get("bound_scope")})
-            if r.evaluation is not None and r.evaluation["feasible"]:
-                self.lower.append([float(r.evaluation[k]) for k in ("f1", "f2", "f3")])
+            self.add(r.evaluation)
             if r.stats.get("bound_scope") == "full":
                 if r.status.value == "infeasible":
                     return {**rec, "empty": "MILP"}
                 if r.bound is not None and math.isfinite(r.bound):
                     u = min(u, float(r.bound))
             p = self.best_at(e1, e2)
-        rec["bound"] = u
         if p is not None and p[2] >= u - F3_TOL:  # p weakly dominates every plan of f1 = e1, f2 <= p2
-            return {**rec, "closed": True, "by": "bound reached", "point": p, "upper": list(p),
-                    "next_e2": int(round(p[1])) + 1}
+            return _closed(rec, p, "bound reached", u)
         top = max(m2, e2)  # open: u bounds every level from e2 on
-        return {**rec, "closed": False, "upper": [float(e1), float(top), u], "next_e2": top + 1}
+        return {**rec, "bound": u, "closed": False, "upper": [float(e1), float(top), u], "next_e2": top + 1}
 
     def run(self) -> dict:
         from airsurv_opt.solve.coverage_milp import nondominated
@@ -206,6 +205,12 @@ class _Sweep:
                 "exact": complete and all(r.get("closed") or "empty" in r for r in levels), "complete": complete,
                 "levels": levels, "n_levels": len(levels), "time_s": time.perf_counter() - self.t0,
                 "masters": {k: m.size for k, m in self.masters.items()}}
+
+
+def _closed(rec: dict, p: list[float], by: str, bound: float) -> dict:
+    """The record of a level closed by the lower point ``p`` (its upper point too) at ``bound``."""
+    return {**rec, "closed": True, "by": by, "bound": bound, "point": p, "upper": list(p),
+            "next_e2": int(round(p[1])) + 1}
 
 
 def _integer_cap(solve: dict) -> float:

@@ -300,7 +300,7 @@ class _Master:
                                  shape=(self.m, self.n))
 
     def row_upper(self) -> np.ndarray:
-        return np.concatenate(self.hi).copy()
+        return np.concatenate(self.hi)
 
     def var_upper(self) -> np.ndarray:
         return np.concatenate(self.ub)
@@ -465,7 +465,7 @@ class TimeIndexedMaster:
         if points.size:
             self.cells = _add_revisit_relaxation(M, inst, routes, groups, cols, lam, points)
         self.M = M
-        self.A = M.matrix()
+        self.A, self.row_hi, self.var_ub, self.integrality = M.matrix(), M.row_upper(), M.var_upper(), M.integrality()
         self.size = {"n_columns": int(nc), "n_rows": int(M.m), "grid_h": grid_h,
                      "f3_grid_h": f3_grid_h if points.size else None, "build_s": time.perf_counter() - t0}
 
@@ -489,13 +489,13 @@ class TimeIndexedMaster:
             cost[self.cells] = -c[2] * self.h3
         lb = np.zeros(self.M.n)
         lb[self.f1] = math.ceil(float(eps.get("f1", 0.0)) - 1e-9)  # f1 is an integer
-        hi = self.M.row_upper()
+        hi = self.row_hi.copy()
         hi[self.f2_row] = -math.ceil(float(eps.get("f2", 0.0)) - 1e-9)  # so is f2
         t0 = time.perf_counter()
         if time_limit <= 0:
             return {"bound": None, "master_value": None, "status": "time_limit", "plan": None, "master_f": None,
                     "message": "the time limit struck before the master solve", "solve_s": 0.0}
-        res = _highs_max(cost, self.A, hi, lb, self.M.var_upper(), self.M.integrality(), time_limit)
+        res = _highs_max(cost, self.A, hi, lb, self.var_ub, self.integrality, time_limit)
         const = -pen * S
         bound = None if res["dual"] is None else res["dual"] + const
         value = None if res["x"] is None else res["value"] + const
