@@ -232,3 +232,78 @@ def test_target_stops_the_generations_once_reached(seed0):
     assert free.stats["memetic"]["stop"] != "target"
     with pytest.raises(ParameterError, match="target"):
         plan_memetic(seed0, seed=3, memetic=QUICK, target=float("nan"), **EA)
+
+
+def test_fitting_plan_drops_the_last_flights_until_the_schedule_fits():
+    """Overlapping flights (as the time-indexed relaxation's plans may have) are pushed apart to
+    T^dmin; what then lands after Tm goes, the latest take-off first."""
+    from airsurv_opt.heuristics.moea.memetic import fitting_plan
+
+    inst = small_instance(7)  # T^f 1.5 h, T^dmin 1 h, Tm 8 h: [0, 2, 0] takes 1.25 h
+    ctx = _ctx(inst)
+    fits = MissionPlan([[0.0, 2.0, 4.0, 6.0], []], [[[0, 2, 0]] * 4, []])
+    q, dropped = fitting_plan(ctx, fits)
+    assert dropped == 0 and takeoffs(ctx, q, 0) == pytest.approx([0.0, 2.25, 4.5, 6.75])
+    q, dropped = fitting_plan(ctx, MissionPlan([[0.0, 1.5, 3.0, 4.5, 6.0], [0.0]], [[[0, 2, 0]] * 5, [[1]]]))
+    assert dropped == 1 and len(q.paths[0]) == 4 and len(q.paths[1]) == 1
+    assert evaluate_plan(inst, decode(inst, q))["feasible"]
+
+
+def test_master_levels_propose_the_point_the_local_search_missed():
+    """small/seed-7's exact front holds (3, 23, 0); the plain sweep found only (3, 24, -4) and (4, 22, 0).
+    The relaxation at f1 >= 3, f2 >= 23 bounds f3 by 0, and its fine plan, fitted and searched at the
+    level, reaches it."""
+    from airsurv_opt.heuristics.moea.local_search import EpsilonScorer
+    from airsurv_opt.heuristics.moea.memetic import fitting_plan
+    from airsurv_opt.solve.coverage_memetic import MasterLevels
+
+    inst = small_instance(7)
+    levels = MasterLevels(inst)
+    plan, info = levels("f2", 3.0, None, None)
+    assert info["status"] == "optimal" and info["bound"] == pytest.approx(24.0) and plan is not None
+    plan, info = levels("f3", 3.0, 23.0, None, fine=True)
+    assert info["grid_h"] == 0.05 and info["bound"] == pytest.approx(0.0, abs=1e-9)
+    ctx = _ctx(inst)
+    start, _ = fitting_plan(ctx, plan)
+    sc = EpsilonScorer(inst, inst.weights, "ws", f1_min=3.0, f2_min=23.0)
+    q, _, _ = local_search(ctx, sc, start, np.random.default_rng(0), 4000)
+    ev = evaluate_plan(inst, decode(inst, q))
+    assert ev["feasible"] and ev["f1"] >= 3 and ev["f2"] >= 23 and ev["f3"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_master_levels_switch_off_when_the_routes_are_too_many():
+    from airsurv_opt.solve.coverage_memetic import MasterLevels
+
+    levels = MasterLevels(load("coverage/scenario-1"))
+    plan, info = levels("f2", 0.0, None, None)
+    assert plan is None and "routes" in info["skipped"] and info["deterministic"]
+    assert levels("f3", 0.0, 0.0, None)[1]["skipped"] == info["skipped"]
+
+
+def test_front_sweep_keeps_a_better_proposal_and_stops_at_its_bound():
+    """With a proposer, a level's search also starts from the proposed plan; the better result stands,
+    and once a plan reaches the proposer's bound no further (fine) try is asked for."""
+    from airsurv_opt.heuristics.moea.local_search import _Moves
+    from airsurv_opt.heuristics.moea.memetic import front_sweep
+
+    inst = small_instance(6)
+    ctx = _ctx(inst)
+    best = MissionPlan([[0.0, 3.2836725609052797, 6.382949445058608]], [[[0, 2, 0], [1, 0], [0, 1]]])
+    assert [evaluate_plan(inst, best)[k] for k in ("f1", "f2")] == [2.0, 7.0]  # the exact front's (2, 7, -4)
+    ea = plan_coverage(inst, "nsga2", seed=0, **EA)
+    calls = []
+
+    def propose(f1_min, f2_min, fine):
+        # the coarse try of the f2 levels says it had to drop flights: a fine try follows
+        info = {"bound": 7.0 if f2_min is None and f1_min <= 2 else None, "dropped_flights": int(not fine)}
+        calls.append(((f1_min, f2_min, fine), info))
+        return (plan_from_mission(ctx, best) if f2_min is None else None), info
+
+    swept = front_sweep(ctx, inst, inst.weights, [plan_from_mission(ctx, MissionPlan.from_dict(inst, ea.solution))],
+                        np.random.default_rng(0), _Moves(ctx), 24, 2000, lambda: False, propose)
+    rows = evaluate_population(inst, swept)
+    assert any(f and f1 >= 2 and f2 >= 7 for f, f1, f2 in zip(rows["feasible"], rows["f1"], rows["f2"]))
+    at = {key: info for key, info in calls}
+    assert at[(1.0, None, False)]["accepted"]  # the proposal beat the population's best at f1 >= 1 (the EA's f1)
+    assert at[(1.0, None, True)].get("bound_reached")  # the coarse plan dropped flights: a fine try, at the bound
+    assert at[(0.0, None, False)].get("bound_reached") and (0.0, None, True) not in at  # f2 = 7 reached: done

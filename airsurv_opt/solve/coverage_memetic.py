@@ -28,10 +28,20 @@ others' labels) with at most ``kappa`` visit indices per POI and flight (widened
 needs more) and the derived number of flights. Instances whose model would exceed ``max_arcs`` arcs
 (the thesis scenarios: ~10^5-10^6) get no exact step (``info["skipped"]``): building and passing such
 a model to HiGHS takes minutes.
+
+The front sweep's levels get proposals from :class:`MasterLevels`: the optimum of the time-indexed
+relaxation (:class:`~airsurv_opt.solve.coverage_timeindexed.TimeIndexedMaster`) at the level, its
+flights decoded into a plan. The relaxation lets flights overlap by up to its grid step, so the plan
+is often a little infeasible; the sweep's local search repairs it, and the evaluator decides whether
+it beats the population's best at the level. The master's bound at the level tells the sweep when a
+plan has reached the level's best; while none has, a fine try (a master on a finer grid, whose
+flights overlap less) follows. Instances with more than ``LEVEL_MAX_ROUTES`` routes
+per aircraft group (the scenarios) get none.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 
@@ -51,6 +61,11 @@ KAPPA = 2
 MAX_ARCS = 40_000
 SLICES = 3
 BRANCH_K = 4
+#: the front sweep's proposals (chosen here): routes per aircraft group at most, seconds per master
+#: solve, the masters' clique-grid steps D (h) of a first and of a fine try
+LEVEL_MAX_ROUTES = 20_000
+LEVEL_TIME_CAP_S = 10.0
+LEVEL_GRID_H = (0.1, 0.05)
 
 
 class MilpImprover:
@@ -194,6 +209,56 @@ class MilpImprover:
             info["time_s"] = time.perf_counter() - t0
 
 
+class MasterLevels:
+    """Proposals for the memetic front sweep's levels (module docstring); a
+    :class:`~airsurv_opt.heuristics.moea.memetic.LevelProposer`. The largest f2 comes from the master
+    without revisit rows (small and fast), the largest f3 from the one with them. Both are built on
+    first use; a build that passes ``max_routes`` or the deadline disables the proposals."""
+
+    def __init__(self, inst: CoverageInstance, *, max_routes: int = LEVEL_MAX_ROUTES,
+                 time_cap: float = LEVEL_TIME_CAP_S):
+        self.inst, self.max_routes, self.time_cap = inst, max_routes, time_cap
+        self.masters: dict[str, object] = {}
+        self.disabled: str | None = None
+        self.time_build_s = 0.0
+
+    def __call__(self, objective: str, f1_min: float, f2_min: float | None, deadline: float | None,
+                 fine: bool = False) -> tuple[MissionPlan | None, dict]:
+        from airsurv_opt.solve.coverage_timeindexed import (
+            DEFAULT_F3_GRID_H,
+            DeadlinePassed,
+            TimeIndexedMaster,
+            TooLarge,
+        )
+
+        grid_h = LEVEL_GRID_H[1 if fine else 0]
+        info: dict = {"objective": objective, "f1_min": f1_min, "f2_min": f2_min, "grid_h": grid_h,
+                      "deterministic": True}
+        if self.disabled:
+            return None, {**info, "skipped": self.disabled}
+        end = math.inf if deadline is None else deadline
+        kind = ("plain" if objective == "f2" else "revisit", grid_h)
+        if kind not in self.masters:
+            t = time.perf_counter()
+            try:
+                self.masters[kind] = TimeIndexedMaster(
+                    self.inst, max_routes=self.max_routes, deadline=end, grid_h=grid_h,
+                    f3_grid_h=None if kind[0] == "plain" else DEFAULT_F3_GRID_H)
+            except (TooLarge, DeadlinePassed) as exc:
+                self.disabled = str(exc)
+                return None, {**info, "skipped": self.disabled, "deterministic": isinstance(exc, TooLarge)}
+            finally:
+                self.time_build_s += time.perf_counter() - t
+        cap = min(self.time_cap, end - time.perf_counter())
+        if cap < 0.2:
+            return None, {**info, "skipped": "no time left"}
+        eps = {"f1": f1_min} if f2_min is None else {"f1": f1_min, "f2": f2_min}
+        r = self.masters[kind].solve(objective, eps, time_limit=cap)
+        info.update({"status": r["status"], "bound": r["bound"], "master_f": r["master_f"], "time_s": r["solve_s"],
+                     "deterministic": r["status"] != "time_limit"})
+        return r["plan"], info
+
+
 def _highs(m, seed: int, node_limit: int | None, time_limit: float, warmstart: bool) -> dict:
     """One reproducible HiGHS run through Pyomo's in-process interface (as ``solve.pyomo_backend``,
     which takes no solver options): fixed random seed, one thread, a node limit; the incumbent (if
@@ -241,7 +306,8 @@ def plan_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024,
     """``coverage plan --method memetic`` (module docstring): a :class:`Result` like the EA's, scored by
     the evaluator, method ``memetic``. ``time_limit`` (s, None: none) is the wall time of the whole call,
     counted from ``t_start`` (a ``time.perf_counter()`` instant; default: now; the CLI passes its own
-    start, so reading the instance counts); ``exact=False`` runs the local search only; ``target``: stop
+    start, so reading the instance counts); ``exact=False`` runs the local search only (no MILP steps, no
+    front-sweep proposals); ``target``: stop
     once a plan reaches this ws (an upper bound). Every parameter is checked before any work."""
     t0 = time.perf_counter() if t_start is None else t_start
     check_memetic_parameters(seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
@@ -250,11 +316,14 @@ def plan_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024,
                                  slices=slices, branch_k=branch_k)
     improver = MilpImprover(inst, seed=seed, node_limit=node_limit, time_cap=time_cap, kappa=kappa,
                             max_arcs=max_arcs, slices=slices, branch_k=branch_k) if exact else None
+    levels = MasterLevels(inst) if exact else None
     res = run_memetic(inst, seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
                       select=select, first_wait=first_wait, time_limit=time_limit, memetic=memetic, exact=improver,
-                      sp_params=sp_params, library=library, on_generation=on_generation,
+                      levels=levels, sp_params=sp_params, library=library, on_generation=on_generation,
                       solver="pymoo+highs" if exact else "pymoo", t_start=t0, target=target)
     res.stats["memetic"]["exact"] = None if improver is None else {
         "node_limit": node_limit, "time_cap_s": time_cap, "kappa": kappa, "max_arcs": max_arcs, "slices": slices,
-        "branch_k": branch_k, "model_kappa": improver.built_kappa or None, "time_build_s": improver.time_build_s}
+        "branch_k": branch_k, "model_kappa": improver.built_kappa or None, "time_build_s": improver.time_build_s,
+        "levels": {"max_routes": levels.max_routes, "time_cap_s": levels.time_cap, "disabled": levels.disabled,
+                   "time_build_s": levels.time_build_s}}
     return res

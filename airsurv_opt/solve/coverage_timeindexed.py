@@ -544,8 +544,9 @@ def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Rou
 def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Routes], cols: Columns,
                 count: np.ndarray) -> MissionPlan:
     """A plan from a master solution (``count`` per column): each group's chosen flights in take-off
-    order, each to the group's aircraft free the longest, taking off at the middle of its range or
-    as soon after as (2.17) allows. Often infeasible for the problem as stated ((2.18) is not in the
+    order, each to the group's aircraft free the longest, taking off at the start of its range or
+    as soon after as (2.17) allows (the earliest schedule leaves the most room to the later flights:
+    feasible more often than the middle of the range on the small suite). Often infeasible for the problem as stated ((2.18) is not in the
     master, and the ranges let flights overlap by up to D): only the evaluator can say."""
     from airsurv_opt.evaluation.coverage import MissionPlan
 
@@ -557,7 +558,7 @@ def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Ro
         for c in sorted(chosen, key=lambda c: cols.t_lo[c]):
             a = min(free, key=free.get)
             r = cols.route[c]
-            t0 = min(max(0.5 * (cols.t_lo[c] + cols.t_hi[c]), free[a]), cols.t_hi[c])
+            t0 = min(max(float(cols.t_lo[c]), free[a]), cols.t_hi[c])
             takeoff[a].append(float(t0))
             paths[a].append([int(i) for i in routes[gi].cells[r] if i >= 0])
             free[a] = t0 + float(routes[gi].duration[r]) + float(inst.ac_dmin[a])

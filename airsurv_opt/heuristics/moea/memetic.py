@@ -15,7 +15,10 @@ Two stages on one pymoo NSGA-II run (the thesis's EA of §2.5 and its operators,
    fixed: :mod:`airsurv_opt.solve.coverage_memetic`, which the heuristics layer cannot import). The
    improved plans join the offspring, so NSGA-II's survival decides whether they stay (Lamarckian).
    At the end a **front sweep** (:func:`front_sweep`) runs local searches under epsilon-constraint
-   keys, so that the front reaches beyond the plans of largest ws.
+   keys, so that the front reaches beyond the plans of largest ws; with ``levels`` (a
+   :class:`LevelProposer`, e.g. the time-indexed relaxation's optimum at the level) each level also
+   gets a proposed plan, which the same local search repairs and which is kept only when the
+   evaluator scores it better at the level.
    The first memetic generation also receives ``patrol`` immigrants: the best cyclic patrol plans
    (:func:`~airsurv_opt.heuristics.coverage_patrol.patrol_starts`, every aircraft sweeping a TSP cycle
    at minimum downtime), which the local search then improves like any other plan.
@@ -63,6 +66,7 @@ from airsurv_opt.result import Result, Status
 
 METHOD = "memetic"
 TARGET_TOL = 1e-9  # relative: an incumbent this close to ``target`` has reached it
+F3_ZERO = 1e-6  # h: an f3 this close to 0 (or to a level's bound) has reached it
 DEFAULT_MEM_GEN, DEFAULT_STALL = 30, 8  # MemeticParams' budgets without a time limit
 
 
@@ -74,6 +78,18 @@ class ExactImprover(Protocol):
     False says a time cap struck. The candidate is only a proposal: the memetic method scores it."""
 
     def __call__(self, plan: MissionPlan, step: int, deadline: float | None) -> tuple[MissionPlan | None, dict]: ...
+
+
+class LevelProposer(Protocol):
+    """A plan proposed for an epsilon level of the front sweep: ``(objective, f1_min, f2_min, deadline)
+    -> (plan or None, info)``, objective "f2" (the largest f2 with f1 >= f1_min; ``f2_min`` None) or
+    "f3" (the largest f3 with f1 >= f1_min, f2 >= f2_min); ``fine``: a second, costlier try. The plan
+    may be infeasible: the sweep repairs it by local search. ``info`` as :class:`ExactImprover`'s, and
+    ``info["bound"]``, when known, bounds the level's objective over every plan (the sweep then stops
+    proposing once a plan reaches it)."""
+
+    def __call__(self, objective: str, f1_min: float, f2_min: float | None, deadline: float | None,
+                 fine: bool = False) -> tuple[MissionPlan | None, dict]: ...
 
 
 @dataclass(frozen=True)
@@ -119,13 +135,13 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
                  n_last: int = 10, tol: float = 1e-5, p_c: float = 0.7, select: str = "feasible-ws",
                  first_wait: str = "downtime", time_limit: float | None = None,
                  memetic: MemeticParams | None = None, exact: ExactImprover | None = None,
-                 sp_params: SPParams | None = None, library: list[list[list[int]]] | None = None,
+                 levels: LevelProposer | None = None, sp_params: SPParams | None = None, library: list[list[list[int]]] | None = None,
                  on_generation: Callable[[int, float], None] | None = None, solver: str = "pymoo",
                  t_start: float | None = None, target: float | None = None) -> Result:
     """Run the memetic method (module docstring); a :class:`Result` like :func:`plan_coverage`'s
     (method ``memetic``). ``time_limit`` (s): wall time of the whole call, counted from ``t_start``
     (a ``time.perf_counter()`` instant, default now). ``exact``: the exact improver (None: local
-    search only). ``target``: stop the memetic generations (and skip the front sweep) once the
+    search only); ``levels``: the front sweep's proposer (None: local search from the population). ``target``: stop the memetic generations (and skip the front sweep) once the
     incumbent's ws (2.36) reaches it (an upper bound: nothing better exists). Parameters as
     :func:`~airsurv_opt.heuristics.moea.methods.plan_coverage`."""
     mp = check_memetic_parameters(seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
@@ -310,8 +326,20 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
 
     # ---- 3. the front sweep: epsilon-constraint local searches fill the front beyond the largest ws
     if mp.front_ls and not soon() and log["stop"] != "target":
+        log["front_proposals"] = []
+
+        def propose(f1_min: float, f2_min: float | None, fine: bool) -> tuple[Plan | None, dict]:
+            mp_, info = levels("f2" if f2_min is None else "f3", f1_min, f2_min,
+                               None if deadline is None else deadline - 1.25 * overhead - 2 * t_pick, fine)
+            info = dict(info)
+            log["front_proposals"].append(info)
+            if mp_ is None:
+                return None, info
+            q, info["dropped_flights"] = fitting_plan(ctx, mp_)
+            return q, info
+
         swept = front_sweep(ctx, inst, weights, [x[0] for x in algo.pop.get("X")] + [inc], rng, moves,
-                            mp.front_ls, mp.ls_evals, soon)
+                            mp.front_ls, mp.ls_evals, soon, propose if levels is not None else None)
         log["front_sweep"] = len(swept)
         if swept:
             extra = Population.new(X=np.array([[p] for p in swept], dtype=object))
@@ -330,7 +358,8 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
     alt = evaluate_plan(inst, decode(inst, final[pick(rows, other)]))
     opt = algo.opt
     front = opt.get("OBJ")[:, :4] if opt is not None and len(opt) else np.zeros((0, 4))
-    det = not struck and all(s.get("deterministic", True) for s in log["exact_steps"])
+    det = not struck and all(s.get("deterministic", True)
+                             for s in log["exact_steps"] + log.get("front_proposals", []))
     log.update({"deterministic": det, "time_limit_struck": struck, "ls_evaluations": scorer.n_evals,
                 "params": asdict(mp), "time_s": t_final - t0 - t_ea,
                 "time_kept_back_s": 1.25 * overhead + 2 * t_pick})
@@ -357,13 +386,18 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
 
 
 def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], plans: list[Plan], rng: np.random.Generator,
-                moves: _Moves, n_ls: int, ls_evals: int, soon: Callable[[], bool]) -> list[Plan]:
+                moves: _Moves, n_ls: int, ls_evals: int, soon: Callable[[], bool],
+                propose: Callable[[float, float | None, bool], tuple[Plan | None, dict]] | None = None
+                ) -> list[Plan]:
     """Local searches under epsilon-constraint keys (:class:`EpsilonScorer`), at most ``n_ls`` of them,
     along the levels of the exact sweep (:func:`~airsurv_opt.solve.coverage_milp.pareto_front`): for
     f1 levels L from the front's largest f1 down (to 0, or until a level's largest f2 is no larger
     than the level above's), the largest f2 with f1 >= L (F), then for e2 = 0, ... <= F the largest
-    f3 with f1 >= L, f2 >= e2 (next e2: the f2 found + 1). Returns the plans found (the caller lets
-    NSGA-II's survival sort them into the front)."""
+    f3 with f1 >= L, f2 >= e2 (next e2: the f2 found + 1). ``propose(f1_min, f2_min, fine)``: further
+    starts per level (a chromosome or None, and an info dict with the level's ``bound`` if known, which
+    gets ``accepted``), searched the same way, first coarse then (when the coarse plan had to drop flights to fit) fine, until a plan reaches the bound;
+    the best search stands for the level. A level whose start already has f3 = 0 is not searched. Returns the plans found (the caller
+    lets NSGA-II's survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
     ok = np.flatnonzero(np.isfinite(rows[:, 4]))
     if not len(ok):
@@ -371,11 +405,34 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
     out: list[Plan] = []
     pool = [(plans[k], rows[k, :3]) for k in ok]  # (plan, (f1, f2, f3)) of feasible plans
 
+    def at_level(row: np.ndarray, f1_min: float, f2_min: float | None) -> bool:
+        return bool(np.isfinite(row[4]) and row[0] >= f1_min - 0.5 and (f2_min is None or row[1] >= f2_min - 0.5))
+
     def search(start: Plan, f1_min: float, f2_min: float | None) -> np.ndarray | None:
-        """Local search at the level; the (f1, f2, f3) reached (None: infeasible)."""
-        q, _, _ = local_search(ctx, EpsilonScorer(inst, weights, "ws", f1_min=f1_min, f2_min=f2_min), start, rng,
-                               ls_evals, moves, deadline_passed=soon)
+        """Local search at the level, then from the proposals (coarse, then fine) while the level's
+        bound (the proposer's) is not reached; the (f1, f2, f3) reached (None: infeasible)."""
+        row = evaluate_rows(inst, [start])[0]
+        if f2_min is not None and at_level(row, f1_min, f2_min) and row[2] >= -F3_ZERO:
+            return row[:3]  # f3 <= 0 for every plan (2.34): nothing is better at the level
+        scorer = EpsilonScorer(inst, weights, "ws", f1_min=f1_min, f2_min=f2_min)
+        q, kq, _ = local_search(ctx, scorer, start, rng, ls_evals, moves, deadline_passed=soon)
         row = evaluate_rows(inst, [q])[0]
+        col = 1 if f2_min is None else 2  # the level's objective: f2, else f3
+        for fine in ((False, True) if propose is not None else ()):
+            if soon() or (fine and not info.get("dropped_flights")):
+                break  # the fine try only when the coarse plan's flights overlapped too much to fit
+            extra, info = propose(f1_min, f2_min, fine)
+            bound = info.get("bound")
+            if bound is not None and at_level(row, f1_min, f2_min) and row[col] >= bound - F3_ZERO:
+                info["bound_reached"] = True
+                break
+            if extra is None:
+                continue
+            q2, k2, _ = local_search(ctx, scorer, extra, rng, ls_evals, moves, deadline_passed=soon)
+            info["accepted"] = lex_better(k2, kq, scorer.tol)
+            if info["accepted"]:
+                q, kq = q2, k2
+                row = evaluate_rows(inst, [q])[0]
         out.append(q)
         if not np.isfinite(row[4]):
             return None
@@ -403,6 +460,22 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
             break
         level, last_top = level - 1, top
     return out
+
+
+def fitting_plan(ctx: Context, mp: MissionPlan) -> tuple[Plan | None, int]:
+    """:func:`plan_from_mission`, and when the schedule does not fit (flights that overlap, pushed
+    apart to T^dmin, land after Tm), the same without the last-starting flights, one at a time (the
+    local search may add visits back); None when no flight is left. Also: the flights dropped."""
+    takeoff, paths = [list(t) for t in mp.takeoff], [list(p) for p in mp.paths]
+    dropped = 0
+    while True:
+        q = plan_from_mission(ctx, MissionPlan(takeoff, paths))
+        if q is not None or not any(takeoff):
+            return q, dropped
+        dropped += 1
+        a = max((a for a in range(len(takeoff)) if takeoff[a]), key=lambda a: max(takeoff[a]))
+        w = int(np.argmax(takeoff[a]))
+        del takeoff[a][w], paths[a][w]
 
 
 def patrol_immigrants(ctx: Context, inst: CoverageInstance, seed: int, n: int) -> list[Plan]:
@@ -449,4 +522,4 @@ def _versions(solver: str) -> str:
     return v
 
 
-__all__ = ["METHOD", "ExactImprover", "MemeticParams", "check_memetic_parameters", "evaluate_rows", "run_memetic"]
+__all__ = ["METHOD", "ExactImprover", "LevelProposer", "MemeticParams", "check_memetic_parameters", "evaluate_rows", "run_memetic"]
