@@ -35,8 +35,8 @@ flights decoded into a plan. The relaxation lets flights overlap by up to its gr
 is often a little infeasible; the sweep's local search repairs it, and the evaluator decides whether
 it beats the population's best at the level. The master's bound at the level tells the sweep when a
 plan has reached the level's best; while none has, a fine try (a master on a finer grid, whose
-flights overlap less) follows. Instances with more than ``LEVEL_MAX_ROUTES`` routes
-per aircraft group (the scenarios) get none.
+flights overlap less) follows when the coarse plan had to drop flights to fit. Instances with more
+than ``LEVEL_MAX_ROUTES`` routes per aircraft group (the scenarios) get none.
 """
 
 from __future__ import annotations
@@ -218,7 +218,7 @@ class MasterLevels:
     def __init__(self, inst: CoverageInstance, *, max_routes: int = LEVEL_MAX_ROUTES,
                  time_cap: float = LEVEL_TIME_CAP_S):
         self.inst, self.max_routes, self.time_cap = inst, max_routes, time_cap
-        self.masters: dict[str, object] = {}
+        self.masters: dict[tuple[str, float], object] = {}  # (kind, grid step) -> master
         self.disabled: str | None = None
         self.time_build_s = 0.0
 

@@ -33,9 +33,9 @@ Determinism: every random choice comes from generators seeded by ``seed`` (pymoo
 local search); budgets are counted in generations and evaluations, and the exact improver stops on a
 node limit. Wall time enters in exactly two places: ``time_limit`` (where the EA stage and the
 memetic stage end, where a local search or a sub-solve is cut short; the time of the last generation
-and of the final choice is kept back so the call ends by the limit), and the exact improver's time
-cap per sub-solve (a safety net that a node-limited sub-solve of a small instance does not reach).
-Both are reported: ``stats["memetic"]["deterministic"]`` is False when either struck, and then the
+and of the final choice is kept back so the call ends by the limit), and the time caps per sub-solve
+of the exact improver and of the level proposer (safety nets, which the sub-solves of the small
+suite do not reach: the proposer's masters solve to optimality in seconds there). Both are reported: ``stats["memetic"]["deterministic"]`` is False when either struck, and then the
 same seed may give another plan.
 """
 
@@ -135,14 +135,16 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
                  n_last: int = 10, tol: float = 1e-5, p_c: float = 0.7, select: str = "feasible-ws",
                  first_wait: str = "downtime", time_limit: float | None = None,
                  memetic: MemeticParams | None = None, exact: ExactImprover | None = None,
-                 levels: LevelProposer | None = None, sp_params: SPParams | None = None, library: list[list[list[int]]] | None = None,
+                 levels: LevelProposer | None = None, sp_params: SPParams | None = None,
+                 library: list[list[list[int]]] | None = None,
                  on_generation: Callable[[int, float], None] | None = None, solver: str = "pymoo",
                  t_start: float | None = None, target: float | None = None) -> Result:
     """Run the memetic method (module docstring); a :class:`Result` like :func:`plan_coverage`'s
     (method ``memetic``). ``time_limit`` (s): wall time of the whole call, counted from ``t_start``
     (a ``time.perf_counter()`` instant, default now). ``exact``: the exact improver (None: local
-    search only); ``levels``: the front sweep's proposer (None: local search from the population). ``target``: stop the memetic generations (and skip the front sweep) once the
-    incumbent's ws (2.36) reaches it (an upper bound: nothing better exists). Parameters as
+    search only); ``levels``: the front sweep's proposer (None: local search from the population).
+    ``target``: stop the memetic generations (and skip the front sweep) once the incumbent's ws (2.36)
+    reaches it (an upper bound: nothing better exists). Parameters as
     :func:`~airsurv_opt.heuristics.moea.methods.plan_coverage`."""
     mp = check_memetic_parameters(seed=seed, pop_size=pop_size, max_gen=max_gen, n_last=n_last, tol=tol, p_c=p_c,
                                   select=select, first_wait=first_wait, time_limit=time_limit, mp=memetic)
@@ -395,9 +397,10 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
     than the level above's), the largest f2 with f1 >= L (F), then for e2 = 0, ... <= F the largest
     f3 with f1 >= L, f2 >= e2 (next e2: the f2 found + 1). ``propose(f1_min, f2_min, fine)``: further
     starts per level (a chromosome or None, and an info dict with the level's ``bound`` if known, which
-    gets ``accepted``), searched the same way, first coarse then (when the coarse plan had to drop flights to fit) fine, until a plan reaches the bound;
-    the best search stands for the level. A level whose start already has f3 = 0 is not searched. Returns the plans found (the caller
-    lets NSGA-II's survival sort them into the front)."""
+    gets ``accepted``), searched the same way, first coarse, then fine when the coarse plan had to drop
+    flights to fit, until a plan reaches the bound; the best search stands for the level. A level whose
+    start already has f3 = 0 is not searched. Returns the plans found (the caller lets NSGA-II's
+    survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
     ok = np.flatnonzero(np.isfinite(rows[:, 4]))
     if not len(ok):
@@ -419,20 +422,21 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
         row = evaluate_rows(inst, [q])[0]
         col = 1 if f2_min is None else 2  # the level's objective: f2, else f3
         for fine in ((False, True) if propose is not None else ()):
-            if soon() or (fine and not info.get("dropped_flights")):
-                break  # the fine try only when the coarse plan's flights overlapped too much to fit
+            if soon():
+                break
             extra, info = propose(f1_min, f2_min, fine)
             bound = info.get("bound")
             if bound is not None and at_level(row, f1_min, f2_min) and row[col] >= bound - F3_ZERO:
                 info["bound_reached"] = True
                 break
-            if extra is None:
-                continue
-            q2, k2, _ = local_search(ctx, scorer, extra, rng, ls_evals, moves, deadline_passed=soon)
-            info["accepted"] = lex_better(k2, kq, scorer.tol)
-            if info["accepted"]:
-                q, kq = q2, k2
-                row = evaluate_rows(inst, [q])[0]
+            if extra is not None:
+                q2, k2, _ = local_search(ctx, scorer, extra, rng, ls_evals, moves, deadline_passed=soon)
+                info["accepted"] = lex_better(k2, kq, scorer.tol)
+                if info["accepted"]:
+                    q, kq = q2, k2
+                    row = evaluate_rows(inst, [q])[0]
+            if extra is None or not info.get("dropped_flights"):
+                break  # a fine try only when the coarse plan's flights overlapped too much to fit
         out.append(q)
         if not np.isfinite(row[4]):
             return None
@@ -522,4 +526,5 @@ def _versions(solver: str) -> str:
     return v
 
 
-__all__ = ["METHOD", "ExactImprover", "LevelProposer", "MemeticParams", "check_memetic_parameters", "evaluate_rows", "run_memetic"]
+__all__ = ["METHOD", "ExactImprover", "LevelProposer", "MemeticParams", "check_memetic_parameters", "evaluate_rows",
+           "fitting_plan", "run_memetic"]
