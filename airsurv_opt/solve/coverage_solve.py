@@ -144,7 +144,12 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     from airsurv_opt.solve.coverage_timeindexed import DEFAULT_F3_GRID_H, TooLarge, time_indexed_bound
 
     t0 = time.perf_counter() if t_start is None else t_start
-    say = on_phase or (lambda text: None)
+    phases: list[list] = []  # [seconds since the start, phase]: stats["phases"]
+
+    def say(text: str) -> None:
+        phases.append([round(time.perf_counter() - t0, 2), text])
+        if on_phase is not None:
+            on_phase(text)
 
     def left() -> float:
         return float(time_limit) - (time.perf_counter() - t0)
@@ -207,7 +212,8 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
                      status=Status.FEASIBLE if reached() else Status.TIME_LIMIT, objective=best, seed=seed, sense="max",
                      time_s=time.perf_counter() - t0, solution=plan, evaluation=ev,
                      stats={"bound_scope": "full", "bound_source": source, "time_limit_s": float(time_limit),
-                            "objective": "ws", "method": "ti", "time_indexed": ti_stats, "relaxation_bound": rb},
+                            "objective": "ws", "method": "ti", "time_indexed": ti_stats, "relaxation_bound": rb,
+                            "phases": phases},
                      message="plan: the master's flights, the patrol heuristic or the memetic method; bound: the "
                              "time-indexed relaxation")
         return with_relaxation_bound(inst, out, "ws", None, bound, source)
@@ -217,7 +223,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
                                on_phase=on_phase)
     milp = milp.model_copy(update={"method": "ti-ws", "time_s": time.perf_counter() - t0,
                                    "stats": {**milp.stats, "method": "ti", "time_indexed": ti_stats,
-                                             "relaxation_bound": rb}})
+                                             "relaxation_bound": rb, "phases": phases}})
     return with_relaxation_bound(inst, milp, "ws", None, bound, source)
 
 

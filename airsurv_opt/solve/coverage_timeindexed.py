@@ -196,7 +196,7 @@ def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: floa
     # better = more: windows covered, revisit points possibly covered, fewer sure later visits
     merit = np.concatenate([pat, poss, ~after], axis=1)
     keep = _undominated(merit, first, n, busy_end)  # equal merits first: cheap, and most of the drop
-    keep = keep[_not_covered_by_others(merit[keep], first[keep], n[keep], busy_end[keep])]
+    keep = keep[_not_covered_by_others(merit[keep], first[keep], n[keep], busy_end[keep], deadline=deadline)]
     return Columns(np.full(keep.size, group), route[keep], lo[keep], hi[keep], n[keep], busy_end[keep],
                    sparse.csr_matrix(pat[keep], dtype=float), sparse.csr_matrix(poss[keep], dtype=float),
                    sparse.csr_matrix(after[keep], dtype=float))
@@ -226,11 +226,12 @@ def _undominated(cover: np.ndarray, first: np.ndarray, n: np.ndarray, dur: np.nd
 
 
 def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, busy_end: np.ndarray,
-                           chunk: int = 128) -> np.ndarray:
+                           chunk: int = 128, deadline: float = math.inf) -> np.ndarray:
     """Indices of the rows no other row with the same first clique point dominates: a superset of
     its merits (``cover``), at least as many visits, a busy end no later (and, among equals, the
     lower index). Dropping a dominated column keeps the master's optimum: the dominating one fits
-    wherever it fits and scores at least as much. Compared ``chunk`` rows at a time."""
+    wherever it fits and scores at least as much. Compared ``chunk`` rows at a time;
+    :class:`DeadlinePassed` at ``deadline``."""
     words = np.packbits(cover, axis=1)
     keep = np.ones(first.size, dtype=bool)
     for j in np.unique(first):
@@ -238,6 +239,8 @@ def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, 
         w, nn, be = words[idx], n[idx], busy_end[idx]
         order = np.arange(idx.size)
         for s0 in range(0, idx.size, chunk):
+            if time.perf_counter() > deadline:
+                raise DeadlinePassed("the time limit struck while filtering the columns")
             a = order[s0:s0 + chunk]
             sup = (np.all((w[a][:, None, :] & ~w[None, :, :]) == 0, axis=2)
                    & (nn[None, :] >= nn[a][:, None]) & (be[None, :] <= be[a][:, None] + 1e-12))  # (chunk, m)
