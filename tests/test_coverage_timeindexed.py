@@ -110,6 +110,10 @@ def test_solve_ti_proves_small_seed_7_optimal_with_the_evaluators_value():
     ev = evaluate_plan(inst, MissionPlan.from_dict(inst, res.solution))
     assert ev["feasible"] and ev["ws"] == pytest.approx(res.objective, abs=1e-12)
     assert res.bound == pytest.approx(res.stats["time_indexed"]["ws_bound"], abs=1e-12)
+    phases = res.stats["phases"]  # [seconds since the start, phase], in order, within the time taken
+    assert phases[0][1].startswith("time-indexed relaxation") and "patrol heuristic" in phases[1][1]
+    assert [t for t, _ in phases] == sorted(t for t, _ in phases) and phases[-1][0] <= res.time_s
+    assert not any("kick" in p for _, p in phases)  # the heuristics' progress is shown, not recorded
 
 
 def test_bad_grid_and_too_many_routes_are_clear_errors():

@@ -46,6 +46,9 @@ MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
 AUTO_MILP_SHARE = 0.25  # of the time limit for ``auto``'s first MILP before ``ti`` (ws of the problem as stated)
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
+# HiGHS checks its time limit between phases: on a large time-indexed master it ended up to 2 s late
+# (small/ladder-14x2, 69k columns); kept back when the master is the last phase before the Result
+HIGHS_LATE_S = 3.0
 RELAXATION = "relaxation (2.16)-(2.19)"
 TIME_INDEXED = "time-indexed relaxation"
 
@@ -144,7 +147,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     from airsurv_opt.solve.coverage_timeindexed import DEFAULT_F3_GRID_H, TooLarge, time_indexed_bound
 
     t0 = time.perf_counter() if t_start is None else t_start
-    phases: list[list] = []  # [seconds since the start, phase]: stats["phases"]
+    phases: list[list] = []  # [seconds since the start, phase] of this function's phases: stats["phases"]
 
     def say(text: str) -> None:
         phases.append([round(time.perf_counter() - t0, 2), text])
@@ -191,7 +194,8 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     say(f"patrol heuristic against the bound {bound}")
     res = plan_patrol(inst, seed=seed, time_limit=max(min(PATROL_SHARE * time_limit, PATROL_MAX_S,
                                                           left() - BOUND_RESERVE_S), 1e-3),
-                      target=bound, on_progress=lambda phase, ws: say(f"patrol: {phase}, best ws {ws:.5f}"))
+                      target=bound, on_progress=lambda phase, ws: (on_phase or (lambda text: None))(
+                          f"patrol: {phase}, best ws {ws:.5f}"))
     offer(res.solution, res.objective)
     if not reached() and left() > BOUND_RESERVE_S + 1.0:
         say("memetic method")
@@ -201,9 +205,11 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
             offer(mem.solution, mem.objective)
     ti_stats = {k: v for k, v in ti.items() if k != "plan"}
     share = TI_SHARE * time_limit - ti["time_s"]
-    if not reached() and share > 1.0 and ti["ws_bound"] is not None and inst.weights[2] > 0:
+    if not reached() and min(share, left() - BOUND_RESERVE_S - HIGHS_LATE_S) > 1.0 and ti["ws_bound"] is not None \
+            and inst.weights[2] > 0:
         say("time-indexed relaxation with the revisit rows")
-        ti3 = time_indexed_bound(inst, time_limit=min(share, left() - BOUND_RESERVE_S), f3_grid_h=DEFAULT_F3_GRID_H)
+        ti3 = time_indexed_bound(inst, time_limit=min(share, left() - BOUND_RESERVE_S - HIGHS_LATE_S),
+                                 f3_grid_h=DEFAULT_F3_GRID_H)
         tighten(ti3["ws_bound"], TIME_INDEXED + " with revisit rows")
         ti_stats["with_revisit_rows"] = {k: v for k, v in ti3.items() if k != "plan"}
     if reached() or left() <= BOUND_RESERVE_S + 1.0:
