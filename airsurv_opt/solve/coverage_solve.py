@@ -148,11 +148,11 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
 
     t0 = time.perf_counter() if t_start is None else t_start
     phases: list[list] = []  # [seconds since the start, phase] of this function's phases: stats["phases"]
+    tell = on_phase or (lambda text: None)
 
     def say(text: str) -> None:
         phases.append([round(time.perf_counter() - t0, 2), text])
-        if on_phase is not None:
-            on_phase(text)
+        tell(text)
 
     def left() -> float:
         return float(time_limit) - (time.perf_counter() - t0)
@@ -194,8 +194,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     say(f"patrol heuristic against the bound {bound}")
     res = plan_patrol(inst, seed=seed, time_limit=max(min(PATROL_SHARE * time_limit, PATROL_MAX_S,
                                                           left() - BOUND_RESERVE_S), 1e-3),
-                      target=bound, on_progress=lambda phase, ws: (on_phase or (lambda text: None))(
-                          f"patrol: {phase}, best ws {ws:.5f}"))
+                      target=bound, on_progress=lambda phase, ws: tell(f"patrol: {phase}, best ws {ws:.5f}"))
     offer(res.solution, res.objective)
     if not reached() and left() > BOUND_RESERVE_S + 1.0:
         say("memetic method")

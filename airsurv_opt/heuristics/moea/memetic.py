@@ -35,8 +35,9 @@ node limit. Wall time enters in exactly two places: ``time_limit`` (where the EA
 memetic stage end, where a local search or a sub-solve is cut short; the time of the last generation
 and of the final choice is kept back so the call ends by the limit), and the time caps per sub-solve
 of the exact improver and of the level proposer (safety nets, which the sub-solves of the small
-suite do not reach: the proposer's masters solve to optimality in seconds there). Both are reported: ``stats["memetic"]["deterministic"]`` is False when either struck, and then the
-same seed may give another plan.
+suite do not reach: the proposer's masters solve to optimality in seconds there). They are
+reported: ``stats["memetic"]["deterministic"]`` is False when any struck, and then the same seed may
+give another plan.
 """
 
 from __future__ import annotations
