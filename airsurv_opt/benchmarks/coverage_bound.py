@@ -42,7 +42,7 @@ def _task(task: dict) -> dict:
             "objective": r.objective, "bound": r.bound, "gap": r.gap, "time_s": r.time_s,
             "f1": ev.get("f1"), "f2": ev.get("f2"), "f3": ev.get("f3"), "method": r.stats.get("method", "milp"),
             "bound_scope": r.stats.get("bound_scope"), "bound_source": r.stats.get("bound_source"),
-            "kicks": len(r.stats.get("kicks", [])), "solution": r.solution}
+            "kicks": len(r.stats.get("kicks", [])), "phases": r.stats.get("phases"), "solution": r.solution}
 
 
 def report_stem(method: str, instances: Sequence[str] = SCENARIOS) -> str:
