@@ -176,7 +176,7 @@ def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: floa
     S, NT, NP = inst.n_pois, inst.n_windows, points.size
     parts = {"route": [], "lo": [], "hi": [], "pat": [], "poss": [], "after": []}
     for r in range(routes.duration.size):
-        if r % 256 == 0 and time.perf_counter() > deadline:
+        if time.perf_counter() > deadline:  # every route: a route of a large instance takes milliseconds
             raise DeadlinePassed("the time limit struck while building the columns")
         keep = routes.cells[r] >= 0
         lo, hi, pat = route_pieces(inst, routes.cells[r][keep], routes.offsets[r][keep], float(routes.duration[r]),
