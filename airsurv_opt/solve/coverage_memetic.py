@@ -91,6 +91,10 @@ class MilpImprover:
 
         bnd = model_bounds(inst, kappa, None)
         self.arcs = model_size(bnd)
+        # seconds a step has been seen to run past its HiGHS time limit (Pyomo's translation, the
+        # polish), kept back from the deadline; first guess (chosen here): 1 s per 750 arcs, >= 1 s (measured:
+        # 4.3 s at 3880 arcs, small/ladder-12x2)
+        self.late_s = max(1.0, self.arcs / 750.0)
         self.disabled = (f"model too large ({self.arcs} arcs > max_arcs {self.max_arcs})"
                          if self.arcs > self.max_arcs else None)
 
@@ -152,8 +156,11 @@ class MilpImprover:
             return None, info
 
         def cap() -> float:
-            left = self.time_cap if deadline is None else min(self.time_cap, deadline - time.perf_counter())
-            return left
+            """Seconds HiGHS may take now: the time cap, or the time to the deadline less what a step
+            has been seen to spend outside HiGHS's own clock (Pyomo's translation, the polish)."""
+            if deadline is None:
+                return self.time_cap
+            return min(self.time_cap, deadline - time.perf_counter() - self.late_s)
 
         if cap() < 0.5:
             info["skipped"] = "no time left"
@@ -183,7 +190,8 @@ class MilpImprover:
 
             m.memetic_branch = pyo.Constraint(expr=sum(1 - var(p) for p in ones) + sum(var(p) for p in zeros) <= arg)
         try:
-            out = _highs(m, self.seed, self.node_limit, cap(), warmstart=True)
+            limit, t_solve = cap(), time.perf_counter()
+            out = _highs(m, self.seed, self.node_limit, limit, warmstart=True)
             info.update({k: out[k] for k in ("termination", "objective", "bound", "nodes") if k in out})
             if out["termination"] == "maxTimeLimit":
                 info["deterministic"] = False
@@ -195,6 +203,8 @@ class MilpImprover:
                 v.fix(round(v.value or 0.0))
             lp = _highs(m, self.seed, None, max(cap(), 1.0), warmstart=False)
             info["polished"] = lp.get("objective") is not None
+            if out["termination"] == "maxTimeLimit":  # the step's time beyond the limit HiGHS was given
+                self.late_s = max(self.late_s, time.perf_counter() - t_solve - limit)
             try:
                 cand = decode_plan(m, self.inst)
             except DecodeError as exc:
