@@ -92,8 +92,8 @@ class MilpImprover:
         bnd = model_bounds(inst, kappa, None)
         self.arcs = model_size(bnd)
         # seconds a step has been seen to run past its HiGHS time limit (Pyomo's translation, the
-        # polish), kept back from the deadline; first guess (chosen here): 1 s per 750 arcs, >= 1 s (measured:
-        # 4.3 s at 3880 arcs, small/ladder-12x2)
+        # polish), kept back from the deadline; first guess (chosen here): 1 s per 750 arcs, >= 1 s
+        # (measured: 4.3 s at 3880 arcs, small/ladder-12x2)
         self.late_s = max(1.0, self.arcs / 750.0)
         self.disabled = (f"model too large ({self.arcs} arcs > max_arcs {self.max_arcs})"
                          if self.arcs > self.max_arcs else None)

@@ -203,12 +203,10 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
         if mem.evaluation and mem.evaluation["feasible"]:
             offer(mem.solution, mem.objective)
     ti_stats = {k: v for k, v in ti.items() if k != "plan"}
-    share = TI_SHARE * time_limit - ti["time_s"]
-    if not reached() and min(share, left() - BOUND_RESERVE_S - HIGHS_LATE_S) > 1.0 and ti["ws_bound"] is not None \
-            and inst.weights[2] > 0:
+    ti3_limit = min(TI_SHARE * time_limit - ti["time_s"], left() - BOUND_RESERVE_S - HIGHS_LATE_S)
+    if not reached() and ti3_limit > 1.0 and ti["ws_bound"] is not None and inst.weights[2] > 0:
         say("time-indexed relaxation with the revisit rows")
-        ti3 = time_indexed_bound(inst, time_limit=min(share, left() - BOUND_RESERVE_S - HIGHS_LATE_S),
-                                 f3_grid_h=DEFAULT_F3_GRID_H)
+        ti3 = time_indexed_bound(inst, time_limit=ti3_limit, f3_grid_h=DEFAULT_F3_GRID_H)
         tighten(ti3["ws_bound"], TIME_INDEXED + " with revisit rows")
         ti_stats["with_revisit_rows"] = {k: v for k, v in ti3.items() if k != "plan"}
     if reached() or left() <= BOUND_RESERVE_S + 1.0:

@@ -549,8 +549,9 @@ def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Ro
     """A plan from a master solution (``count`` per column): each group's chosen flights in take-off
     order, each to the group's aircraft free the longest, taking off at the start of its range or
     as soon after as (2.17) allows (the earliest schedule leaves the most room to the later flights:
-    feasible more often than the middle of the range on the small suite). Often infeasible for the problem as stated ((2.18) is not in the
-    master, and the ranges let flights overlap by up to D): only the evaluator can say."""
+    feasible more often than the middle of the range on the small suite). Often infeasible for the
+    problem as stated ((2.18) is not in the master, and the ranges let flights overlap by up to D):
+    only the evaluator can say."""
     from airsurv_opt.evaluation.coverage import MissionPlan
 
     takeoff = [[] for _ in range(inst.n_aircraft)]

@@ -219,8 +219,16 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
     # kept back from the time limit for the generation's end and the final choice
     overhead = (t_ea - t_lib) / max(n_ea, 1)
 
+    def kept_back() -> float:
+        """Seconds kept back from the time limit for the generation's end and the final choice."""
+        return 1.25 * overhead + 2 * t_pick
+
     def soon() -> bool:
-        return deadline is not None and time.perf_counter() + 1.25 * overhead + 2 * t_pick >= deadline
+        return deadline is not None and time.perf_counter() + kept_back() >= deadline
+
+    def sub_deadline() -> float | None:
+        """The deadline of a sub-solve (an exact step, a level proposal)."""
+        return None if deadline is None else deadline - kept_back()
 
     limited = deadline is not None
     mem_gen = mp.mem_gen if mp.mem_gen is not None else (None if limited else DEFAULT_MEM_GEN)
@@ -278,8 +286,7 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
         if exact is not None and mp.exact_every and g % mp.exact_every == 0 and not soon() \
                 and (n_nbh is None or exact_idle < n_nbh):
             log["exact_calls"] += 1
-            cand, info = exact(decode(inst, inc), log["exact_calls"] - 1,
-                               None if deadline is None else deadline - 1.25 * overhead - 2 * t_pick)
+            cand, info = exact(decode(inst, inc), log["exact_calls"] - 1, sub_deadline())
             n_nbh = info.get("n_neighbourhoods", n_nbh)
             exact_idle += 1
             info = dict(info)
@@ -332,8 +339,7 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
         log["front_proposals"] = []
 
         def propose(f1_min: float, f2_min: float | None, fine: bool) -> tuple[Plan | None, dict]:
-            mp_, info = levels("f2" if f2_min is None else "f3", f1_min, f2_min,
-                               None if deadline is None else deadline - 1.25 * overhead - 2 * t_pick, fine)
+            mp_, info = levels("f2" if f2_min is None else "f3", f1_min, f2_min, sub_deadline(), fine)
             info = dict(info)
             log["front_proposals"].append(info)
             if mp_ is None:
@@ -365,7 +371,7 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
                              for s in log["exact_steps"] + log.get("front_proposals", []))
     log.update({"deterministic": det, "time_limit_struck": struck, "ls_evaluations": scorer.n_evals,
                 "params": asdict(mp), "time_s": t_final - t0 - t_ea,
-                "time_kept_back_s": 1.25 * overhead + 2 * t_pick})
+                "time_kept_back_s": kept_back()})
     stats.update({
         "n_gen": n_ea + log["generations"], "pop_size": pop_size, "objectives": ["f1", "f2", "f3"],
         "time_setup_s": t_lib, "time_ea_stage_s": t_ea - t_lib, "best_ws_history": history, "select": select,
