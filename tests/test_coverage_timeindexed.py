@@ -161,3 +161,44 @@ def test_bench_report_stems_keep_the_tracked_scenario_table_apart():
     assert report_stem("auto") == report_stem("auto", SCENARIOS) == "coverage_bound"
     assert report_stem("auto", ["small/seed-0"]) == "coverage_bound_auto"
     assert report_stem("ti", ["small/seed-0"]) == report_stem("ti") == "coverage_bound_ti"
+
+
+def _small_milp():
+    """A 10 x 40 bounded integer knapsack-like MILP HiGHS proves in well under a second."""
+    from scipy import sparse
+
+    rng = np.random.default_rng(0)
+    m, n = 10, 40
+    A = sparse.csr_matrix(rng.integers(1, 20, (m, n)) * (rng.random((m, n)) < 0.3))
+    return (rng.integers(1, 30, n).astype(float), A, np.full(m, 50.0), np.zeros(n), np.full(n, 3.0),
+            np.ones(n, dtype=np.uint8))
+
+
+def test_highs_wall_clock_interrupt_reports_time_limit(monkeypatch):
+    """The wall-clock deadline stops HiGHS through its interrupt callbacks (backing up HiGHS's own
+    clock, which some phases do not check) and the stop is a "time_limit", never an "optimal"."""
+    import types
+
+    import airsurv_opt.solve.coverage_timeindexed as ti
+
+    problem = _small_milp()
+    proven = ti._highs_max(*problem, time_limit=20)
+    assert proven["status"] == "optimal" and proven["dual"] == pytest.approx(proven["value"])
+    clock = iter([0.0])  # the deadline is set at t = 0; every later reading is past it
+    monkeypatch.setattr(ti, "time", types.SimpleNamespace(perf_counter=lambda: next(clock, 1e9)))
+    stopped = ti._highs_max(*problem, time_limit=20)
+    assert stopped["status"] == "time_limit" and "Interrupted" in stopped["message"]
+    assert stopped["value"] is None or stopped["value"] <= proven["value"] + 1e-9
+    assert stopped["dual"] is None or stopped["dual"] >= proven["value"] - 1e-9
+
+
+def test_large_master_options_keep_the_optimum(monkeypatch):
+    """Presolve and root sub-MIPs off (masters above LARGE_MASTER_NNZ) change the route, not the optimum."""
+    import airsurv_opt.solve.coverage_timeindexed as ti
+
+    problem = _small_milp()
+    default = ti._highs_max(*problem, time_limit=20)
+    monkeypatch.setattr(ti, "LARGE_MASTER_NNZ", 0)
+    large = ti._highs_max(*problem, time_limit=20)
+    assert default["status"] == large["status"] == "optimal"
+    assert large["value"] == pytest.approx(default["value"]) and large["dual"] == pytest.approx(default["dual"])

@@ -59,6 +59,7 @@ MAX_ROUTES = 300_000  # per aircraft group
 WINDOW_EPS = 1e-9  # the evaluator's window tolerance
 PIECE_EPS = 2e-7  # half-width of the take-off neighbourhood of a pattern edge (> the evaluator's tolerances)
 POINT_EPS = 1e-6  # clique points P_j = j D + POINT_EPS
+LARGE_MASTER_NNZ = 1_000_000  # above it, HiGHS's presolve and root sub-MIPs go off (_highs_max)
 
 
 class TooLarge(ValueError):
@@ -316,7 +317,23 @@ def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: n
                integrality: np.ndarray, time_limit: float) -> dict:
     """max cost x s.t. A x <= row_hi, lb <= x <= ub, integrality, by HiGHS through highspy (rather
     than scipy.optimize.milp, which drops HiGHS's dual bound when the limit strikes before an
-    incumbent): status ("optimal" | "time_limit" | "infeasible" | "error"), x, value, dual bound."""
+    incumbent): status ("optimal" | "time_limit" | "infeasible" | "error"), x, value, dual bound.
+
+    Some HiGHS phases check neither the time limit nor interrupts, and on the large revisit masters
+    they overran it by minutes (measured with HiGHS 1.16):
+
+    * the analytic centre (IPX, at the root): on small/ladder-12x2's revisit master (5.2M nonzeros)
+      it ran > 300 s past a 90 s limit. Switched off always.
+    * presolve (dominated columns, probing): on small/seed-2's revisit master (3.6M nonzeros) it ate
+      all of a 120 s limit and the solve ended at 148 s with no bound; without it the root LP takes
+      19 s, the solve ends at 121 s with bound 0.2990, and small/seed-5's (1.3M) is proven in 99 s
+      where presolve ran out of time. On the smaller masters presolve pays (small/seed-2's plain
+      master, 0.6M: 48 s with it, 58 s without), so it goes off only above ``LARGE_MASTER_NNZ``.
+    * the root sub-MIP heuristics (RENS, RINS, root reduced-cost): ~37 s silent after the root cuts
+      on small/ladder-12x2's revisit master, 12 s past its limit. Off above ``LARGE_MASTER_NNZ``.
+
+    A wall-clock interrupt at ``time_limit`` backs HiGHS's own clock up in the simplex, the IPM and
+    the MIP loop; an interrupt is reported as "time_limit"."""
     import highspy
 
     h = highspy.Highs()
@@ -324,6 +341,19 @@ def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: n
     h.setOptionValue("time_limit", float(time_limit))
     h.setOptionValue("mip_rel_gap", 0.0)
     h.setOptionValue("threads", 1)
+    h.setOptionValue("mip_find_analytic_centre", False)
+    if A.nnz > LARGE_MASTER_NNZ:
+        for option, value in (("presolve", "off"), ("mip_heuristic_run_rens", False),
+                              ("mip_heuristic_run_rins", False), ("mip_heuristic_run_root_reduced_cost", False)):
+            h.setOptionValue(option, value)
+    deadline = time.perf_counter() + float(time_limit)
+
+    def stop_at_deadline(event) -> None:
+        if time.perf_counter() >= deadline:
+            event.interrupt()
+
+    for callback in (h.cbSimplexInterrupt, h.cbIpmInterrupt, h.cbMipInterrupt):
+        callback.subscribe(stop_at_deadline)
     csc = A.tocsc()
     lp = highspy.HighsLp()
     lp.num_col_, lp.num_row_ = A.shape[1], A.shape[0]
@@ -338,6 +368,7 @@ def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: n
     h.run()
     ms, info = h.getModelStatus(), h.getInfo()
     status = {highspy.HighsModelStatus.kOptimal: "optimal", highspy.HighsModelStatus.kTimeLimit: "time_limit",
+              highspy.HighsModelStatus.kInterrupt: "time_limit",  # only stop_at_deadline interrupts
               highspy.HighsModelStatus.kInfeasible: "infeasible"}.get(ms, "error")
     has_x = info.primal_solution_status >= 2 and status != "infeasible"
     value = float(info.objective_function_value) if has_x else None
