@@ -202,3 +202,26 @@ def test_large_master_options_keep_the_optimum(monkeypatch):
     large = ti._highs_max(*problem, time_limit=20)
     assert default["status"] == large["status"] == "optimal"
     assert large["value"] == pytest.approx(default["value"]) and large["dual"] == pytest.approx(default["dual"])
+
+
+def test_ti_keeps_its_best_plan_when_the_last_milp_holds_none(monkeypatch):
+    """The closing MILP may run out of time before it holds its start plan (small/ladder-12x2 at 600 s:
+    3.5 s were left for it): the Result is then the best plan found before, with every full bound."""
+    import airsurv_opt.solve.coverage_milp as milp_module
+    from airsurv_opt.result import Result, Status
+
+    inst = small_instance(2)
+    calls = []
+
+    def no_plan_milp(inst, **kw):
+        calls.append(kw)
+        return Result(problem="coverage", instance=inst.name, method="milp-ws", status=Status.TIME_LIMIT,
+                      bound=0.5, stats={"bound_scope": "full"}, message="no incumbent")
+
+    monkeypatch.setattr(milp_module, "solve_coverage_milp", no_plan_milp)
+    res = solve_coverage(inst, method="ti", time_limit=20, seed=0)
+    assert calls and calls[0]["warm_start"] is not None  # the MILP phase ran, with the best plan as its start
+    assert res.solution is not None and res.status.value in ("time_limit", "optimal")
+    ev = evaluate_plan(inst, MissionPlan.from_dict(inst, res.solution))
+    assert ev["feasible"] and ev["ws"] == pytest.approx(res.objective, abs=1e-12)
+    assert res.bound is not None and res.bound < 0.5 and res.gap == pytest.approx((res.bound - res.objective) / res.objective)

@@ -209,7 +209,8 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
         ti3 = time_indexed_bound(inst, time_limit=ti3_limit, f3_grid_h=DEFAULT_F3_GRID_H)
         tighten(ti3["ws_bound"], TIME_INDEXED + " with revisit rows")
         ti_stats["with_revisit_rows"] = {k: v for k, v in ti3.items() if k != "plan"}
-    if reached() or left() <= BOUND_RESERVE_S + 1.0:
+
+    def best_plan_result() -> Result:
         ev = evaluate_plan(inst, MissionPlan.from_dict(inst, plan)) if plan is not None else None
         out = Result(problem="coverage", instance=inst.name, method="ti-ws", solver="highs",
                      status=Status.FEASIBLE if reached() else Status.TIME_LIMIT, objective=best, seed=seed, sense="max",
@@ -220,10 +221,18 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
                      message="plan: the master's flights, the patrol heuristic or the memetic method; bound: the "
                              "time-indexed relaxation")
         return with_relaxation_bound(inst, out, "ws", None, bound, source)
+
+    if reached() or left() <= BOUND_RESERVE_S + 1.0:
+        return best_plan_result()
     say("MILP from the best plan")
     milp = solve_coverage_milp(inst, time_limit=max(left() - BOUND_RESERVE_S, 1e-3), kappa="full",
                                warm_start=MissionPlan.from_dict(inst, plan) if plan is not None else None,
                                on_phase=on_phase)
+    if plan is not None and (milp.objective is None or milp.objective < best):
+        # the MILP ran out of time before it held the start plan (or a better one): the best plan stays
+        if milp.stats.get("bound_scope") == "full":
+            tighten(milp.bound, "milp")
+        return best_plan_result()
     milp = milp.model_copy(update={"method": "ti-ws", "time_s": time.perf_counter() - t0,
                                    "stats": {**milp.stats, "method": "ti", "time_indexed": ti_stats,
                                              "relaxation_bound": rb, "phases": phases}})
