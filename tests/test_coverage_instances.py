@@ -77,3 +77,20 @@ def test_read_file_roundtrip_and_errors(tmp_path):
     p.write_text("{\n  bad")
     with pytest.raises(InstanceError, match="line 2"):
         read_coverage_file(p)
+
+
+def test_twin_instance_is_twenty_cells_two_aircraft_with_few_routes():
+    """small/twin-20: two 2 x 5 AOIs, each reached only from its own base, 197 routes per aircraft."""
+    from airsurv_opt.instances.library import open_instance
+    from airsurv_opt.solve.coverage_timeindexed import flight_routes
+
+    inst = open_instance("coverage", "small/twin-20")
+    assert inst.n_pois == 20 and inst.n_aircraft == 2 and [len(s) for s in inst.aoi_sets] == [10, 10]
+    assert [b.name for b in inst.bases] == ["B1", "B2"] and inst.revisit_h == 4.0 and inst.horizon_h == 8.0
+    routes = [flight_routes(inst, a) for a in range(2)]
+    assert [r.cells.shape[0] for r in routes] == [197, 197]
+    for a, r in enumerate(routes):  # every route of an aircraft stays in its own AOI
+        visited = set(r.cells[r.cells >= 0].ravel().tolist())
+        assert visited == set(inst.aoi_sets[a])
+    with pytest.raises(InstanceError, match="multiple of 4"):
+        open_instance("coverage", "small/twin-6")

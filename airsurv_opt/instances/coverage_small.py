@@ -23,6 +23,9 @@ Hand-made fixtures (:data:`FIXTURES`) with optima derivable by hand (see
   <= 4 visits: max f2 = 6.
 * ``two-aircraft``: ``one-cell`` with two identical aircraft at the base: max f2 = 4,
   max f1 = 1 (the symmetry-breaking test instance).
+
+Benchmark instances: :func:`ladder_instance` (``small/ladder-N[xA]``, one AOI, identical aircraft)
+and :func:`twin_instance` (``small/twin-N``, two AOIs, one base and aircraft each).
 """
 
 from __future__ import annotations
@@ -134,7 +137,7 @@ def small_suite(n: int, start: int = 0) -> list[CoverageInstance]:
 
 
 def generated(spec: str) -> CoverageInstance | None:
-    """The instance ``small/seed-N``, ``small/<fixture>`` or ``small/ladder-N[xA]`` names, else None."""
+    """The instance ``small/seed-N``, ``small/<fixture>``, ``small/ladder-N[xA]`` or ``small/twin-N`` names, else None."""
     key = spec.removeprefix("coverage/").removeprefix("small/")
     if key.startswith("seed-") and key[5:].isdigit():
         return small_instance(int(key[5:]))
@@ -144,6 +147,8 @@ def generated(spec: str) -> CoverageInstance | None:
         n, _, a = key[7:].partition("x")
         if n.isdigit() and (a == "" or a.isdigit()):
             return ladder_instance(int(n), int(a or 2))
+    if key.startswith("twin-") and key[5:].isdigit():
+        return twin_instance(int(key[5:]))
     return None
 
 
@@ -159,3 +164,24 @@ def ladder_instance(n_cells: int, n_aircraft: int = 2) -> CoverageInstance:
                "height_km": float(wdt)}],
         cell_size_km=1.0, bases=[{"name": "B", "x_km": hgt / 2, "y_km": -0.5}], **_ac(n_aircraft, 5.0, 1.5, 1.0, 2.0),
         horizon_h=7.0, revisit_h=4.0, window_h=3.0, window_step_h=1.0)
+
+
+def twin_instance(n_cells: int) -> CoverageInstance:
+    """Two 2 x (n/4) AOIs of 1 km cells 25 km apart (n a multiple of 4, >= 4), each with its base
+    0.5 km below its middle and one aircraft (4 km/h, T^f = 1.5 h, T^dmin = 1 h, T^dmax = 2 h),
+    Tm = 8 h, Tc = 3 h, delta = 1 h, Tr = 4 h: the benchmark's instance of >= 20 cells x 2 aircraft
+    whose flight routes stay few (197 per aircraft at n = 20) while revisits cannot all be met."""
+    from airsurv_opt.errors import InstanceError
+
+    if n_cells < 4 or n_cells % 4:
+        raise InstanceError(f"small/twin-{n_cells}: the number of cells must be a multiple of 4, >= 4")
+    length = n_cells // 4
+    aois = [{"name": f"E{k + 1}", "shape": "rectangle", "x_km": 25.0 * k, "y_km": 0, "width_km": float(length),
+             "height_km": 2.0} for k in range(2)]
+    bases = [{"name": f"B{k + 1}", "x_km": 25.0 * k + length / 2, "y_km": -0.5} for k in range(2)]
+    fleet = _ac(2, 4.0, 1.5, 1.0, 2.0)
+    fleet["aircraft"] = [{**a, "base": f"B{k + 1}"} for k, a in enumerate(fleet["aircraft"])]
+    return make_coverage_instance(
+        name=f"small/twin-{n_cells}", description="benchmark instance of >= 20 cells x 2 aircraft (coverage_small)",
+        aois=aois, cell_size_km=1.0, bases=bases, **fleet, horizon_h=8.0, revisit_h=4.0, window_h=3.0,
+        window_step_h=1.0)
