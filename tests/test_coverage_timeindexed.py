@@ -16,9 +16,8 @@ from airsurv_opt.solve.coverage_timeindexed import (
     DEFAULT_F3_GRID_H,
     TooLarge,
     _pattern,
+    build_columns,
     flight_routes,
-    revisit_patterns,
-    revisit_points,
     route_pieces,
     time_indexed_bound,
 )
@@ -60,22 +59,30 @@ def test_each_take_off_range_covers_exactly_the_windows_of_its_flights(seed):
             where = np.flatnonzero((lo <= t0) & (t0 <= hi))
             assert where.size >= 1
             assert any(np.all(pat[c] >= real) for c in where)
-        points = revisit_points(inst, DEFAULT_F3_GRID_H)
-        poss, after = revisit_patterns(inst, cells, offs, lo, hi, points)
-        for c in rng.choice(lo.size, size=min(30, lo.size), replace=False):
-            for t0 in np.linspace(lo[c], hi[c], 3):
-                v = t0 + offs  # visit times; point s covered by v when v <= s < v + Tr
-                for k, i in enumerate(cells):
-                    cov = (points >= v[k]) & (points < v[k] + inst.revisit_h)
-                    assert np.all(poss[c].reshape(inst.n_pois, -1)[i][cov])
-                sure = after[c].reshape(inst.n_pois, -1)
-                for i in range(inst.n_pois):
-                    later = np.array([np.any(v[cells == i] > s) for s in points])
-                    assert not np.any(sure[i] & ~later)
         wide = hi - lo > 1e-6  # open pieces: one pattern throughout
         for c in np.flatnonzero(wide)[:20]:
             inner = np.linspace(lo[c], hi[c], 5)
             assert np.all(_pattern(inst, cells, offs, inner) == pat[c])
+
+
+@pytest.mark.parametrize("seed", [2, 6])
+def test_every_visit_of_a_column_lies_in_its_flow_node(seed):
+    """The visit-sequence flow rests on this: whatever the take-off in a column's range, each visit
+    falls within the time bounds of the node the column sends it to, and on its POI."""
+    inst = small_instance(seed)
+    groups, routes, cols = build_columns(inst, f3_grid_h=DEFAULT_F3_GRID_H)
+    nb = cols.node_lo.size // inst.n_pois
+    rng = np.random.default_rng(seed)
+    for c in rng.choice(cols.t_lo.size, size=200, replace=False):
+        rt, r = routes[cols.group[c]], cols.route[c]
+        keep = rt.cells[r] >= 0
+        nodes = np.repeat(np.arange(cols.node_lo.size), cols.visits[c].toarray().ravel().astype(int))
+        assert nodes.size == keep.sum() == cols.n_visits[c]
+        assert sorted(nodes // nb) == sorted(rt.cells[r][keep])
+        for t0 in np.linspace(cols.t_lo[c], cols.t_hi[c], 4):
+            v = np.sort(t0 + rt.offsets[r][keep])
+            inside = (cols.node_lo[nodes][:, None] <= v + 1e-12) & (v <= cols.node_hi[nodes][:, None] + 1e-12)
+            assert inside.any(axis=0).all()
 
 
 @pytest.mark.parametrize("seed", [0, 3, 7])

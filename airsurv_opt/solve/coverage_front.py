@@ -6,7 +6,7 @@ f1 >= e1, f2 >= e2 with dominance filtering (the epsilon-constraint sweep of
 :func:`~airsurv_opt.solve.coverage_milp.pareto_front`). Here each level gets:
 
 * an upper bound u on its best f3 from the time-indexed master
-  (:class:`~airsurv_opt.solve.coverage_timeindexed.TimeIndexedMaster`, revisit rows on): built once,
+  (:class:`~airsurv_opt.solve.coverage_timeindexed.TimeIndexedMaster`, visit-sequence flow on): built once,
   solved per level; it holds for (2.1)-(2.25) as stated, and an infeasible master proves the level
   empty;
 * a lower point: the best known plan at the level (the points given, the master's own flights when
@@ -88,7 +88,7 @@ class _Sweep:
 
     def master(self, kind: str):
         """The time-indexed master, built on first use: "plain" (f3 <= 0 but for unvisited POIs; small,
-        for the f2 caps) or "revisit" (the revisit rows, for the f3 bounds)."""
+        for the f2 caps) or "revisit" (the visit-sequence flow, for the f3 bounds)."""
         from airsurv_opt.solve.coverage_timeindexed import DEFAULT_F3_GRID_H, TimeIndexedMaster
 
         if kind not in self.masters:

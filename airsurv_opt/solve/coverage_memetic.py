@@ -222,7 +222,7 @@ class MilpImprover:
 class MasterLevels:
     """Proposals for the memetic front sweep's levels (module docstring); a
     :class:`~airsurv_opt.heuristics.moea.memetic.LevelProposer`. The largest f2 comes from the master
-    without revisit rows (small and fast), the largest f3 from the one with them. Both are built on
+    without the visit-sequence flow (small and fast), the largest f3 from the one with it. Both are built on
     first use; a build that passes ``max_routes`` or the deadline disables the proposals."""
 
     def __init__(self, inst: CoverageInstance, *, max_routes: int = LEVEL_MAX_ROUTES,

@@ -14,7 +14,7 @@ ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.cov
          small instances: its routes are enumerated) for up to ``TI_SHARE`` of the time, the patrol
          heuristic against that bound for up to ``PATROL_SHARE`` (at most ``PATROL_MAX_S``), then,
          while no plan reaches the bound, the memetic method for up to ``MEMETIC_SHARE``, the
-         relaxation again with its revisit rows (the rest of ``TI_SHARE``) and the MILP from the
+         relaxation again with its visit-sequence flow (the rest of ``TI_SHARE``) and the MILP from the
          best plan for the time left; the bound is the smallest of these bounds
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``; for
@@ -205,10 +205,10 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
     ti_stats = {k: v for k, v in ti.items() if k != "plan"}
     ti3_limit = min(TI_SHARE * time_limit - ti["time_s"], left() - BOUND_RESERVE_S - HIGHS_LATE_S)
     if not reached() and ti3_limit > 1.0 and ti["ws_bound"] is not None and inst.weights[2] > 0:
-        say("time-indexed relaxation with the revisit rows")
+        say("time-indexed relaxation with the visit-sequence flow")
         ti3 = time_indexed_bound(inst, time_limit=ti3_limit, f3_grid_h=DEFAULT_F3_GRID_H)
-        tighten(ti3["ws_bound"], TIME_INDEXED + " with revisit rows")
-        ti_stats["with_revisit_rows"] = {k: v for k, v in ti3.items() if k != "plan"}
+        tighten(ti3["ws_bound"], TIME_INDEXED + " with the visit-sequence flow")
+        ti_stats["with_visit_flow"] = {k: v for k, v in ti3.items() if k != "plan"}
 
     def best_plan_result() -> Result:
         ev = evaluate_plan(inst, MissionPlan.from_dict(inst, plan)) if plan is not None else None

@@ -16,23 +16,27 @@ point gets the union of its sides. So a column covers exactly what its flight co
 * (2.16) every route lasts <= T^f, (2.19), (2.23) 0 <= t0 <= Tm - d_r; (2.18) T^dmax is dropped.
 * (2.8)-(2.9): y(i, tau) <= the chosen columns covering (i, tau); f1 <= sum_i y(i, tau).
 * (2.11): f2 = the chosen columns' visits.
-* (2.6), (2.34): the revisit violation of POI i is the length of the times t in (Tr, last visit]
-  with no visit in (t - Tr, t] (the evaluator counts the first visit from t = 0, and an unvisited
-  POI as Tm - Tr). On points s_j = Tr + j h3 (h3 = ``f3_grid_h`` <= Tr) the cell [s_j, s_(j+1)] is
-  all violation when no visit lies in (s - Tr, s] at either end and a visit comes after s_(j+1):
-  u_poss(i, s) <= the columns that may put a visit there, later(i, s) binary >= (the columns that
-  surely visit i after s) / (the most flights a plan has), and w >= later - u_poss - u_poss per
-  cell; f3 <= -(h3 sum w + (Tm - Tr) per POI no chosen column visits).
+* (2.6), (2.34): a visit-sequence flow per POI (with ``f3_grid_h`` = h3). A column's visit to POI i
+  goes to node (i, b), b = floor(visit range start / h3); a node's time bounds [lo_n, hi_n] are the
+  extreme visit times of every take-off range in it (dropped columns' included). Per POI one unit of
+  flow runs from a source through its visited nodes to a sink: into and out of each node as many
+  units as the chosen columns put visits there; arc n -> n' (when a visit of n' can follow one of n,
+  hi_n' >= lo_n) costs max(lo_n' - hi_n - Tr, 0), source -> n costs max(lo_n - Tr, 0) (the first
+  visit, rvt(i, 1)) and source -> sink Tm - Tr (an unvisited POI). A plan's visits of i, in time
+  order, are such a path, each arc costing at most its gap's violation, so f3 <= -(the flow's
+  cost). A fractional visit carries only its fraction of the unit, the rest pays for what it skips:
+  on small/twin-20's one-aircraft half (10 cells) this cut the LP bound from 0.0912 (the earlier
+  point-coverage rows) to 0.0446, and its MILP was proven (0.02625) in 148 s instead of 0.0816 left
+  after 300 s.
 
 Every feasible plan maps to a feasible choice of columns (each flight to its route and the range
 of its take-off) with at least its ws (2.36), so the master's optimum, and the dual bound of a
 master solve stopped early, bound ws for the problem as stated: bound scope ``full``. Routes are
 enumerated (every sequence of POIs, a POI again only after another one, within T^f): this is for
 small instances, and :class:`TooLarge` says when the enumeration passes its cap. A column is
-dropped when another one of the same group and first clique point covers a superset of its
-(POI, window) pairs with at least as many visits and a busy end no later, which keeps the optimum
-(its revisit patterns count too: the dominating column may cover at least the same revisit points
-and surely visits after no more of them).
+dropped when another one of the same group, first clique point and visit nodes covers a superset
+of its (POI, window) pairs with at least as many visits and a busy end no later, which keeps the
+optimum.
 """
 
 from __future__ import annotations
@@ -54,7 +58,7 @@ if TYPE_CHECKING:
     from airsurv_opt.evaluation.coverage import MissionPlan
 
 DEFAULT_GRID_H = 0.1  # clique-point grid step D (h): the relaxation's looseness per flight, chosen here
-DEFAULT_F3_GRID_H = 0.25  # step h3 of the revisit relaxation's points (h), chosen here
+DEFAULT_F3_GRID_H = 0.25  # node width h3 of the visit-sequence flow (h), chosen here
 MAX_ROUTES = 300_000  # per aircraft group
 WINDOW_EPS = 1e-9  # the evaluator's window tolerance
 PIECE_EPS = 2e-7  # half-width of the take-off neighbourhood of a pattern edge (> the evaluator's tolerances)
@@ -118,9 +122,9 @@ def flight_routes(inst: CoverageInstance, a: int, max_routes: int = MAX_ROUTES) 
 class Columns:
     """Master columns: aircraft group, route (index into the group's :class:`Routes`), take-off
     range [t_lo, t_hi], visits, the end of the certain busy interval t_lo + d_r + T^dmin (- the
-    evaluator's tolerance), the (POI, window) pairs it covers ((n_cols, S * NT), CSR) and, on the
-    revisit points s_j, the (POI, point) pairs it may cover and those it surely visits after
-    ((n_cols, S * NP) each, :func:`revisit_patterns`)."""
+    evaluator's tolerance), the (POI, window) pairs it covers ((n_cols, S * NT), CSR) and its visits
+    per node of the visit-sequence flow ((n_cols, S * NB), CSR; node i * NB + b: POI i, visits from
+    b h3 on, :func:`visit_nodes`), with every node's time bounds (S * NB each; +-inf when empty)."""
 
     group: np.ndarray
     route: np.ndarray
@@ -129,8 +133,9 @@ class Columns:
     n_visits: np.ndarray
     busy_end: np.ndarray
     cover: sparse.csr_matrix
-    may_cover_point: sparse.csr_matrix
-    visits_after: sparse.csr_matrix
+    visits: sparse.csr_matrix
+    node_lo: np.ndarray
+    node_hi: np.ndarray
 
 
 def _pattern(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, t0: np.ndarray) -> np.ndarray:
@@ -171,36 +176,43 @@ def route_pieces(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, du
 
 
 def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: float, grid_h: float,
-                  points: np.ndarray, deadline: float = math.inf) -> Columns:
-    """The undominated columns of one aircraft group (module docstring) with their patterns on the
-    revisit ``points``; :class:`DeadlinePassed` at ``deadline`` (a ``time.perf_counter()`` instant)."""
-    S, NT, NP = inst.n_pois, inst.n_windows, points.size
-    parts = {"route": [], "lo": [], "hi": [], "pat": [], "poss": [], "after": []}
+                  f3_grid_h: float | None, deadline: float = math.inf) -> Columns:
+    """The undominated columns of one aircraft group (module docstring) with their visit nodes (none
+    when ``f3_grid_h`` is None); :class:`DeadlinePassed` at ``deadline`` (a ``time.perf_counter()``
+    instant)."""
+    S, NT = inst.n_pois, inst.n_windows
+    nn = S * n_bins(inst, f3_grid_h) if f3_grid_h is not None else 0
+    node_lo, node_hi = np.full(nn, np.inf), np.full(nn, -np.inf)
+    K = routes.cells.shape[1]
+    parts = {"route": [], "lo": [], "hi": [], "pat": [], "nodes": []}
     for r in range(routes.duration.size):
         if time.perf_counter() > deadline:  # every route: a route of a large instance takes milliseconds
             raise DeadlinePassed("the time limit struck while building the columns")
         keep = routes.cells[r] >= 0
-        lo, hi, pat = route_pieces(inst, routes.cells[r][keep], routes.offsets[r][keep], float(routes.duration[r]),
-                                   grid_h)
-        poss, after = revisit_patterns(inst, routes.cells[r][keep], routes.offsets[r][keep], lo, hi, points)
-        for key, val in (("route", np.full(lo.size, r)), ("lo", lo), ("hi", hi), ("pat", pat), ("poss", poss),
-                         ("after", after)):
+        cells, offs = routes.cells[r][keep], routes.offsets[r][keep]
+        lo, hi, pat = route_pieces(inst, cells, offs, float(routes.duration[r]), grid_h)
+        nodes = np.full((lo.size, K), -1, dtype=np.int64)
+        if nn:
+            nodes[:, :cells.size] = np.sort(visit_nodes(inst, cells, offs, lo, f3_grid_h), axis=1)
+            unsorted = visit_nodes(inst, cells, offs, lo, f3_grid_h)  # bounds: every range, kept or not
+            np.minimum.at(node_lo, unsorted, lo[:, None] + offs[None, :])
+            np.maximum.at(node_hi, unsorted, hi[:, None] + offs[None, :])
+        for key, val in (("route", np.full(lo.size, r)), ("lo", lo), ("hi", hi), ("pat", pat), ("nodes", nodes)):
             parts[key].append(val)
     if not parts["route"]:
-        empty = sparse.csr_matrix((0, S * NT))
-        return Columns(*(np.zeros(0) for _ in range(6)), empty, sparse.csr_matrix((0, S * NP)),
-                       sparse.csr_matrix((0, S * NP)))
-    route, lo, hi, pat, poss, after = (np.concatenate(parts[k]) for k in ("route", "lo", "hi", "pat", "poss", "after"))
+        return Columns(*(np.zeros(0) for _ in range(6)), sparse.csr_matrix((0, S * NT)), sparse.csr_matrix((0, nn)),
+                       node_lo, node_hi)
+    route, lo, hi, pat, nodes = (np.concatenate(parts[k]) for k in ("route", "lo", "hi", "pat", "nodes"))
     n = routes.n_visits[route].astype(float)
     busy_end = lo + routes.duration[route] + dmin - EVAL_TOL
-    first = _first_point(hi, grid_h)
-    # better = more: windows covered, revisit points possibly covered, fewer sure later visits
-    merit = np.concatenate([pat, poss, ~after], axis=1)
-    keep = _undominated(merit, first, n, busy_end)  # equal merits first: cheap, and most of the drop
-    keep = keep[_not_covered_by_others(merit[keep], first[keep], n[keep], busy_end[keep], deadline=deadline)]
+    # a column stands in for another only with the same first clique point and visit nodes
+    key = np.unique(np.column_stack([_first_point(hi, grid_h), nodes]), axis=0, return_inverse=True)[1].ravel()
+    keep = _undominated(pat, key, n, busy_end)  # equal patterns first: cheap, and most of the drop
+    keep = keep[_not_covered_by_others(pat[keep], key[keep], n[keep], busy_end[keep], deadline=deadline)]
+    rows, k = np.nonzero(nodes[keep] >= 0)
+    counts = sparse.csr_matrix((np.ones(rows.size), (rows, nodes[keep][rows, k])), shape=(keep.size, nn))
     return Columns(np.full(keep.size, group), route[keep], lo[keep], hi[keep], n[keep], busy_end[keep],
-                   sparse.csr_matrix(pat[keep], dtype=float), sparse.csr_matrix(poss[keep], dtype=float),
-                   sparse.csr_matrix(after[keep], dtype=float))
+                   sparse.csr_matrix(pat[keep], dtype=float), counts, node_lo, node_hi)
 
 
 def _first_point(t_hi: np.ndarray, grid_h: float) -> np.ndarray:
@@ -209,7 +221,7 @@ def _first_point(t_hi: np.ndarray, grid_h: float) -> np.ndarray:
 
 
 def _undominated(cover: np.ndarray, first: np.ndarray, n: np.ndarray, dur: np.ndarray) -> np.ndarray:
-    """Rows not dominated by another row of the same cover pattern and first clique point (at least
+    """Rows not dominated by another row of the same cover pattern and key ``first`` (at least
     as many visits and an earlier busy end ``dur``): per key, in order of visits (descending) then
     ``dur``, each row whose ``dur`` is below that of every row before it."""
     packed = np.concatenate([np.packbits(cover, axis=1), first.astype(np.int64).view(np.uint8).reshape(-1, 8)], axis=1)
@@ -228,7 +240,7 @@ def _undominated(cover: np.ndarray, first: np.ndarray, n: np.ndarray, dur: np.nd
 
 def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, busy_end: np.ndarray,
                            chunk: int = 128, deadline: float = math.inf) -> np.ndarray:
-    """Indices of the rows no other row with the same first clique point dominates: a superset of
+    """Indices of the rows no other row with the same key ``first`` dominates: a superset of
     its merits (``cover``), at least as many visits, a busy end no later (and, among equals, the
     lower index). Dropping a dominated column keeps the master's optimum: the dominating one fits
     wherever it fits and scores at least as much. Compared ``chunk`` rows at a time;
@@ -255,22 +267,23 @@ def _not_covered_by_others(cover: np.ndarray, first: np.ndarray, n: np.ndarray, 
 
 
 def build_columns(inst: CoverageInstance, grid_h: float = DEFAULT_GRID_H, max_routes: int = MAX_ROUTES,
-                  deadline: float = math.inf, points: np.ndarray | None = None
+                  deadline: float = math.inf, f3_grid_h: float | None = None
                   ) -> tuple[list[list[int]], list[Routes], Columns]:
     """The aircraft groups (:func:`~airsurv_opt.models.coverage.interchangeable_groups`), their
-    routes and all their columns."""
+    routes and all their columns (with visit nodes of width ``f3_grid_h``, none when None)."""
     groups = interchangeable_groups(inst)
     parts, routes = [], []
     for gi, members in enumerate(groups):
         a = members[0]
         routes.append(flight_routes(inst, a, max_routes))
-        parts.append(group_columns(inst, routes[-1], gi, float(inst.ac_dmin[a]), grid_h,
-                                   np.zeros(0) if points is None else points, deadline))
+        parts.append(group_columns(inst, routes[-1], gi, float(inst.ac_dmin[a]), grid_h, f3_grid_h, deadline))
     arrays = [np.concatenate([getattr(p, f) for p in parts]) for f in ("group", "route", "t_lo", "t_hi", "n_visits",
                                                                           "busy_end")]
-    mats = [sparse.vstack([getattr(p, f) for p in parts]).tocsr() for f in ("cover", "may_cover_point", "visits_after")]
+    mats = [sparse.vstack([getattr(p, f) for p in parts]).tocsr() for f in ("cover", "visits")]
     arrays[0], arrays[1] = arrays[0].astype(np.int64), arrays[1].astype(np.int64)
-    return groups, routes, Columns(*arrays, *mats)
+    node_lo = np.min([p.node_lo for p in parts], axis=0)
+    node_hi = np.max([p.node_hi for p in parts], axis=0)
+    return groups, routes, Columns(*arrays, *mats, node_lo, node_hi)
 
 
 class _Master:
@@ -385,35 +398,18 @@ def _coo(mat: sparse.spmatrix) -> tuple[np.ndarray, np.ndarray]:
     return m.row, m.col
 
 
-def revisit_points(inst: CoverageInstance, f3_grid_h: float) -> np.ndarray:
-    """Points s_j = Tr + j h3 <= Tm where the revisit relaxation looks for cover (module docstring)."""
-    Tm, Tr = float(inst.horizon_h), float(inst.revisit_h)
-    return Tr + f3_grid_h * np.arange(int(math.floor((Tm - Tr) / f3_grid_h + 1e-9)) + 1) if Tm > Tr else np.zeros(0)
+def n_bins(inst: CoverageInstance, f3_grid_h: float) -> int:
+    """Nodes per POI of the visit-sequence flow: bins of width h3 over [0, Tm]."""
+    return int(math.floor(float(inst.horizon_h) / f3_grid_h + 1e-9)) + 1
 
 
-def revisit_patterns(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                     points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(P, S * NP) each, for one route's take-off ranges [lo, hi]: the (POI, point) pairs it may cover
-    (a visit v with v <= s_j < v + Tr for some take-off in the range) and those it surely visits
-    after (v > s_j for every take-off in the range)."""
-    S, NP, Tr = inst.n_pois, points.size, float(inst.revisit_h)
-    poss = np.zeros((lo.size, S, NP), dtype=bool)
-    after = np.zeros((lo.size, S, NP), dtype=bool)
-    for k, i in enumerate(cells):
-        v_lo, v_hi = lo[:, None] + offs[k], hi[:, None] + offs[k]  # the visit's time range
-        poss[:, i, :] |= (points >= v_lo - WINDOW_EPS) & (points < v_hi + Tr + WINDOW_EPS)
-        after[:, i, :] |= v_lo > points + WINDOW_EPS
-    return poss.reshape(lo.size, S * NP), after.reshape(lo.size, S * NP)
-
-
-def _max_flights(inst: CoverageInstance, routes: list[Routes], groups: list[list[int]]) -> int:
-    """An upper bound on the flights of a plan: an aircraft's take-offs are >= (its shortest flight
-    + T^dmin) apart (2.17) within [0, Tm] (2.19)."""
-    total = 0
-    for rt, members in zip(routes, groups):
-        gap = float(rt.duration.min()) + float(inst.ac_dmin[members[0]]) if rt.duration.size else math.inf
-        total += len(members) * (int(math.floor(float(inst.horizon_h) / gap)) + 1)
-    return max(total, 1)
+def visit_nodes(inst: CoverageInstance, cells: np.ndarray, offs: np.ndarray, lo: np.ndarray,
+                f3_grid_h: float) -> np.ndarray:
+    """(P, K): the flow node i * NB + b of each visit k of one route for each take-off range starting
+    at ``lo`` (b = floor(visit range start / h3), module docstring)."""
+    nb = n_bins(inst, f3_grid_h)
+    b = np.clip(np.floor((lo[:, None] + offs[None, :]) / f3_grid_h + 1e-9), 0, nb - 1).astype(np.int64)
+    return cells[None, :] * nb + b
 
 
 def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H, time_limit: float = 60.0,
@@ -423,9 +419,9 @@ def time_indexed_bound(inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H
 
     ``time_limit`` (s) counts from the call, the enumeration included; on the limit the HiGHS dual
     bound is the bound (still valid), or None when the limit struck before the solve.
-    ``f3_grid_h``: step of the revisit relaxation's points (None: f3 <= 0 but for unvisited POIs;
-    the revisit patterns then do not split dominance, so the master is smaller and often much faster;
-    ``DEFAULT_F3_GRID_H`` is a sensible step).
+    ``f3_grid_h``: node width h3 of the visit-sequence flow (None: f3 <= 0 but for unvisited POIs;
+    the visit nodes then do not split dominance, so the master is smaller and often much faster;
+    ``DEFAULT_F3_GRID_H`` is a sensible width).
     :class:`TooLarge` when there are more than ``max_routes`` routes per aircraft group."""
     t0 = time.perf_counter()
     try:
@@ -443,9 +439,9 @@ class TimeIndexedMaster:
     """The master (module docstring), built once and solved for any objective of (2.36), (2.9), (2.11)
     or (2.34) and any epsilon levels f1 >= e1, f2 >= e2: every solve bounds the problem as stated.
 
-    In the master, f1 is its variable (2.9), f2 the chosen columns' visits (2.11) and f3 the revisit
-    relaxation: -(Tm - Tr) per POI no chosen column visits, and -h3 per violated cell with
-    ``f3_grid_h`` (else f3 <= 0 for every visited POI)."""
+    In the master, f1 is its variable (2.9), f2 the chosen columns' visits (2.11) and f3 minus the
+    cost of the visit-sequence flow with ``f3_grid_h`` (else -(Tm - Tr) per POI no chosen column
+    visits, f3 <= 0 for every visited POI)."""
 
     def __init__(self, inst: CoverageInstance, *, grid_h: float = DEFAULT_GRID_H, max_routes: int = MAX_ROUTES,
                  f3_grid_h: float | None = None, deadline: float = math.inf) -> None:
@@ -454,9 +450,8 @@ class TimeIndexedMaster:
         if f3_grid_h is not None:
             params.number(f3_grid_h, "f3_grid_h", minimum=0.0, maximum=float(inst.revisit_h), strict_minimum=True)
         self.inst = inst
-        points = revisit_points(inst, f3_grid_h) if f3_grid_h is not None else np.zeros(0)
-        points = points if points.size > 1 else np.zeros(0)
-        groups, routes, cols = build_columns(inst, grid_h, max_routes, deadline, points)
+        revisit = f3_grid_h is not None and float(inst.horizon_h) > float(inst.revisit_h)
+        groups, routes, cols = build_columns(inst, grid_h, max_routes, deadline, f3_grid_h if revisit else None)
         self.groups, self.routes, self.cols = groups, routes, cols
         S, NT = inst.n_pois, inst.n_windows
         Tm = float(inst.horizon_h)
@@ -465,7 +460,6 @@ class TimeIndexedMaster:
         self.lam = M.var(nc, [len(groups[g]) for g in cols.group], True)
         y = M.var(S * NT, 1.0, False)  # (2.8)
         self.f1 = M.var(1, S, True)  # (2.9)
-        self.vis = M.var(S, 1.0, False)  # POI visited
         lam = self.lam
         # (2.17) relaxed: per group and point P_j, the columns whose certain busy interval [t_hi, busy_end)
         # holds P_j, at most |group|
@@ -487,21 +481,20 @@ class TimeIndexedMaster:
         M.rows(NT, np.concatenate([tau, np.repeat(tau, S)]),
                np.concatenate([np.full(NT, self.f1[0]), y[(np.arange(S)[None, :] * NT + tau[:, None]).ravel()]]),
                np.concatenate([np.ones(NT), -np.ones(NT * S)]), 0.0)
-        # vis_i - sum_c visits(c, i) lambda_c <= 0: a POI counts as visited only if a chosen column visits it
-        vr, vc = _coo(_visit_rows(cols.cover, S, NT))
-        M.rows(S, np.concatenate([np.arange(S), vr]), np.concatenate([self.vis, lam[vc]]),
-               np.concatenate([np.ones(S), -np.ones(vr.size)]), 0.0)
         # the f2 level (2.11): -sum_c visits_c lambda_c <= -e2 (right-hand side set per solve)
         self.f2_row = M.m
         M.rows(1, np.zeros(nc), lam, -cols.n_visits, 0.0)
-        self.cells = M.var(0, 1.0, False)
-        self.h3 = f3_grid_h
-        if points.size:
-            self.cells = _add_revisit_relaxation(M, inst, routes, groups, cols, lam, points)
+        if revisit:  # (2.6), (2.34): violation >= the flow's cost
+            self.violation, self.vis = _add_visit_flow(M, inst, cols, lam), None
+        else:  # vis_i - sum_c visits(c, i) lambda_c <= 0: a POI counts as visited only if a chosen column visits it
+            self.violation, self.vis = None, M.var(S, 1.0, False)
+            vr, vc = _coo(_visit_rows(cols.cover, S, NT))
+            M.rows(S, np.concatenate([np.arange(S), vr]), np.concatenate([self.vis, lam[vc]]),
+                   np.concatenate([np.ones(S), -np.ones(vr.size)]), 0.0)
         self.M = M
         self.A, self.row_hi, self.var_ub, self.integrality = M.matrix(), M.row_upper(), M.var_upper(), M.integrality()
         self.size = {"n_columns": int(nc), "n_rows": int(M.m), "grid_h": grid_h,
-                     "f3_grid_h": f3_grid_h if points.size else None, "build_s": time.perf_counter() - t0}
+                     "f3_grid_h": f3_grid_h if revisit else None, "build_s": time.perf_counter() - t0}
 
     def solve(self, objective: str = "ws", eps: dict | None = None, time_limit: float = 60.0) -> dict:
         """Maximise ``objective`` ("ws", "f1", "f2", "f3") subject to f >= ``eps`` (keys f1, f2); the
@@ -517,10 +510,12 @@ class TimeIndexedMaster:
         cost = np.zeros(self.M.n)
         cost[self.f1] = c[0]
         cost[self.lam] = c[1] * self.cols.n_visits
-        pen = c[2] * max(Tm - Tr, 0.0)  # f3 holds -(Tm - Tr) (S - sum vis): the constant is added back below
-        cost[self.vis] = pen
-        if self.cells.size:
-            cost[self.cells] = -c[2] * self.h3
+        pen = 0.0
+        if self.violation is not None:
+            cost[self.violation] = -c[2]
+        else:  # f3 holds -(Tm - Tr) (S - sum vis): the constant is added back below
+            pen = c[2] * max(Tm - Tr, 0.0)
+            cost[self.vis] = pen
         lb = np.zeros(self.M.n)
         lb[self.f1] = math.ceil(float(eps.get("f1", 0.0)) - 1e-9)  # f1 is an integer
         hi = self.row_hi.copy()
@@ -538,41 +533,51 @@ class TimeIndexedMaster:
         if res["x"] is not None:
             x = res["x"]
             count = np.round(x[self.lam]).astype(int)
-            f3 = -max(Tm - Tr, 0.0) * (S - x[self.vis].sum()) - (self.h3 or 0.0) * x[self.cells].sum()
+            f3 = (-float(x[self.violation][0]) if self.violation is not None
+                  else -max(Tm - Tr, 0.0) * (S - x[self.vis].sum()))
             master_f = [float(round(x[self.f1][0])), float(count @ self.cols.n_visits), float(f3)]
             plan = master_plan(inst, self.groups, self.routes, self.cols, count)
         return {"bound": bound, "master_value": value, "status": status, "message": res["message"], "plan": plan,
                 "master_f": master_f, "objective": objective, "eps": dict(eps), "solve_s": time.perf_counter() - t0}
 
 
-def _add_revisit_relaxation(M: _Master, inst: CoverageInstance, routes: list[Routes], groups: list[list[int]],
-                            cols: Columns, lam: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(2.6), (2.34) relaxed on the points s_j (module docstring): the cell [s_j, s_(j+1)] is revisit
-    violation of POI i when neither end is covered (no visit in (s - Tr, s]) and a chosen column
-    surely visits i after s_(j+1). ``later`` is binary: the chosen columns that surely visit i after
-    s_j number at most K (every flight of the plan) times it."""
-    S, NP = inst.n_pois, points.size
-    poss, after = cols.may_cover_point, cols.visits_after
-    K = _max_flights(inst, routes, groups)
-    n = S * NP
-    u_poss = M.var(n, 1.0, False)
-    later = M.var(n, 1.0, True)
-    ij = [(i, j) for i in range(S) for j in range(NP - 1)]
-    w = M.var(len(ij), 1.0, False)
-    pr, pc = _coo(poss)
-    M.rows(n, np.concatenate([np.arange(n), pc]), np.concatenate([u_poss, lam[pr]]),
-           np.concatenate([np.ones(n), -np.ones(pr.size)]), 0.0)  # u_poss <= possible cover
-    qr, qc = _coo(after)
-    M.rows(n, np.concatenate([qc, np.arange(n)]), np.concatenate([lam[qr], later]),
-           np.concatenate([np.ones(qr.size), np.full(n, -float(K))]), 0.0)  # sure later visits <= K later
-    M.rows(len(ij), np.repeat(np.arange(len(ij)), 2),
-           np.array([[later[i * NP + j + 1], later[i * NP + j]] for i, j in ij]).ravel(),
-           np.tile([1.0, -1.0], len(ij)), 0.0)  # later_ij >= later_(i, j+1)
-    M.rows(len(ij), np.repeat(np.arange(len(ij)), 4),
-           np.array([[later[i * NP + j + 1], u_poss[i * NP + j], u_poss[i * NP + j + 1], w[k]]
-                     for k, (i, j) in enumerate(ij)]).ravel(),
-           np.tile([1.0, -1.0, -1.0, -1.0], len(ij)), 0.0)  # w_ij >= later_i(j+1) - u_poss_ij - u_poss_i(j+1)
-    return w
+def _add_visit_flow(M: _Master, inst: CoverageInstance, cols: Columns, lam: np.ndarray) -> np.ndarray:
+    """(2.6), (2.34) relaxed by the visit-sequence flow (module docstring); the index of the variable
+    that is at least the flow's cost, the summed revisit violation's lower bound."""
+    S, Tm, Tr = inst.n_pois, float(inst.horizon_h), float(inst.revisit_h)
+    used = np.flatnonzero(np.isfinite(cols.node_lo))
+    lo, hi, poi = cols.node_lo[used], cols.node_hi[used], used // (cols.node_lo.size // S)
+    tail, head = [], []
+    for i in range(S):  # arc n -> n' when a visit of n' may follow one of n
+        mine = np.flatnonzero(poi == i)
+        a, b = np.meshgrid(mine, mine, indexing="ij")
+        ok = hi[b] >= lo[a] - WINDOW_EPS
+        tail.append(a[ok])
+        head.append(b[ok])
+    tail, head = np.concatenate(tail), np.concatenate(head)
+    nn, na = used.size, tail.size
+    arc = M.var(na, np.inf, False)
+    start = M.var(nn, 1.0, False)  # source -> node
+    end = M.var(nn, 1.0, False)  # node -> sink
+    skip = M.var(S, 1.0, False)  # source -> sink: i unvisited
+    viol = M.var(1, np.inf, False)
+    # one unit leaves each POI's source
+    r, c = np.concatenate([poi, np.arange(S)]), np.concatenate([start, skip])
+    M.rows(S, r, c, 1.0, 1.0)
+    M.rows(S, r, c, -1.0, -1.0)
+    # into and out of each node: the chosen columns' visits there
+    visits = cols.visits[:, used].tocoo()  # (column, node): visits
+    for side, extra in ((head, start), (tail, end)):
+        r = np.concatenate([side, np.arange(nn), visits.col])
+        c = np.concatenate([arc, extra, lam[visits.row]])
+        v = np.concatenate([np.ones(na + nn), -visits.data])
+        M.rows(nn, r, c, v, 0.0)
+        M.rows(nn, r, c, -v, 0.0)
+    # violation >= the cost of the flow
+    cost = np.concatenate([np.maximum(lo[head] - hi[tail] - Tr, 0.0), np.maximum(lo - Tr, 0.0),
+                           np.full(S, max(Tm - Tr, 0.0)), [-1.0]])
+    M.rows(1, np.zeros(cost.size), np.concatenate([arc, start, skip, viol]), cost, 0.0)
+    return viol
 
 
 def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Routes], cols: Columns,
