@@ -64,6 +64,7 @@ WINDOW_EPS = 1e-9  # the evaluator's window tolerance
 PIECE_EPS = 2e-7  # half-width of the take-off neighbourhood of a pattern edge (> the evaluator's tolerances)
 POINT_EPS = 1e-6  # clique points P_j = j D + POINT_EPS
 LARGE_MASTER_NNZ = 1_000_000  # above it, HiGHS's presolve and root sub-MIPs go off (_highs_max)
+SETUP_S_PER_NNZ = 0.6e-6  # HiGHS's late end per nonzero, kept back from its limit (_highs_max)
 
 
 class TooLarge(ValueError):
@@ -193,10 +194,10 @@ def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: floa
         lo, hi, pat = route_pieces(inst, cells, offs, float(routes.duration[r]), grid_h)
         nodes = np.full((lo.size, K), -1, dtype=np.int64)
         if nn:
-            nodes[:, :cells.size] = np.sort(visit_nodes(inst, cells, offs, lo, f3_grid_h), axis=1)
-            unsorted = visit_nodes(inst, cells, offs, lo, f3_grid_h)  # bounds: every range, kept or not
-            np.minimum.at(node_lo, unsorted, lo[:, None] + offs[None, :])
-            np.maximum.at(node_hi, unsorted, hi[:, None] + offs[None, :])
+            at = visit_nodes(inst, cells, offs, lo, f3_grid_h)
+            nodes[:, :cells.size] = np.sort(at, axis=1)  # the multiset: a key of dominance
+            np.minimum.at(node_lo, at, lo[:, None] + offs[None, :])  # bounds: every range, kept or not
+            np.maximum.at(node_hi, at, hi[:, None] + offs[None, :])
         for key, val in (("route", np.full(lo.size, r)), ("lo", lo), ("hi", hi), ("pat", pat), ("nodes", nodes)):
             parts[key].append(val)
     if not parts["route"]:
@@ -292,7 +293,7 @@ class _Master:
     def __init__(self) -> None:
         self.ub, self.integer = [], []
         self.n = 0
-        self.r, self.c, self.v, self.hi = [], [], [], []
+        self.r, self.c, self.v, self.lo, self.hi = [], [], [], [], []
         self.m = 0
 
     def var(self, size: int, ub: float | np.ndarray, integer: bool) -> np.ndarray:
@@ -303,21 +304,28 @@ class _Master:
         self.n += size
         return idx
 
-    def rows(self, n_rows: int, r: np.ndarray, c: np.ndarray, v: np.ndarray | float, hi: np.ndarray | float) -> None:
-        """Add ``n_rows`` rows sum_k v_k x_(c_k) <= hi (entries at local row r_k)."""
+    def rows(self, n_rows: int, r: np.ndarray, c: np.ndarray, v: np.ndarray | float, hi: np.ndarray | float,
+             lo: np.ndarray | float = -np.inf) -> None:
+        """Add ``n_rows`` rows lo <= sum_k v_k x_(c_k) <= hi (entries at local row r_k)."""
         r = np.asarray(r, dtype=np.int64)
         self.r.append(r + self.m)
         self.c.append(np.asarray(c, dtype=np.int64))
         self.v.append(np.broadcast_to(np.asarray(v, dtype=float), r.shape))
         self.hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (n_rows,)))
+        self.lo.append(np.broadcast_to(np.asarray(lo, dtype=float), (n_rows,)))
         self.m += n_rows
 
     def matrix(self) -> sparse.csr_matrix:
-        return sparse.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
-                                 shape=(self.m, self.n))
+        mat = sparse.csr_matrix((np.concatenate(self.v), (np.concatenate(self.r), np.concatenate(self.c))),
+                                shape=(self.m, self.n))
+        mat.eliminate_zeros()  # entries that cancel (a node's self-loop in and out)
+        return mat
 
     def row_upper(self) -> np.ndarray:
         return np.concatenate(self.hi)
+
+    def row_lower(self) -> np.ndarray:
+        return np.concatenate(self.lo)
 
     def var_upper(self) -> np.ndarray:
         return np.concatenate(self.ub)
@@ -327,8 +335,9 @@ class _Master:
 
 
 def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-               integrality: np.ndarray, time_limit: float) -> dict:
-    """max cost x s.t. A x <= row_hi, lb <= x <= ub, integrality, by HiGHS through highspy (rather
+               integrality: np.ndarray, time_limit: float, row_lo: np.ndarray | None = None) -> dict:
+    """max cost x s.t. row_lo <= A x <= row_hi (row_lo: -inf by default), lb <= x <= ub, integrality,
+    by HiGHS through highspy (rather
     than scipy.optimize.milp, which drops HiGHS's dual bound when the limit strikes before an
     incumbent): status ("optimal" | "time_limit" | "infeasible" | "error"), x, value, dual bound.
 
@@ -344,6 +353,11 @@ def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: n
       master, 0.6M: 48 s with it, 58 s without), so it goes off only above ``LARGE_MASTER_NNZ``.
     * the root sub-MIP heuristics (RENS, RINS, root reduced-cost): ~37 s silent after the root cuts
       on small/ladder-12x2's revisit master, 12 s past its limit. Off above ``LARGE_MASTER_NNZ``.
+    * feasibility jump (before the root LP): on small/ladder-14x2's visit-flow master (296k columns,
+      11M nonzeros) a 15 s limit ended after 92 s, 21 s without it. Off above ``LARGE_MASTER_NNZ``.
+
+    HiGHS's setup is not interrupted either: the limit passed to HiGHS is ``time_limit`` less
+    ``SETUP_S_PER_NNZ`` per nonzero (those 21 s at 15 s: 5.7 s late on 11M nonzeros).
 
     A wall-clock interrupt at ``time_limit`` backs HiGHS's own clock up in the simplex, the IPM and
     the MIP loop; an interrupt is reported as "time_limit"."""
@@ -351,15 +365,17 @@ def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: n
 
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
-    h.setOptionValue("time_limit", float(time_limit))
+    time_limit = max(float(time_limit) - SETUP_S_PER_NNZ * A.nnz, 1e-3)
+    h.setOptionValue("time_limit", time_limit)
     h.setOptionValue("mip_rel_gap", 0.0)
     h.setOptionValue("threads", 1)
     h.setOptionValue("mip_find_analytic_centre", False)
     if A.nnz > LARGE_MASTER_NNZ:
         for option, value in (("presolve", "off"), ("mip_heuristic_run_rens", False),
-                              ("mip_heuristic_run_rins", False), ("mip_heuristic_run_root_reduced_cost", False)):
+                              ("mip_heuristic_run_rins", False), ("mip_heuristic_run_root_reduced_cost", False),
+                              ("mip_heuristic_run_feasibility_jump", False)):
             h.setOptionValue(option, value)
-    deadline = time.perf_counter() + float(time_limit)
+    deadline = time.perf_counter() + time_limit
 
     def stop_at_deadline(event) -> None:
         if time.perf_counter() >= deadline:
@@ -371,7 +387,8 @@ def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: n
     lp = highspy.HighsLp()
     lp.num_col_, lp.num_row_ = A.shape[1], A.shape[0]
     lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, lb, ub
-    lp.row_lower_, lp.row_upper_ = np.full(A.shape[0], -np.inf), row_hi
+    lp.row_lower_ = np.full(A.shape[0], -np.inf) if row_lo is None else row_lo
+    lp.row_upper_ = row_hi
     lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
     lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = A.shape[1], A.shape[0]
     lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = csc.indptr, csc.indices, csc.data
@@ -492,7 +509,8 @@ class TimeIndexedMaster:
             M.rows(S, np.concatenate([np.arange(S), vr]), np.concatenate([self.vis, lam[vc]]),
                    np.concatenate([np.ones(S), -np.ones(vr.size)]), 0.0)
         self.M = M
-        self.A, self.row_hi, self.var_ub, self.integrality = M.matrix(), M.row_upper(), M.var_upper(), M.integrality()
+        self.A, self.row_lo, self.row_hi = M.matrix(), M.row_lower(), M.row_upper()
+        self.var_ub, self.integrality = M.var_upper(), M.integrality()
         self.size = {"n_columns": int(nc), "n_rows": int(M.m), "grid_h": grid_h,
                      "f3_grid_h": f3_grid_h if revisit else None, "build_s": time.perf_counter() - t0}
 
@@ -524,7 +542,7 @@ class TimeIndexedMaster:
         if time_limit <= 0:
             return {"bound": None, "master_value": None, "status": "time_limit", "plan": None, "master_f": None,
                     "message": "the time limit struck before the master solve", "solve_s": 0.0}
-        res = _highs_max(cost, self.A, hi, lb, self.var_ub, self.integrality, time_limit)
+        res = _highs_max(cost, self.A, hi, lb, self.var_ub, self.integrality, time_limit, self.row_lo)
         const = -pen * S
         bound = None if res["dual"] is None else res["dual"] + const
         value = None if res["x"] is None else res["value"] + const
@@ -562,22 +580,24 @@ def _add_visit_flow(M: _Master, inst: CoverageInstance, cols: Columns, lam: np.n
     skip = M.var(S, 1.0, False)  # source -> sink: i unvisited
     viol = M.var(1, np.inf, False)
     # one unit leaves each POI's source
-    r, c = np.concatenate([poi, np.arange(S)]), np.concatenate([start, skip])
-    M.rows(S, r, c, 1.0, 1.0)
-    M.rows(S, r, c, -1.0, -1.0)
-    # into and out of each node: the chosen columns' visits there
+    M.rows(S, np.concatenate([poi, np.arange(S)]), np.concatenate([start, skip]), 1.0, 1.0, 1.0)
+    # into each node: the chosen columns' visits there
     visits = cols.visits[:, used].tocoo()  # (column, node): visits
-    for side, extra in ((head, start), (tail, end)):
-        r = np.concatenate([side, np.arange(nn), visits.col])
-        c = np.concatenate([arc, extra, lam[visits.row]])
-        v = np.concatenate([np.ones(na + nn), -visits.data])
-        M.rows(nn, r, c, v, 0.0)
-        M.rows(nn, r, c, -v, 0.0)
+    M.rows(nn, np.concatenate([head, np.arange(nn), visits.col]), np.concatenate([arc, start, lam[visits.row]]),
+           np.concatenate([np.ones(na + nn), -visits.data]), 0.0, 0.0)
+    # out of each node: what came in
+    M.rows(nn, np.concatenate([tail, np.arange(nn), head, np.arange(nn)]), np.concatenate([arc, end, arc, start]),
+           np.concatenate([np.ones(na + nn), -np.ones(na + nn)]), 0.0, 0.0)
     # violation >= the cost of the flow
-    cost = np.concatenate([np.maximum(lo[head] - hi[tail] - Tr, 0.0), np.maximum(lo - Tr, 0.0),
+    cost = np.concatenate([_positive(lo[head] - hi[tail] - Tr), _positive(lo - Tr),
                            np.full(S, max(Tm - Tr, 0.0)), [-1.0]])
     M.rows(1, np.zeros(cost.size), np.concatenate([arc, start, skip, viol]), cost, 0.0)
     return viol
+
+
+def _positive(x: np.ndarray) -> np.ndarray:
+    """max(x, 0), with rounding noise (|x| <= 1e-9) as 0: HiGHS drops tiny matrix values with a warning."""
+    return np.where(x > 1e-9, x, 0.0)
 
 
 def master_plan(inst: CoverageInstance, groups: list[list[int]], routes: list[Routes], cols: Columns,
