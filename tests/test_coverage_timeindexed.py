@@ -211,6 +211,20 @@ def test_large_master_options_keep_the_optimum(monkeypatch):
     assert large["value"] == pytest.approx(default["value"]) and large["dual"] == pytest.approx(default["dual"])
 
 
+def test_highs_rows_with_lower_bounds_are_kept_as_equalities():
+    """The master's flow rows are equalities (row_lo = row_hi): max x1 with x0 - x1 = 0.5, x0 <= 2
+    gives x1 = 1.5; as a <= row (no lower bound) x1 would reach its upper bound 3."""
+    from scipy import sparse
+
+    import airsurv_opt.solve.coverage_timeindexed as ti
+
+    args = (np.array([0.0, 1.0]), sparse.csr_matrix(np.array([[1.0, -1.0]])), np.array([0.5]), np.zeros(2),
+            np.array([2.0, 3.0]), np.zeros(2))
+    eq = ti._highs_max(*args, time_limit=20, row_lo=np.array([0.5]))
+    assert eq["status"] == "optimal" and eq["x"] == pytest.approx([2.0, 1.5])
+    assert ti._highs_max(*args, time_limit=20)["value"] == pytest.approx(3.0)
+
+
 def test_ti_keeps_its_best_plan_when_the_last_milp_holds_none(monkeypatch):
     """The closing MILP may run out of time before it holds its start plan (small/ladder-12x2 at 600 s:
     3.5 s were left for it): the Result is then the best plan found before, with every full bound."""
