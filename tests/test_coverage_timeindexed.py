@@ -229,6 +229,7 @@ def test_ti_keeps_its_best_plan_when_the_last_milp_holds_none(monkeypatch):
     """The closing MILP may run out of time before it holds its start plan (small/ladder-12x2 at 600 s:
     3.5 s were left for it): the Result is then the best plan found before, with every full bound."""
     import airsurv_opt.solve.coverage_milp as milp_module
+    import airsurv_opt.solve.coverage_solve as coverage_solve
     from airsurv_opt.result import Result, Status
 
     inst = small_instance(2)
@@ -240,9 +241,25 @@ def test_ti_keeps_its_best_plan_when_the_last_milp_holds_none(monkeypatch):
                       bound=0.5, stats={"bound_scope": "full"}, message="no incumbent")
 
     monkeypatch.setattr(milp_module, "solve_coverage_milp", no_plan_milp)
+    monkeypatch.setattr(coverage_solve, "CLOSING_MILP_MIN_S", 0.0)  # the MILP phase runs with what is left
     res = solve_coverage(inst, method="ti", time_limit=20, seed=0)
     assert calls and calls[0]["warm_start"] is not None  # the MILP phase ran, with the best plan as its start
     assert res.solution is not None and res.status.value in ("time_limit", "optimal")
     ev = evaluate_plan(inst, MissionPlan.from_dict(inst, res.solution))
     assert ev["feasible"] and ev["ws"] == pytest.approx(res.objective, abs=1e-12)
     assert res.bound is not None and res.bound < 0.5 and res.gap == pytest.approx((res.bound - res.objective) / res.objective)
+
+
+def test_ti_skips_the_closing_milp_when_too_little_time_is_left(monkeypatch):
+    """With less than CLOSING_MILP_MIN_S left the closing MILP is not started (with 2.3 s it only built
+    its model and ended small/twin-20's command past its limit): the best plan is the Result."""
+    import airsurv_opt.solve.coverage_milp as milp_module
+    import airsurv_opt.solve.coverage_solve as coverage_solve
+
+    calls = []
+    monkeypatch.setattr(milp_module, "solve_coverage_milp", lambda inst, **kw: calls.append(kw))
+    monkeypatch.setattr(coverage_solve, "CLOSING_MILP_MIN_S", 1e6)
+    inst = small_instance(2)
+    res = solve_coverage(inst, method="ti", time_limit=15, seed=0)
+    assert not calls and res.solution is not None and res.time_s <= 15
+    assert not any("MILP" in p for _, p in res.stats["phases"])

@@ -15,7 +15,8 @@ ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.cov
          heuristic against that bound for up to ``PATROL_SHARE`` (at most ``PATROL_MAX_S``), then,
          while no plan reaches the bound, the memetic method for up to ``MEMETIC_SHARE``, the
          relaxation again with its visit-sequence flow (the rest of ``TI_SHARE``) and the MILP from the
-         best plan for the time left; the bound is the smallest of these bounds
+         best plan for the time left (when ``CLOSING_MILP_MIN_S`` are left); the bound is the smallest
+         of these bounds
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``; for
          ws (2.36) of the problem as stated, the MILP gets ``AUTO_MILP_SHARE`` of the time first
@@ -46,6 +47,9 @@ MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
 AUTO_MILP_SHARE = 0.25  # of the time limit for ``auto``'s first MILP before ``ti`` (ws of the problem as stated)
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
+# ``ti``'s closing MILP runs only with this much time left: with 2.3 s (small/twin-20 at 600 s) it built its
+# model, found nothing and ended the command 35 ms past the limit
+CLOSING_MILP_MIN_S = 10.0
 # HiGHS checks its time limit between phases: on a large time-indexed master it ended up to 2 s late
 # (small/ladder-14x2, 69k columns); kept back when the master is the last phase before the Result
 HIGHS_LATE_S = 3.0
@@ -222,7 +226,7 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
                              "time-indexed relaxation")
         return with_relaxation_bound(inst, out, "ws", None, bound, source)
 
-    if reached() or left() <= BOUND_RESERVE_S + 1.0:
+    if reached() or left() <= BOUND_RESERVE_S + (CLOSING_MILP_MIN_S if plan is not None else 1.0):
         return best_plan_result()
     say("MILP from the best plan")
     milp = solve_coverage_milp(inst, time_limit=max(left() - BOUND_RESERVE_S, 1e-3), kappa="full",
