@@ -249,12 +249,11 @@ def test_fitting_plan_drops_the_last_flights_until_the_schedule_fits():
     assert evaluate_plan(inst, decode(inst, q))["feasible"]
 
 
-def test_master_levels_bound_the_level_and_propose_a_plan_near_it():
+def test_master_levels_propose_the_point_the_local_search_missed():
     """small/seed-7's exact front holds (3, 23, 0); the plain sweep found only (3, 24, -4) and (4, 22, 0).
-    The relaxation at f1 >= 3, f2 >= 23 bounds f3 by 0, and its fine plan, fitted and searched at the
-    level, keeps f3 = 0 with f1 >= 3. (With the earlier point-coverage revisit rows the master's optimum
-    happened to be one the search took to f2 = 23; the visit-sequence flow's optimum, as good for the
-    bound, is one it takes to 22.)"""
+    The relaxation at f1 >= 3, f2 >= 23 bounds f3 by 0, and its fine plan (the largest ws at the level),
+    fitted and searched at the level, reaches it. (The largest-f3 plan of the visit-flow master, as good
+    for the bound, is one the search takes only to f2 = 22.)"""
     from airsurv_opt.heuristics.moea.local_search import EpsilonScorer
     from airsurv_opt.heuristics.moea.memetic import fitting_plan
     from airsurv_opt.solve.coverage_memetic import MasterLevels
@@ -270,7 +269,7 @@ def test_master_levels_bound_the_level_and_propose_a_plan_near_it():
     sc = EpsilonScorer(inst, inst.weights, "ws", f1_min=3.0, f2_min=23.0)
     q, _, _ = local_search(ctx, sc, start, np.random.default_rng(0), 4000)
     ev = evaluate_plan(inst, decode(inst, q))
-    assert ev["feasible"] and ev["f1"] >= 3 and ev["f2"] >= 22 and ev["f3"] == pytest.approx(0.0, abs=1e-6)
+    assert ev["feasible"] and ev["f1"] >= 3 and ev["f2"] >= 23 and ev["f3"] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_master_levels_switch_off_when_the_routes_are_too_many():

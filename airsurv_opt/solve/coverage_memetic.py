@@ -266,7 +266,17 @@ class MasterLevels:
         r = self.masters[kind].solve(objective, eps, time_limit=cap)
         info.update({"status": r["status"], "bound": r["bound"], "master_f": r["master_f"], "time_s": r["solve_s"],
                      "deterministic": r["status"] != "time_limit"})
-        return r["plan"], info
+        plan = r["plan"]
+        left = min(self.time_cap - r["solve_s"], end - time.perf_counter())
+        if fine and objective == "f3" and left >= 0.2:
+            # the fine try's plan: the largest ws at the level. Its f3 optimum, as good for the bound, can be
+            # one the local search cannot repair (small/seed-7 at f1 >= 3, f2 >= 23: the visit-flow master's
+            # goes to f2 = 22 and the memetic front's hypervolume fell from 1.0 to 0.91; the ws one reaches 23)
+            w = self.masters[kind].solve("ws", eps, time_limit=left)
+            info.update({"plan_objective": "ws", "time_s": r["solve_s"] + w["solve_s"],
+                         "deterministic": info["deterministic"] and w["status"] != "time_limit"})
+            plan = w["plan"] if w["plan"] is not None else plan
+        return plan, info
 
 
 def _highs(m, seed: int, node_limit: int | None, time_limit: float, warmstart: bool) -> dict:
