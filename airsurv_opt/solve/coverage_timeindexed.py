@@ -184,7 +184,7 @@ def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: floa
     S, NT = inst.n_pois, inst.n_windows
     nn = S * n_bins(inst, f3_grid_h) if f3_grid_h is not None else 0
     node_lo, node_hi = np.full(nn, np.inf), np.full(nn, -np.inf)
-    K = routes.cells.shape[1]
+    K = routes.cells.shape[1] if nn else 0  # no visit nodes without the flow
     parts = {"route": [], "lo": [], "hi": [], "pat": [], "nodes": []}
     for r in range(routes.duration.size):
         if time.perf_counter() > deadline:  # every route: a route of a large instance takes milliseconds
@@ -207,11 +207,14 @@ def group_columns(inst: CoverageInstance, routes: Routes, group: int, dmin: floa
     n = routes.n_visits[route].astype(float)
     busy_end = lo + routes.duration[route] + dmin - EVAL_TOL
     # a column stands in for another only with the same first clique point and visit nodes
-    key = np.unique(np.column_stack([_first_point(hi, grid_h), nodes]), axis=0, return_inverse=True)[1].ravel()
+    key = _first_point(hi, grid_h)
+    if nn:
+        key = np.unique(np.column_stack([key, nodes]), axis=0, return_inverse=True)[1].ravel()
     keep = _undominated(pat, key, n, busy_end)  # equal patterns first: cheap, and most of the drop
     keep = keep[_not_covered_by_others(pat[keep], key[keep], n[keep], busy_end[keep], deadline=deadline)]
-    rows, k = np.nonzero(nodes[keep] >= 0)
-    counts = sparse.csr_matrix((np.ones(rows.size), (rows, nodes[keep][rows, k])), shape=(keep.size, nn))
+    kept = nodes[keep]
+    rows, k = np.nonzero(kept >= 0)
+    counts = sparse.csr_matrix((np.ones(rows.size), (rows, kept[rows, k])), shape=(keep.size, nn))
     return Columns(np.full(keep.size, group), route[keep], lo[keep], hi[keep], n[keep], busy_end[keep],
                    sparse.csr_matrix(pat[keep], dtype=float), counts, node_lo, node_hi)
 
