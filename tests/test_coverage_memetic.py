@@ -251,33 +251,52 @@ def test_fitting_plan_drops_the_last_flights_until_the_schedule_fits():
 
 def test_master_levels_propose_the_point_the_local_search_missed():
     """small/seed-7's exact front holds (3, 23, 0); the plain sweep found only (3, 24, -4) and (4, 22, 0).
-    The relaxation at f1 >= 3, f2 >= 23 bounds f3 by 0, and its fine plan (the largest ws at the level),
-    fitted and searched at the level, reaches it. (The largest-f3 plan of the visit-flow master, as good
-    for the bound, is one the search takes only to f2 = 22.)"""
-    from airsurv_opt.heuristics.moea.local_search import EpsilonScorer
-    from airsurv_opt.heuristics.moea.memetic import fitting_plan
+    The relaxation at f1 >= 3, f2 >= 23 bounds f3 by 0, and the fine try's visit-flow plan of largest ws,
+    fitted and searched at the level, reaches it (the other two plans reach only f2 = 22 there)."""
     from airsurv_opt.solve.coverage_memetic import MasterLevels
 
     inst = small_instance(7)
     levels = MasterLevels(inst)
-    plan, info = levels("f2", 3.0, None, None)
-    assert info["status"] == "optimal" and info["bound"] == pytest.approx(24.0) and plan is not None
-    plan, info = levels("f3", 3.0, 23.0, None, fine=True)
+    plans, info = levels("f2", 3.0, None, None)
+    assert info["status"] == "optimal" and info["bound"] == pytest.approx(24.0) and len(plans) == 1
+    plans, info = levels("f3", 3.0, 23.0, None, fine=True)
     assert info["grid_h"] == 0.05 and info["bound"] == pytest.approx(0.0, abs=1e-9)
-    ctx = _ctx(inst)
-    start, _ = fitting_plan(ctx, plan)
-    sc = EpsilonScorer(inst, inst.weights, "ws", f1_min=3.0, f2_min=23.0)
-    q, _, _ = local_search(ctx, sc, start, np.random.default_rng(0), 4000)
-    ev = evaluate_plan(inst, decode(inst, q))
-    assert ev["feasible"] and ev["f1"] >= 3 and ev["f2"] >= 23 and ev["f3"] == pytest.approx(0.0, abs=1e-6)
+    assert len(plans) == 3  # the plain master's largest ws, the visit-flow master's largest f3 and ws
+    assert _searched_at_level(inst, plans, 3.0, 23.0)[-1] == 0.0  # the visit-flow master's largest ws
+
+
+def test_master_levels_fine_try_proposes_the_plain_masters_plan_too():
+    """small/seed-6's exact front holds (2, 7, -4). At f1 >= 2, f2 >= 7 the fine try's plain-master plan
+    (the largest ws) is one the local search takes there; the visit-flow master's need not be."""
+    from airsurv_opt.solve.coverage_memetic import MasterLevels
+
+    inst = small_instance(6)
+    plans, info = MasterLevels(inst)("f3", 2.0, 7.0, None, fine=True)
+    assert _searched_at_level(inst, plans[:1], 2.0, 7.0) == [pytest.approx(-4.0, abs=1e-6)]
+
+
+def _searched_at_level(inst, plans, f1_min, f2_min):
+    """f3 of each plan, fitted and searched at the level (None: the search left the level)."""
+    from airsurv_opt.heuristics.moea.local_search import EpsilonScorer
+    from airsurv_opt.heuristics.moea.memetic import fitting_plan
+
+    ctx, out = _ctx(inst), []
+    sc = EpsilonScorer(inst, inst.weights, "ws", f1_min=f1_min, f2_min=f2_min)
+    for plan in plans:
+        start, _ = fitting_plan(ctx, plan)
+        q, _, _ = local_search(ctx, sc, start, np.random.default_rng(0), 4000)
+        ev = evaluate_plan(inst, decode(inst, q))
+        ok = ev["feasible"] and ev["f1"] >= f1_min and ev["f2"] >= f2_min
+        out.append(round(ev["f3"], 9) if ok else None)
+    return out
 
 
 def test_master_levels_switch_off_when_the_routes_are_too_many():
     from airsurv_opt.solve.coverage_memetic import MasterLevels
 
     levels = MasterLevels(load("coverage/scenario-1"))
-    plan, info = levels("f2", 0.0, None, None)
-    assert plan is None and "routes" in info["skipped"] and info["deterministic"]
+    plans, info = levels("f2", 0.0, None, None)
+    assert plans == [] and "routes" in info["skipped"] and info["deterministic"]
     assert levels("f3", 0.0, 0.0, None)[1]["skipped"] == info["skipped"]
 
 
@@ -296,9 +315,10 @@ def test_front_sweep_keeps_a_better_proposal_and_stops_at_its_bound():
 
     def propose(f1_min, f2_min, fine):
         # the coarse try of the f2 levels says it had to drop flights: a fine try follows
-        info = {"bound": 7.0 if f2_min is None and f1_min <= 2 else None, "dropped_flights": int(not fine)}
+        plans = [plan_from_mission(ctx, best)] if f2_min is None else []
+        info = {"bound": 7.0 if f2_min is None and f1_min <= 2 else None, "dropped_flights": [int(not fine)] * len(plans)}
         calls.append(((f1_min, f2_min, fine), info))
-        return (plan_from_mission(ctx, best) if f2_min is None else None), info
+        return plans, info
 
     swept = front_sweep(ctx, inst, inst.weights, [plan_from_mission(ctx, MissionPlan.from_dict(inst, ea.solution))],
                         np.random.default_rng(0), _Moves(ctx), 24, 2000, lambda: False, propose)

@@ -35,7 +35,8 @@ flights decoded into a plan. The relaxation lets flights overlap by up to its gr
 is often a little infeasible; the sweep's local search repairs it, and the evaluator decides whether
 it beats the population's best at the level. The master's bound at the level tells the sweep when a
 plan has reached the level's best; while none has, a fine try (a master on a finer grid, whose
-flights overlap less) follows when the coarse plan had to drop flights to fit. Instances with more
+flights overlap less, and which also proposes the largest-ws plans at the level) follows when the
+coarse plan had to drop flights to fit. Instances with more
 than ``LEVEL_MAX_ROUTES`` routes per aircraft group (the scenarios) get none.
 """
 
@@ -222,8 +223,9 @@ class MilpImprover:
 class MasterLevels:
     """Proposals for the memetic front sweep's levels (module docstring); a
     :class:`~airsurv_opt.heuristics.moea.memetic.LevelProposer`. The largest f2 comes from the master
-    without the visit-sequence flow (small and fast), the largest f3 from the one with it. Both are built on
-    first use; a build that passes ``max_routes`` or the deadline disables the proposals."""
+    without the visit-sequence flow (small and fast), the largest f3 from the one with it; a fine f3 try
+    also proposes both masters' largest-ws plans at the level. The masters are built on first use; a
+    build that passes ``max_routes`` or the deadline disables the proposals."""
 
     def __init__(self, inst: CoverageInstance, *, max_routes: int = LEVEL_MAX_ROUTES,
                  time_cap: float = LEVEL_TIME_CAP_S):
@@ -233,7 +235,27 @@ class MasterLevels:
         self.time_build_s = 0.0
 
     def __call__(self, objective: str, f1_min: float, f2_min: float | None, deadline: float | None,
-                 fine: bool = False) -> tuple[MissionPlan | None, dict]:
+                 fine: bool = False) -> tuple[list[MissionPlan], dict]:
+        grid_h = LEVEL_GRID_H[1 if fine else 0]
+        info: dict = {"objective": objective, "f1_min": f1_min, "f2_min": f2_min, "grid_h": grid_h,
+                      "deterministic": True, "time_s": 0.0}
+        end = math.inf if deadline is None else deadline
+        eps = {"f1": f1_min} if f2_min is None else {"f1": f1_min, "f2": f2_min}
+        plans: list[MissionPlan] = []
+        if fine and objective == "f3":
+            # the fine try also proposes the largest-ws plans at the level, first the plain master's:
+            # which plan the local search can repair is hard to foresee (small/seed-6 at f1 >= 2, f2 >= 7:
+            # only the plain master's, small/seed-7 at f1 >= 3, f2 >= 23: only the visit-flow master's)
+            plans += self._plans(("plain", grid_h), ("ws",), eps, end, info)
+        plans += self._plans(("plain" if objective == "f2" else "revisit", grid_h),
+                             (objective, "ws") if fine and objective == "f3" else (objective,), eps, end, info)
+        return plans, info
+
+    def _plans(self, kind: tuple[str, float], objectives: tuple[str, ...], eps: dict, end: float,
+               info: dict) -> list[MissionPlan]:
+        """The plans of ``objectives`` solved in turn on the master ``kind`` (built on first use), within
+        ``time_cap`` and ``end``; ``info`` gets the first solve's status and bound (the bound of the
+        level's objective) and the times."""
         from airsurv_opt.solve.coverage_timeindexed import (
             DEFAULT_F3_GRID_H,
             DeadlinePassed,
@@ -241,42 +263,35 @@ class MasterLevels:
             TooLarge,
         )
 
-        grid_h = LEVEL_GRID_H[1 if fine else 0]
-        info: dict = {"objective": objective, "f1_min": f1_min, "f2_min": f2_min, "grid_h": grid_h,
-                      "deterministic": True}
         if self.disabled:
-            return None, {**info, "skipped": self.disabled}
-        end = math.inf if deadline is None else deadline
-        kind = ("plain" if objective == "f2" else "revisit", grid_h)
+            info["skipped"] = self.disabled
+            return []
         if kind not in self.masters:
             t = time.perf_counter()
             try:
                 self.masters[kind] = TimeIndexedMaster(
-                    self.inst, max_routes=self.max_routes, deadline=end, grid_h=grid_h,
+                    self.inst, max_routes=self.max_routes, deadline=end, grid_h=kind[1],
                     f3_grid_h=None if kind[0] == "plain" else DEFAULT_F3_GRID_H)
             except (TooLarge, DeadlinePassed) as exc:
-                self.disabled = str(exc)
-                return None, {**info, "skipped": self.disabled, "deterministic": isinstance(exc, TooLarge)}
+                self.disabled = info["skipped"] = str(exc)
+                info["deterministic"] &= isinstance(exc, TooLarge)
+                return []
             finally:
                 self.time_build_s += time.perf_counter() - t
-        cap = min(self.time_cap, end - time.perf_counter())
-        if cap < 0.2:
-            return None, {**info, "skipped": "no time left"}
-        eps = {"f1": f1_min} if f2_min is None else {"f1": f1_min, "f2": f2_min}
-        r = self.masters[kind].solve(objective, eps, time_limit=cap)
-        info.update({"status": r["status"], "bound": r["bound"], "master_f": r["master_f"], "time_s": r["solve_s"],
-                     "deterministic": r["status"] != "time_limit"})
-        plan = r["plan"]
-        left = min(self.time_cap - r["solve_s"], end - time.perf_counter())
-        if fine and objective == "f3" and left >= 0.2:
-            # the fine try's plan: the largest ws at the level. Its f3 optimum, as good for the bound, can be
-            # one the local search cannot repair (small/seed-7 at f1 >= 3, f2 >= 23: the visit-flow master's
-            # goes to f2 = 22 and the memetic front's hypervolume fell from 1.0 to 0.91; the ws one reaches 23)
-            w = self.masters[kind].solve("ws", eps, time_limit=left)
-            info.update({"plan_objective": "ws", "time_s": r["solve_s"] + w["solve_s"],
-                         "deterministic": info["deterministic"] and w["status"] != "time_limit"})
-            plan = w["plan"] if w["plan"] is not None else plan
-        return plan, info
+        plans, t0 = [], time.perf_counter()
+        for k, objective in enumerate(objectives):
+            left = min(self.time_cap - (time.perf_counter() - t0), end - time.perf_counter())
+            if left < 0.2:
+                info.setdefault("skipped", "no time left")
+                break
+            r = self.masters[kind].solve(objective, eps, time_limit=left)
+            info["time_s"] += r["solve_s"]
+            info["deterministic"] &= r["status"] != "time_limit"
+            if k == 0 and objective == info["objective"]:
+                info.update({"status": r["status"], "bound": r["bound"], "master_f": r["master_f"]})
+            if r["plan"] is not None:
+                plans.append(r["plan"])
+        return plans
 
 
 def _highs(m, seed: int, node_limit: int | None, time_limit: float, warmstart: bool) -> dict:

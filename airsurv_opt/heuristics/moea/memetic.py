@@ -82,15 +82,15 @@ class ExactImprover(Protocol):
 
 
 class LevelProposer(Protocol):
-    """A plan proposed for an epsilon level of the front sweep: ``(objective, f1_min, f2_min, deadline)
-    -> (plan or None, info)``, objective "f2" (the largest f2 with f1 >= f1_min; ``f2_min`` None) or
-    "f3" (the largest f3 with f1 >= f1_min, f2 >= f2_min); ``fine``: a second, costlier try. The plan
-    may be infeasible: the sweep repairs it by local search. ``info`` as :class:`ExactImprover`'s, and
-    ``info["bound"]``, when known, bounds the level's objective over every plan (the sweep then stops
-    proposing once a plan reaches it)."""
+    """Plans proposed for an epsilon level of the front sweep: ``(objective, f1_min, f2_min, deadline)
+    -> (plans, info)``, objective "f2" (the largest f2 with f1 >= f1_min; ``f2_min`` None) or "f3"
+    (the largest f3 with f1 >= f1_min, f2 >= f2_min); ``fine``: a second, costlier try. The plans may
+    be infeasible: the sweep repairs each by local search (which one it can repair is hard to foresee,
+    hence several). ``info`` as :class:`ExactImprover`'s, and ``info["bound"]``, when known, bounds the
+    level's objective over every plan (the sweep then stops proposing once a plan reaches it)."""
 
     def __call__(self, objective: str, f1_min: float, f2_min: float | None, deadline: float | None,
-                 fine: bool = False) -> tuple[MissionPlan | None, dict]: ...
+                 fine: bool = False) -> tuple[list[MissionPlan], dict]: ...
 
 
 @dataclass(frozen=True)
@@ -338,14 +338,13 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
     if mp.front_ls and not soon() and log["stop"] != "target":
         log["front_proposals"] = []
 
-        def propose(f1_min: float, f2_min: float | None, fine: bool) -> tuple[Plan | None, dict]:
-            mp_, info = levels("f2" if f2_min is None else "f3", f1_min, f2_min, sub_deadline(), fine)
+        def propose(f1_min: float, f2_min: float | None, fine: bool) -> tuple[list[Plan], dict]:
+            mps, info = levels("f2" if f2_min is None else "f3", f1_min, f2_min, sub_deadline(), fine)
             info = dict(info)
             log["front_proposals"].append(info)
-            if mp_ is None:
-                return None, info
-            q, info["dropped_flights"] = fitting_plan(ctx, mp_)
-            return q, info
+            fitted = [fitting_plan(ctx, mp_) for mp_ in mps]
+            info["dropped_flights"] = [d for _, d in fitted]
+            return [q for q, _ in fitted if q is not None], info
 
         swept = front_sweep(ctx, inst, weights, [x[0] for x in algo.pop.get("X")] + [inc], rng, moves,
                             mp.front_ls, mp.ls_evals, soon, propose if levels is not None else None)
@@ -396,16 +395,17 @@ def run_memetic(inst: CoverageInstance, *, seed: int = 0, pop_size: int = 1024, 
 
 def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], plans: list[Plan], rng: np.random.Generator,
                 moves: _Moves, n_ls: int, ls_evals: int, soon: Callable[[], bool],
-                propose: Callable[[float, float | None, bool], tuple[Plan | None, dict]] | None = None
+                propose: Callable[[float, float | None, bool], tuple[list[Plan], dict]] | None = None
                 ) -> list[Plan]:
     """Local searches under epsilon-constraint keys (:class:`EpsilonScorer`), at most ``n_ls`` of them,
     along the levels of the exact sweep (:func:`~airsurv_opt.solve.coverage_milp.pareto_front`): for
     f1 levels L from the front's largest f1 down (to 0, or until a level's largest f2 is no larger
     than the level above's), the largest f2 with f1 >= L (F), then for e2 = 0, ... <= F the largest
     f3 with f1 >= L, f2 >= e2 (next e2: the f2 found + 1). ``propose(f1_min, f2_min, fine)``: further
-    starts per level (a chromosome or None, and an info dict with the level's ``bound`` if known, which
-    gets ``accepted``), searched the same way, first coarse, then fine when the coarse plan had to drop
-    flights to fit, until a plan reaches the bound; the best search stands for the level. A level whose
+    starts per level (chromosomes, and an info dict with the level's ``bound`` if known and the flights
+    each start had to drop to fit, ``dropped_flights``; it gets ``accepted``), each searched the same
+    way, first coarse, then fine when a coarse start had dropped flights, until a plan reaches the
+    bound; the best search stands for the level. A level whose
     start already has f3 = 0 is not searched. Returns the plans found (the caller lets NSGA-II's
     survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
@@ -428,22 +428,28 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
         q, kq, _ = local_search(ctx, scorer, start, rng, ls_evals, moves, deadline_passed=soon)
         row = evaluate_rows(inst, [q])[0]
         col = 1 if f2_min is None else 2  # the level's objective: f2, else f3
+
+        def reached(row: np.ndarray, bound: float | None) -> bool:
+            return bound is not None and at_level(row, f1_min, f2_min) and row[col] >= bound - F3_ZERO
+
         for fine in ((False, True) if propose is not None else ()):
             if soon():
                 break
-            extra, info = propose(f1_min, f2_min, fine)
+            extras, info = propose(f1_min, f2_min, fine)
             bound = info.get("bound")
-            if bound is not None and at_level(row, f1_min, f2_min) and row[col] >= bound - F3_ZERO:
+            if reached(row, bound):
                 info["bound_reached"] = True
                 break
-            if extra is not None:
+            info["accepted"] = False
+            for extra in extras:
+                if soon() or reached(row, bound):
+                    break
                 q2, k2, _ = local_search(ctx, scorer, extra, rng, ls_evals, moves, deadline_passed=soon)
-                info["accepted"] = lex_better(k2, kq, scorer.tol)
-                if info["accepted"]:
-                    q, kq = q2, k2
+                if lex_better(k2, kq, scorer.tol):
+                    q, kq, info["accepted"] = q2, k2, True
                     row = evaluate_rows(inst, [q])[0]
-            if extra is None or not info.get("dropped_flights"):
-                break  # a fine try only when the coarse plan's flights overlapped too much to fit
+            if not extras or not any(info.get("dropped_flights", ())):
+                break  # a fine try only when a coarse plan's flights overlapped too much to fit
         out.append(q)
         if not np.isfinite(row[4]):
             return None
