@@ -16,9 +16,9 @@ Two stages on one pymoo NSGA-II run (the thesis's EA of §2.5 and its operators,
    improved plans join the offspring, so NSGA-II's survival decides whether they stay (Lamarckian).
    At the end a **front sweep** (:func:`front_sweep`) runs local searches under epsilon-constraint
    keys, so that the front reaches beyond the plans of largest ws; with ``levels`` (a
-   :class:`LevelProposer`, e.g. the time-indexed relaxation's optimum at the level) each level also
-   gets a proposed plan, which the same local search repairs and which is kept only when the
-   evaluator scores it better at the level.
+   :class:`LevelProposer`, e.g. the time-indexed relaxation's optima at the level) each level also
+   gets proposed plans, which the same local search repairs and which are kept only when the
+   evaluator scores them better at the level.
    The first memetic generation also receives ``patrol`` immigrants: the best cyclic patrol plans
    (:func:`~airsurv_opt.heuristics.coverage_patrol.patrol_starts`, every aircraft sweeping a TSP cycle
    at minimum downtime), which the local search then improves like any other plan.
