@@ -328,3 +328,25 @@ def test_front_sweep_keeps_a_better_proposal_and_stops_at_its_bound():
     assert at[(1.0, None, False)]["accepted"]  # the proposal beat the population's best at f1 >= 1 (the EA's f1)
     assert at[(1.0, None, True)].get("bound_reached")  # the coarse plan dropped flights: a fine try, at the bound
     assert at[(0.0, None, False)].get("bound_reached") and (0.0, None, True) not in at  # f2 = 7 reached: done
+
+
+def test_front_sweep_lifts_a_lower_levels_better_f3():
+    """small/seed-4's exact front holds (1, 11, -0.2503). The level f1 >= 1, f2 >= 0 reaches only -0.2572
+    from these starts; the level f1 >= 0 then finds (0, 11, -0.2503), and the second look lifts it to f1 = 1."""
+    from airsurv_opt.heuristics.moea.local_search import _Moves
+    from airsurv_opt.heuristics.moea.memetic import front_sweep
+
+    inst = small_instance(4)
+    ctx = _ctx(inst)
+    starts = [MissionPlan([[0.0, 3.274754878398196, 6.767507147890479, 10.225245121601803]],
+                          [[[0, 2, 0], [1, 3, 0], [1, 0, 1], [0, 1, 0]]]),  # (1, 12, -0.2572)
+              MissionPlan([[0.009069170207628208, 3.478868986855663, 6.753623865253859, 10.028378743652057]],
+                          [[[0, 3, 1], [0, 2, 0], [0, 2, 0], [0, 2, 0]]]),  # (2, 12, -0.3662)
+              MissionPlan([[0.0, 3.2712609156822827, 6.741060732374567, 10.015815610772764]],
+                          [[[0, 2], [1, 3, 0], [0, 1, 0], [0, 1, 0]]])]  # (0, 11, -0.2503)
+    assert [round(evaluate_plan(inst, p)["f3"], 4) for p in starts] == [-0.2572, -0.3662, -0.2503]
+    swept = front_sweep(ctx, inst, inst.weights, [plan_from_mission(ctx, p) for p in starts],
+                        np.random.default_rng(0), _Moves(ctx), 24, 4000, lambda: False)
+    rows = evaluate_population(inst, swept)
+    assert any(f and f1 >= 1 and f2 >= 11 and f3 >= -0.2503
+               for f, f1, f2, f3 in zip(rows["feasible"], rows["f1"], rows["f2"], rows["f3"]))

@@ -405,8 +405,9 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
     starts per level (chromosomes, and an info dict with the level's ``bound`` if known and the flights
     each start had to drop to fit, ``dropped_flights``; it gets ``accepted``), each searched the same
     way, first coarse, then fine when a coarse start had dropped flights, until a plan reaches the
-    bound; the best search stands for the level. A level whose
-    start already has f3 = 0 is not searched. Returns the plans found (the caller lets NSGA-II's
+    bound; the best search stands for the level. A level whose start already has f3 = 0 is not
+    searched. Then a second look: for each f3 level, the plan of best f3 found at a lower f1 that beats
+    the level's f3 at its f2 level is searched at the level (no proposals). Returns the plans found (the caller lets NSGA-II's
     survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
     ok = np.flatnonzero(np.isfinite(rows[:, 4]))
@@ -418,9 +419,9 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
     def at_level(row: np.ndarray, f1_min: float, f2_min: float | None) -> bool:
         return bool(np.isfinite(row[4]) and row[0] >= f1_min - 0.5 and (f2_min is None or row[1] >= f2_min - 0.5))
 
-    def search(start: Plan, f1_min: float, f2_min: float | None) -> np.ndarray | None:
-        """Local search at the level, then from the proposals (coarse, then fine) while the level's
-        bound (the proposer's) is not reached; the (f1, f2, f3) reached (None: infeasible)."""
+    def search(start: Plan, f1_min: float, f2_min: float | None, proposals: bool = True) -> np.ndarray | None:
+        """Local search at the level, then (``proposals``) from the proposals (coarse, then fine) while
+        the level's bound (the proposer's) is not reached; the (f1, f2, f3) reached (None: infeasible)."""
         row = evaluate_rows(inst, [start])[0]
         if f2_min is not None and at_level(row, f1_min, f2_min) and row[2] >= -F3_ZERO:
             return row[:3]  # f3 <= 0 for every plan (2.34): nothing is better at the level
@@ -432,7 +433,7 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
         def reached(row: np.ndarray, bound: float | None) -> bool:
             return bound is not None and at_level(row, f1_min, f2_min) and row[col] >= bound - F3_ZERO
 
-        for fine in ((False, True) if propose is not None else ()):
+        for fine in ((False, True) if propose is not None and proposals else ()):
             if soon():
                 break
             extras, info = propose(f1_min, f2_min, fine)
@@ -463,6 +464,7 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
         return max(at, key=lambda x: (x[1][2], x[1][1]) if f2_min >= 0 else (x[1][1], x[1][2]))[0]
 
     level, last_top = int(round(max(f[0] for _, f in pool))), -np.inf
+    f3_levels = []  # (f1_min, f2_min, f3 reached) of the f3 levels searched
     while level >= 0 and len(out) < n_ls and not soon():
         f = search(start_at(level), float(level), None)
         if f is None or f[0] < level - 0.5:
@@ -472,10 +474,20 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
             g = search(start_at(level, e2), float(level), e2)
             if g is None or g[0] < level - 0.5 or g[1] < e2 - 0.5:
                 break
+            f3_levels.append((float(level), e2, float(g[2])))
             e2 = float(round(g[1])) + 1.0
         if top <= last_top + 0.5:
             break
         level, last_top = level - 1, top
+    # a second look: a plan found at a lower f1 level, with a better f3 at the same f2 level, may be
+    # lifted to the higher f1 (small/seed-4: (0, 11, -0.2503) found after the level f1 >= 1, f2 >= 0
+    # had reached only -0.2572, while (1, 11, -0.2503) exists)
+    for f1_min, f2_min, f3 in f3_levels:
+        if len(out) >= n_ls or soon():
+            break
+        lower = [x for x in pool if x[1][0] < f1_min - 0.5 and x[1][1] >= f2_min - 0.5 and x[1][2] > f3 + F3_ZERO]
+        if lower:
+            search(max(lower, key=lambda x: (x[1][2], x[1][0], x[1][1]))[0], f1_min, f2_min, proposals=False)
     return out
 
 
