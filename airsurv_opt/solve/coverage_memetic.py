@@ -36,8 +36,8 @@ is often a little infeasible; the sweep's local search repairs it, and the evalu
 it beats the population's best at the level. The master's bound at the level tells the sweep when a
 plan has reached the level's best; while none has, a fine try (a master on a finer grid, whose
 flights overlap less, and which also proposes the largest-ws plans at the level) follows when the
-coarse plan had to drop flights to fit. Instances with more
-than ``LEVEL_MAX_ROUTES`` routes per aircraft group (the scenarios) get none.
+coarse plan had to drop flights to fit. Instances with more than ``LEVEL_MAX_ROUTES`` routes per
+aircraft group (the scenarios) get none.
 """
 
 from __future__ import annotations

@@ -407,8 +407,8 @@ def front_sweep(ctx: Context, inst: CoverageInstance, weights: Sequence[float], 
     way, first coarse, then fine when a coarse start had dropped flights, until a plan reaches the
     bound; the best search stands for the level. A level whose start already has f3 = 0 is not
     searched. Then a second look: for each f3 level, the plan of best f3 found at a lower f1 that beats
-    the level's f3 at its f2 level is searched at the level (no proposals). Returns the plans found (the caller lets NSGA-II's
-    survival sort them into the front)."""
+    the level's f3 at its f2 level is searched at the level (no proposals). Returns the plans found
+    (the caller lets NSGA-II's survival sort them into the front)."""
     rows = evaluate_rows(inst, plans)
     ok = np.flatnonzero(np.isfinite(rows[:, 4]))
     if not len(ok):
