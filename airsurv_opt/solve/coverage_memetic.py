@@ -241,21 +241,20 @@ class MasterLevels:
                       "deterministic": True, "time_s": 0.0}
         end = math.inf if deadline is None else deadline
         eps = {"f1": f1_min} if f2_min is None else {"f1": f1_min, "f2": f2_min}
-        plans: list[MissionPlan] = []
-        if fine and objective == "f3":
-            # the fine try also proposes the largest-ws plans at the level, first the plain master's:
-            # which plan the local search can repair is hard to foresee (small/seed-6 at f1 >= 2, f2 >= 7:
-            # only the plain master's, small/seed-7 at f1 >= 3, f2 >= 23: only the visit-flow master's)
-            plans += self._plans(("plain", grid_h), ("ws",), eps, end, info)
+        # a fine f3 try also proposes the largest-ws plans at the level, first the plain master's: which
+        # plan the local search can repair is hard to foresee (small/seed-6 at f1 >= 2, f2 >= 7: only the
+        # plain master's, small/seed-7 at f1 >= 3, f2 >= 23: only the visit-flow master's)
+        with_ws = fine and objective == "f3"
+        plans = self._plans(("plain", grid_h), ("ws",), eps, end, info) if with_ws else []
         plans += self._plans(("plain" if objective == "f2" else "revisit", grid_h),
-                             (objective, "ws") if fine and objective == "f3" else (objective,), eps, end, info)
+                             (objective, "ws") if with_ws else (objective,), eps, end, info)
         return plans, info
 
     def _plans(self, kind: tuple[str, float], objectives: tuple[str, ...], eps: dict, end: float,
                info: dict) -> list[MissionPlan]:
         """The plans of ``objectives`` solved in turn on the master ``kind`` (built on first use), within
-        ``time_cap`` and ``end``; ``info`` gets the first solve's status and bound (the bound of the
-        level's objective) and the times."""
+        ``time_cap`` and ``end``; ``info`` gets the status and bound of the level's objective's solve
+        and the times."""
         from airsurv_opt.solve.coverage_timeindexed import (
             DEFAULT_F3_GRID_H,
             DeadlinePassed,
@@ -279,7 +278,7 @@ class MasterLevels:
             finally:
                 self.time_build_s += time.perf_counter() - t
         plans, t0 = [], time.perf_counter()
-        for k, objective in enumerate(objectives):
+        for objective in objectives:
             left = min(self.time_cap - (time.perf_counter() - t0), end - time.perf_counter())
             if left < 0.2:
                 info.setdefault("skipped", "no time left")
@@ -287,7 +286,7 @@ class MasterLevels:
             r = self.masters[kind].solve(objective, eps, time_limit=left)
             info["time_s"] += r["solve_s"]
             info["deterministic"] &= r["status"] != "time_limit"
-            if k == 0 and objective == info["objective"]:
+            if objective == info["objective"]:
                 info.update({"status": r["status"], "bound": r["bound"], "master_f": r["master_f"]})
             if r["plan"] is not None:
                 plans.append(r["plan"])

@@ -340,9 +340,8 @@ class _Master:
 def _highs_max(cost: np.ndarray, A: sparse.csr_matrix, row_hi: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                integrality: np.ndarray, time_limit: float, row_lo: np.ndarray | None = None) -> dict:
     """max cost x s.t. row_lo <= A x <= row_hi (row_lo: -inf by default), lb <= x <= ub, integrality,
-    by HiGHS through highspy (rather
-    than scipy.optimize.milp, which drops HiGHS's dual bound when the limit strikes before an
-    incumbent): status ("optimal" | "time_limit" | "infeasible" | "error"), x, value, dual bound.
+    by HiGHS through highspy (rather than scipy.optimize.milp, which drops HiGHS's dual bound when the
+    limit strikes before an incumbent): status ("optimal" | "time_limit" | "infeasible" | "error"), x, value, dual bound.
 
     Some HiGHS phases check neither the time limit nor interrupts, and on the large revisit masters
     they overran it by minutes (measured with HiGHS 1.16):
