@@ -230,16 +230,21 @@ def test_ti_keeps_its_best_plan_when_the_last_milp_holds_none(monkeypatch):
     3.5 s were left for it): the Result is then the best plan found before, with every full bound."""
     import airsurv_opt.solve.coverage_milp as milp_module
     import airsurv_opt.solve.coverage_solve as coverage_solve
+    import airsurv_opt.solve.coverage_timeindexed as ti_module
     from airsurv_opt.result import Result, Status
 
     inst = small_instance(2)
     calls = []
+
+    def quick_master(inst, **kw):  # the master's speed depends on the machine's load: not this test's subject
+        return {"ws_bound": 0.4, "master_value": None, "status": "time_limit", "plan": None, "time_s": 0.0}
 
     def no_plan_milp(inst, **kw):
         calls.append(kw)
         return Result(problem="coverage", instance=inst.name, method="milp-ws", status=Status.TIME_LIMIT,
                       bound=0.5, stats={"bound_scope": "full"}, message="no incumbent")
 
+    monkeypatch.setattr(ti_module, "time_indexed_bound", quick_master)
     monkeypatch.setattr(milp_module, "solve_coverage_milp", no_plan_milp)
     monkeypatch.setattr(coverage_solve, "CLOSING_MILP_MIN_S", 0.0)  # the MILP phase runs with what is left
     res = solve_coverage(inst, method="ti", time_limit=20, seed=0)
@@ -247,7 +252,7 @@ def test_ti_keeps_its_best_plan_when_the_last_milp_holds_none(monkeypatch):
     assert res.solution is not None and res.status.value in ("time_limit", "optimal")
     ev = evaluate_plan(inst, MissionPlan.from_dict(inst, res.solution))
     assert ev["feasible"] and ev["ws"] == pytest.approx(res.objective, abs=1e-12)
-    assert res.bound is not None and res.bound < 0.5 and res.gap == pytest.approx((res.bound - res.objective) / res.objective)
+    assert res.bound is not None and res.bound <= 0.4 and res.gap == pytest.approx((res.bound - res.objective) / res.objective)
 
 
 def test_ti_skips_the_closing_milp_when_too_little_time_is_left(monkeypatch):
