@@ -189,7 +189,7 @@ def evaluate(
 
 @app.command("list")
 def list_instances(as_json: bool = typer.Option(False, "--json", help="Print only a JSON list of the instances.")) -> None:
-    """List the embedded coverage instances (generated ones: small/seed-N, small/<fixture>, small/ladder-N, small/twin-N)."""
+    """List the embedded coverage instances (generated ones: small/seed-N, small/<fixture>, small/ladder-N, small/twin-N[-trR])."""
     from airsurv_opt.instances.library import family_names, load
 
     rows = []

@@ -24,7 +24,7 @@ from airsurv_opt.errors import ParameterError
 app = command_group("Exact multi-period coverage MILP (thesis (2.1)-(2.25)).")
 
 INSTANCE_HELP = ("Embedded name (coverage/scenario-1, scenario-1-tr4, realworld; the coverage/ prefix optional), "
-                 "a generated small/seed-N, small/<fixture>, small/ladder-N, small/twin-N, or a JSON file.")
+                 "a generated small/seed-N, small/<fixture>, small/ladder-N, small/twin-N[-trR], or a JSON file.")
 
 
 def num(x: float | None, spec: str = ".4g") -> str:

@@ -94,3 +94,24 @@ def test_twin_instance_is_twenty_cells_two_aircraft_with_few_routes():
         assert visited == set(inst.aoi_sets[a])
     with pytest.raises(InstanceError, match="multiple of 4"):
         open_instance("coverage", "small/twin-6")
+
+
+def test_twin_instance_takes_its_revisit_interval_from_the_name():
+    """small/twin-N-trR: Tr = R h, all else as small/twin-N; at Tr = Tm the revisit term (2.34) is 0 for
+    every plan (an unvisited POI costs Tm - Tr = 0, no gap passes Tm); R outside (0, Tm] is a one-line error."""
+    from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
+    from airsurv_opt.instances.library import open_instance
+
+    base = open_instance("coverage", "small/twin-20")
+    for spec, tr in (("small/twin-20-tr6", 6.0), ("small/twin-20-tr8", 8.0), ("small/twin-8-tr2.5", 2.5)):
+        inst = open_instance("coverage", spec)
+        assert inst.name == spec and inst.revisit_h == tr and inst.horizon_h == 8.0
+    inst = open_instance("coverage", "small/twin-20-tr6")
+    assert inst.n_pois == base.n_pois and inst.f2_norm == base.f2_norm and inst.weights == base.weights
+    plan = MissionPlan([[0.0], [0.0]], [[[2]], [[12]]])  # one visit per aircraft, at 0.25 h
+    assert evaluate_plan(base, plan)["f3"] == -18 * 4.0  # 18 POIs unvisited: Tm - Tr = 4 h each
+    assert evaluate_plan(inst, plan)["f3"] == -18 * 2.0
+    assert evaluate_plan(open_instance("coverage", "small/twin-20-tr8"), plan)["f3"] == 0.0
+    for bad in ("small/twin-20-tr9", "small/twin-20-tr0"):
+        with pytest.raises(InstanceError, match=r"twin-20-tr.*\(0, 8\] h"):
+            open_instance("coverage", bad)

@@ -25,10 +25,13 @@ Hand-made fixtures (:data:`FIXTURES`) with optima derivable by hand (see
   max f1 = 1 (the symmetry-breaking test instance).
 
 Benchmark instances: :func:`ladder_instance` (``small/ladder-N[xA]``, one AOI, identical aircraft)
-and :func:`twin_instance` (``small/twin-N``, two AOIs, one base and aircraft each).
+and :func:`twin_instance` (``small/twin-N[-trR]``, two AOIs, one base and aircraft each; ``-trR``: the
+revisit interval Tr = R h instead of 4 h).
 """
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 
@@ -137,7 +140,8 @@ def small_suite(n: int, start: int = 0) -> list[CoverageInstance]:
 
 
 def generated(spec: str) -> CoverageInstance | None:
-    """The instance ``small/seed-N``, ``small/<fixture>``, ``small/ladder-N[xA]`` or ``small/twin-N`` names, else None."""
+    """The instance ``small/seed-N``, ``small/<fixture>``, ``small/ladder-N[xA]`` or ``small/twin-N[-trR]`` names,
+    else None."""
     key = spec.removeprefix("coverage/").removeprefix("small/")
     if key.startswith("seed-") and key[5:].isdigit():
         return small_instance(int(key[5:]))
@@ -147,8 +151,9 @@ def generated(spec: str) -> CoverageInstance | None:
         n, _, a = key[7:].partition("x")
         if n.isdigit() and (a == "" or a.isdigit()):
             return ladder_instance(int(n), int(a or 2))
-    if key.startswith("twin-") and key[5:].isdigit():
-        return twin_instance(int(key[5:]))
+    twin = re.fullmatch(r"twin-(\d+)(?:-tr(\d+(?:\.\d+)?))?", key)
+    if twin:
+        return twin_instance(int(twin[1]), float(twin[2]) if twin[2] else 4.0)
     return None
 
 
@@ -166,15 +171,21 @@ def ladder_instance(n_cells: int, n_aircraft: int = 2) -> CoverageInstance:
         horizon_h=7.0, revisit_h=4.0, window_h=3.0, window_step_h=1.0)
 
 
-def twin_instance(n_cells: int) -> CoverageInstance:
+def twin_instance(n_cells: int, revisit_h: float = 4.0) -> CoverageInstance:
     """Two 2 x (n/4) AOIs of 1 km cells 25 km apart (n a multiple of 4, >= 4), each with its base
     0.5 km below its middle and one aircraft (4 km/h, T^f = 1.5 h, T^dmin = 1 h, T^dmax = 2 h),
-    Tm = 8 h, Tc = 3 h, delta = 1 h, Tr = 4 h: the benchmark's instance of >= 20 cells x 2 aircraft
-    whose flight routes stay few (197 per aircraft at n = 20) while revisits cannot all be met."""
+    Tm = 8 h, Tc = 3 h, delta = 1 h, Tr = ``revisit_h`` (4 h): the benchmark's instance of >= 20 cells
+    x 2 aircraft whose flight routes stay few (197 per aircraft at n = 20) while revisits cannot all be
+    met. Other Tr (``small/twin-N-trR``, 0 < R <= Tm) show how the revisit term (2.34) decides the gap:
+    at Tr = Tm it vanishes (no gap can pass Tm, an unvisited POI costs Tm - Tr = 0)."""
     from airsurv_opt.errors import InstanceError
 
     if n_cells < 4 or n_cells % 4:
         raise InstanceError(f"small/twin-{n_cells}: the number of cells must be a multiple of 4, >= 4")
+    if not 0.0 < revisit_h <= 8.0:
+        raise InstanceError(f"small/twin-{n_cells}-tr{revisit_h:g}: the revisit interval Tr (-tr) must lie in "
+                            "(0, 8] h (Tm = 8 h)")
+    name = f"small/twin-{n_cells}" + (f"-tr{revisit_h:g}" if revisit_h != 4.0 else "")
     length = n_cells // 4
     aois = [{"name": f"E{k + 1}", "shape": "rectangle", "x_km": 25.0 * k, "y_km": 0, "width_km": float(length),
              "height_km": 2.0} for k in range(2)]
@@ -182,6 +193,6 @@ def twin_instance(n_cells: int) -> CoverageInstance:
     fleet = _ac(2, 4.0, 1.5, 1.0, 2.0)
     fleet["aircraft"] = [{**a, "base": f"B{k + 1}"} for k, a in enumerate(fleet["aircraft"])]
     return make_coverage_instance(
-        name=f"small/twin-{n_cells}", description="benchmark instance of >= 20 cells x 2 aircraft (coverage_small)",
-        aois=aois, cell_size_km=1.0, bases=bases, **fleet, horizon_h=8.0, revisit_h=4.0, window_h=3.0,
+        name=name, description="benchmark instance of >= 20 cells x 2 aircraft (coverage_small)",
+        aois=aois, cell_size_km=1.0, bases=bases, **fleet, horizon_h=8.0, revisit_h=revisit_h, window_h=3.0,
         window_step_h=1.0)
