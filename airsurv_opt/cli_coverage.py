@@ -153,20 +153,11 @@ def evaluate(
     Exit status: 0 when the plan meets the hard constraints, 1 when it does not, 2 on bad input."""
     import time
 
-    from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
+    from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan, read_plan_data
     from airsurv_opt.instances.library import open_instance
-    from airsurv_opt.instances.validation import read_json_file
     from airsurv_opt.result import Result, Status
 
-    if plan_file.is_dir():
-        raise InstanceError(f"{plan_file}: is a folder, not a plan file")
-    data = read_json_file(plan_file)
-    if isinstance(data, dict) and "solution" in data and "schema" in data:
-        if not data["solution"]:
-            raise InstanceError(f"{plan_file}: the Result holds no plan (status {data.get('status')})")
-        data = data["solution"]
-    if not isinstance(data, dict):
-        raise InstanceError(f"{plan_file}: expected a JSON object (a plan with 'aircraft')")
+    data = read_plan_data(plan_file)
     name = instance or data.get("instance")
     if not name:
         raise InstanceError(f"{plan_file}: names no instance; pass --instance")

@@ -19,7 +19,7 @@ import typer
 
 from airsurv_opt import params
 from airsurv_opt.cli_common import FIRST_WAIT_OPTION, clean_errors, command_group, console, json_stdout, work_path
-from airsurv_opt.errors import ParameterError
+from airsurv_opt.errors import InstanceError, ParameterError
 
 app = command_group("Exact multi-period coverage MILP (thesis (2.1)-(2.25)).")
 
@@ -81,9 +81,26 @@ def _kappa(value: str) -> int | str:
     return k
 
 
-def _warm(value: str) -> str | None:
-    params.choice(value, "warm_start", ("none", "ea", "patrol"))
-    return None if value == "none" else value
+def _warm(value: str) -> str | Path | None:
+    """None, "ea", "patrol", or the path of a plan file (checked to exist, read once the instance is open)."""
+    if value in ("none", "ea", "patrol"):
+        return None if value == "none" else value
+    if Path(value).is_file():
+        return Path(value)
+    raise ParameterError(f"warm_start: must be none, ea, patrol or a plan file (plan.json or a Result JSON), "
+                         f"got {value!r} (not a file)")
+
+
+def _given_plan(inst, path: Path):
+    """The plan stored in ``path`` for ``inst`` (a one-line InstanceError when it names another instance
+    or does not fit this one)."""
+    from airsurv_opt.evaluation.coverage import MissionPlan, read_plan_data
+
+    data = read_plan_data(path)
+    named = data.get("instance")
+    if named and named != inst.name:
+        raise InstanceError(f"{path}: is a plan of instance '{named}', not of '{inst.name}'")
+    return MissionPlan.from_dict(inst, data, source=str(path))
 
 
 @contextlib.contextmanager
@@ -131,7 +148,9 @@ def solve(
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34) | hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan | patrol: the cyclic "
-                                   "patrol plan, as MIP start."),
+                                   "patrol plan, as MIP start | a plan file (plan.json of `coverage plan --out`, or a "
+                                   "Result JSON): a plan to certify, the MIP start and a candidate of every method; "
+                                   "stats.given_plan: its ws and its gap to the bound."),
     method: str = typer.Option("auto", help="milp: the MILP | bound: the patrol heuristic for the whole time limit "
                                "with the relaxation bound (for instances whose MILP is too large) | ti: the "
                                "time-indexed flight-column relaxation, the patrol heuristic, then the MILP from "
@@ -168,6 +187,8 @@ def solve(
     from airsurv_opt.solve.coverage_solve import solve_coverage
 
     inst = open_instance("coverage", instance)
+    if isinstance(warm, Path):
+        warm = _given_plan(inst, warm)
     with json_stdout(as_json) as emit, phase_display(sys.stderr.isatty() and not as_json) as say:
         res = solve_coverage(inst, method=method, seed=seed, objective=objective, solver=solver, time_limit=time_limit,
                              mip_gap=mip_gap, kappa=k, flights=flights, revisit=revisit, symmetry=symmetry,
@@ -199,6 +220,11 @@ def solve(
                         "restricted model, and status optimal is then reported as feasible); "
                         "gap = (bound - objective) / |objective|. " + legend(inst, feasible=False),
                         markup=False, highlight=False)
+        given = res.stats.get("given_plan")
+        if given is not None:
+            text = (f"given plan: ws {num(given['ws'], '.6g')}, gap to the bound {num(given['gap'], '.6g')}"
+                    if given["feasible"] else "given plan: infeasible (" + "; ".join(given["violations"]) + ")")
+            console().print(text, markup=False, highlight=False)
         if res.message:
             console(stderr=True).print(res.message, markup=False, highlight=False)
         if out_file is not None:

@@ -103,7 +103,12 @@ CASES = [
     (["coverage", "solve", "small/one-cell", "--flights", "0"], r"--flights: must be an integer >= 1, got 0"),
     (["coverage", "solve", "small/one-cell", "--kappa", "0"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
     (["coverage", "solve", "small/one-cell", "--kappa", "many"], r"--kappa: must be an integer >= 1, 'auto' or 'full'"),
-    (["coverage", "solve", "small/one-cell", "--warm-start", "foo"], r"--warm-start: must be one of none, ea, patrol"),
+    (["coverage", "solve", "small/one-cell", "--warm-start", "foo"], r"--warm-start: must be none, ea, patrol or a plan file .*got .foo. \(not a file\)"),
+    (["coverage", "solve", "small/one-cell", "--warm-start", "{folder}"], r"--warm-start: .*plan file .*\(not a file\)"),
+    (["coverage", "solve", S1, "--warm-start", "{bad_index}"],
+     r"bad_index.json: aircraft 1 \(\w+\) flight 1: POI index 99 out of range 0\.\.47"),
+    (["coverage", "solve", "small/one-cell", "--warm-start", "{bad_index}"],
+     r"bad_index.json: is a plan of instance 'coverage/scenario-1', not of 'small/one-cell'"),
     (["coverage", "solve", "small/one-cell", "--ea-space", "--first-wait", "late"], r"--first-wait: must be one of"),
     (["coverage", "solve", "small/one-cell", "--out", "{folder}"], r"--out: .*folder is a folder, not a file"),
     (["coverage", "solve", "small/one-cell", "--out", "{under_file}"], r"--out: .*a_file.txt is a file"),
@@ -251,7 +256,8 @@ def test_solve_coverage_milp_refuses(s1, no_work, kw, match):
 
 @pytest.mark.parametrize("args", [["--time-limit", "nan"], ["--time-limit", "-1"], ["--mip-gap", "1"],
                                   ["--mip-gap", "nan"], ["--objective", "f9"], ["--solver", "gurobi"],
-                                  ["--revisit", "x"], ["--kappa", "0"], ["--warm-start", "ga"], ["--method", "foo"],
+                                  ["--revisit", "x"], ["--kappa", "0"], ["--warm-start", "ga"],
+                                  ["--warm-start", "no/such/plan.json"], ["--method", "foo"],
                                   ["--seed", "-1"]],
                          ids=" ".join)
 def test_cli_solve_refuses_before_any_work(monkeypatch, args):

@@ -97,6 +97,27 @@ class MissionPlan:
         return cls(takeoff, paths)
 
 
+def read_plan_data(path: Any) -> dict:
+    """The plan layout of :meth:`MissionPlan.to_dict` stored in ``path``: a plan.json, or a Result JSON
+    (``coverage plan`` / ``coverage solve --out``) whose solution it takes; a one-line InstanceError
+    for a folder, unreadable JSON or a Result without a plan."""
+    from pathlib import Path
+
+    from airsurv_opt.instances.validation import read_json_file
+
+    path = Path(path)
+    if path.is_dir():
+        raise InstanceError(f"{path}: is a folder, not a plan file")
+    data = read_json_file(path)
+    if isinstance(data, dict) and "solution" in data and "schema" in data:
+        if not data["solution"]:
+            raise InstanceError(f"{path}: the Result holds no plan (status {data.get('status')})")
+        data = data["solution"]
+    if not isinstance(data, dict):
+        raise InstanceError(f"{path}: expected a JSON object (a plan with 'aircraft')")
+    return data
+
+
 @dataclass
 class Flat:
     """All flights of a population in flat arrays, ordered by (plan, aircraft, flight)."""

@@ -28,16 +28,24 @@ Both give one :class:`~airsurv_opt.result.Result` scored by the one evaluator. S
 ``optimal`` needs a proof: the solver's for the full model, or a plan whose value reaches the
 relaxation bound; otherwise ``time_limit`` (the time was used up) or ``feasible``, with the
 bound and the gap. ``stats["bound_source"]`` names where the bound comes from.
+
+A given plan (``warm_start``: a :class:`~airsurv_opt.evaluation.coverage.MissionPlan`) is the MILP's
+start and a candidate of ``ti`` and ``bound``; ``stats["given_plan"]`` certifies it: its ws and its gap
+to the Result's bound (:func:`with_given_plan`).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING
 
 from airsurv_opt import params
 from airsurv_opt.instances.coverage import CoverageInstance
 from airsurv_opt.result import Result, Status, relative_gap
+
+if TYPE_CHECKING:
+    from airsurv_opt.evaluation.coverage import MissionPlan
 
 METHODS = ("auto", "milp", "bound", "ti")
 TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
@@ -113,9 +121,10 @@ def with_relaxation_bound(inst: CoverageInstance, res: Result, objective: str,
 
 
 def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0, t_start: float | None = None,
-                on_phase: Callable[[str], None] | None = None) -> Result:
+                on_phase: Callable[[str], None] | None = None, plans: Sequence[MissionPlan] = ()) -> Result:
     """``bound`` mode: the patrol heuristic for the time limit (wall time from ``t_start``), the
-    relaxation bound, the gap (module docstring)."""
+    relaxation bound, the gap (module docstring); ``plans``: given plans, the Result's plan when one
+    of them beats the heuristic's."""
     from airsurv_opt.heuristics.coverage_patrol import plan_patrol
     from airsurv_opt.solve.coverage_bounds import objective_bound
 
@@ -129,9 +138,14 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
     stats = {**res.stats, "bound_scope": "full", "bound_source": RELAXATION,
              "time_limit_s": float(time_limit), "objective": "ws", "method": "bound"}
     status = res.status if res.objective is None or res.stats.get("target_reached") else Status.TIME_LIMIT
+    solution, evaluation, objective = res.solution, res.evaluation, res.objective
+    for plan, ev in _feasible(inst, plans):
+        if objective is None or ev["ws"] > objective:
+            solution, evaluation, objective, status = plan.to_dict(inst), ev, ev["ws"], Status.TIME_LIMIT
+            stats["plan_source"] = "given"
     out = Result(problem="coverage", instance=inst.name, method="bound-ws", solver="patrol",
-                 status=status, objective=res.objective, seed=seed, sense="max", time_s=time.perf_counter() - t0,
-                 solution=res.solution, evaluation=res.evaluation, stats=stats,
+                 status=status, objective=objective, seed=seed, sense="max", time_s=time.perf_counter() - t0,
+                 solution=solution, evaluation=evaluation, stats=stats,
                  message="the MILP is too large to build here; bound: the relaxation of (2.16)-(2.19) "
                          "(solve.coverage_bounds)")
     return with_relaxation_bound(inst, out, "ws", None, rb)
@@ -139,9 +153,10 @@ def solve_bound(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
 
 def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0,
                        t_start: float | None = None, on_phase: Callable[[str], None] | None = None,
-                       start: Result | None = None) -> Result:
+                       start: Result | None = None, plans: Sequence[MissionPlan] = ()) -> Result:
     """``ti`` mode (module docstring); ``start``: an earlier Result (``auto``'s MILP) whose feasible
-    plan joins the candidates and whose bound joins the bounds when it holds for the full problem."""
+    plan joins the candidates and whose bound joins the bounds when it holds for the full problem;
+    ``plans``: given plans, candidates too."""
     from airsurv_opt.errors import ParameterError
     from airsurv_opt.evaluation.coverage import MissionPlan, evaluate_plan
     from airsurv_opt.heuristics.coverage_patrol import plan_patrol
@@ -191,6 +206,8 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
             offer(start.solution, start.objective)
         if start.stats.get("bound_scope") == "full":
             tighten(start.bound, start.stats.get("bound_source", "milp"))
+    for given, ev in _feasible(inst, plans):
+        offer(given.to_dict(inst), float(ev["ws"]))
     if ti.get("plan") is not None:  # the master's own flights, when the evaluator accepts them
         ev = evaluate_plan(inst, ti["plan"])
         if ev["feasible"]:
@@ -259,21 +276,47 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     params.seed(seed)
     check_bound_mode(method, objective=objective, weights=weights, **milp)
     chosen = choose_method(inst, method, kappa, flights)
+    given = [] if milp.get("warm_start") is None or isinstance(milp["warm_start"], str) else [milp["warm_start"]]
     as_stated = (objective == "ws" and weights is None and not milp.get("eps") and not milp.get("ea_schedule_space")
-                 and milp.get("revisit", "soft") == "soft" and milp.get("warm_start") is None
+                 and milp.get("revisit", "soft") == "soft" and not isinstance(milp.get("warm_start"), str)
                  and flights is None and kappa in ("auto", "full", None))
     if method == "auto" and chosen == "milp" and as_stated:
-        return _milp_then_ti(inst, time_limit=time_limit, seed=seed, t0=t0, kappa=kappa, on_phase=on_phase, **milp)
-    if chosen == "ti":
-        return solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase)
-    if chosen == "bound":
+        res = _milp_then_ti(inst, time_limit=time_limit, seed=seed, t0=t0, kappa=kappa, on_phase=on_phase, **milp)
+    elif chosen == "ti":
+        res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
+    elif chosen == "bound":
         check_bound_mode(chosen, objective=objective, weights=weights, **milp)
-        return solve_bound(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase)
-    res = solve_coverage_milp(inst, objective=objective, time_limit=time_limit, kappa=kappa, flights=flights,
-                              weights=weights, on_phase=on_phase, **milp)
-    if milp.get("eps") or milp.get("revisit", "soft") != "soft":
-        return res  # the relaxation bounds the unconstrained problem only
-    return with_relaxation_bound(inst, res, objective, weights)
+        res = solve_bound(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
+    else:
+        res = solve_coverage_milp(inst, objective=objective, time_limit=time_limit, kappa=kappa, flights=flights,
+                                  weights=weights, on_phase=on_phase, **milp)
+        if not milp.get("eps") and milp.get("revisit", "soft") == "soft":  # the relaxation bounds only these
+            res = with_relaxation_bound(inst, res, objective, weights)
+    return with_given_plan(inst, res, given[0]) if given else res
+
+
+def _feasible(inst: CoverageInstance, plans: Sequence[MissionPlan]) -> Iterator[tuple[MissionPlan, dict]]:
+    """The plans the evaluator accepts, each with its evaluation."""
+    from airsurv_opt.evaluation.coverage import evaluate_plan
+
+    for plan in plans:
+        ev = evaluate_plan(inst, plan)
+        if ev["feasible"]:
+            yield plan, ev
+
+
+def with_given_plan(inst: CoverageInstance, res: Result, plan: MissionPlan) -> Result:
+    """``res`` with ``stats["given_plan"]``: the given plan's feasibility (its first violations when
+    infeasible), ws, and its gap to the Result's bound (in that bound's scope)."""
+    from airsurv_opt.evaluation.coverage import evaluate_plan
+
+    ev = evaluate_plan(inst, plan)
+    ok = ev["feasible"]
+    info = {"feasible": ok, "ws": ev["ws"] if ok else None, "bound_scope": res.stats.get("bound_scope"),
+            "gap": relative_gap(ev["ws"], res.bound) if ok and res.bound is not None else None}
+    if not ok:
+        info["violations"] = ev["violations"][:5]
+    return res.model_copy(update={"stats": {**res.stats, "given_plan": info}})
 
 
 def _milp_then_ti(inst: CoverageInstance, *, time_limit: float, seed: int, t0: float, kappa: str | None,
@@ -289,11 +332,13 @@ def _milp_then_ti(inst: CoverageInstance, *, time_limit: float, seed: int, t0: f
     if first.status in (Status.OPTIMAL, Status.INFEASIBLE, Status.ERROR) or left <= 2 * BOUND_RESERVE_S + 1.0:
         return first.model_copy(update={"time_s": time.perf_counter() - t0,
                                         "stats": {**first.stats, "auto": "milp"}})
+    given = milp.pop("warm_start", None)  # a given plan (the first MILP's start) or None
     try:
-        res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, start=first)
+        res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, start=first,
+                                 plans=[given] if given is not None else [])
         return res.model_copy(update={"stats": {**res.stats, "auto": "milp, then ti"}})
     except ParameterError:  # too many routes for ti: the MILP again, from its plan, for the time left
-        start = MissionPlan.from_dict(inst, first.solution) if first.solution is not None else None
+        start = MissionPlan.from_dict(inst, first.solution) if first.solution is not None else given
         res = solve_coverage_milp(inst, time_limit=max(float(time_limit) - (time.perf_counter() - t0), 1e-3),
                                   kappa=kappa, warm_start=start, on_phase=on_phase, **milp)
         res = with_relaxation_bound(inst, res, "ws", None)
