@@ -148,7 +148,7 @@ def solve(
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34) | hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan | patrol: the cyclic "
-                                   "patrol plan, as MIP start | a plan file (plan.json of `coverage plan --out`, or a "
+                                   "patrol plan, as MIP start (--method milp, or auto when it runs the MILP) | a plan file (plan.json of `coverage plan --out`, or a "
                                    "Result JSON): a plan to certify, the MIP start and a candidate of every method; "
                                    "stats.given_plan: its ws and its gap to the bound."),
     method: str = typer.Option("auto", help="milp: the MILP | bound: the patrol heuristic for the whole time limit "
@@ -180,7 +180,8 @@ def solve(
     warm = _warm(warm_start)
     from airsurv_opt.solve.coverage_solve import check_bound_mode
 
-    check_bound_mode(method, objective=objective, revisit=revisit, ea_schedule_space=ea_schedule_space)
+    check_bound_mode(method, objective=objective, revisit=revisit, ea_schedule_space=ea_schedule_space,
+                     warm_start=warm)
     params.seed(seed)
     params.output_file(out_file, "out_file")
     from airsurv_opt.instances.library import open_instance

@@ -257,7 +257,8 @@ def test_solve_coverage_milp_refuses(s1, no_work, kw, match):
 @pytest.mark.parametrize("args", [["--time-limit", "nan"], ["--time-limit", "-1"], ["--mip-gap", "1"],
                                   ["--mip-gap", "nan"], ["--objective", "f9"], ["--solver", "gurobi"],
                                   ["--revisit", "x"], ["--kappa", "0"], ["--warm-start", "ga"],
-                                  ["--warm-start", "no/such/plan.json"], ["--method", "foo"],
+                                  ["--warm-start", "no/such/plan.json"], ["--method", "ti", "--warm-start", "ea"],
+                                  ["--method", "bound", "--warm-start", "patrol"], ["--method", "foo"],
                                   ["--seed", "-1"]],
                          ids=" ".join)
 def test_cli_solve_refuses_before_any_work(monkeypatch, args):

@@ -67,15 +67,18 @@ TIME_INDEXED = "time-indexed relaxation"
 
 def check_bound_mode(method: str, *, objective: str = "ws", weights: Sequence[float] | None = None,
                      eps: dict | None = None, ea_schedule_space: bool = False, revisit: str = "soft",
-                     **_: object) -> None:
-    """Refuse options that ``bound`` mode cannot honour (one-line ParameterError)."""
+                     warm_start: object = None, **_: object) -> None:
+    """Refuse options that ``bound`` and ``ti`` modes cannot honour (one-line ParameterError)."""
+    from airsurv_opt.errors import ParameterError
+
     params.choice(method, "method", METHODS)
     if method in ("bound", "ti") and (objective != "ws" or weights is not None or eps or ea_schedule_space
                               or revisit != "soft"):
-        from airsurv_opt.errors import ParameterError
-
         raise ParameterError(f"method: '{method}' maximises ws (2.36) of the problem as stated (soft revisit, default "
                              "weights, no eps, no --ea-space); use --method milp for the others")
+    if method in ("bound", "ti") and isinstance(warm_start, str):
+        raise ParameterError(f"warm_start: '{warm_start}' is a MIP start, and method '{method}' runs no MILP from it "
+                             "(auto picks 'bound' when the MILP is too large); give a plan file to add a plan")
 
 
 def choose_method(inst: CoverageInstance, method: str = "auto", kappa: int | str | None = "auto",
