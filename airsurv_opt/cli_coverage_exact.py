@@ -148,9 +148,10 @@ def solve(
     revisit: str = typer.Option("soft", help="soft: f3 violations (2.34) | hard: constraint (2.20)."),
     symmetry: bool = typer.Option(True, help="Symmetry breaking (visit indices, identical aircraft)."),
     warm_start: str = typer.Option("none", "--warm-start", help="none | ea: the NSGA-II plan | patrol: the cyclic "
-                                   "patrol plan, as MIP start (--method milp, or auto when it runs the MILP) | a plan file (plan.json of `coverage plan --out`, or a "
-                                   "Result JSON): a plan to certify, the MIP start and a candidate of every method; "
-                                   "stats.given_plan: its ws and its gap to the bound."),
+                                   "patrol plan, as MIP start (--method milp, or auto when it runs the MILP) | a "
+                                   "plan file (plan.json of `coverage plan --out`, or a Result JSON): a plan to "
+                                   "certify, the MIP start and a candidate of every method; stats.given_plan: its ws "
+                                   "and its gap to the bound."),
     method: str = typer.Option("auto", help="milp: the MILP | bound: the patrol heuristic for the whole time limit "
                                "with the relaxation bound (for instances whose MILP is too large) | ti: the "
                                "time-indexed flight-column relaxation, the patrol heuristic, then the MILP from "

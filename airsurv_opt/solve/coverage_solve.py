@@ -209,12 +209,9 @@ def solve_time_indexed(inst: CoverageInstance, *, time_limit: float = 60.0, seed
             offer(start.solution, start.objective)
         if start.stats.get("bound_scope") == "full":
             tighten(start.bound, start.stats.get("bound_source", "milp"))
-    for given, ev in _feasible(inst, plans):
-        offer(given.to_dict(inst), float(ev["ws"]))
-    if ti.get("plan") is not None:  # the master's own flights, when the evaluator accepts them
-        ev = evaluate_plan(inst, ti["plan"])
-        if ev["feasible"]:
-            offer(ti["plan"].to_dict(inst), float(ev["ws"]))
+    master = [ti["plan"]] if ti.get("plan") is not None else []  # the master's own flights
+    for candidate, ev in _feasible(inst, [*plans, *master]):  # the given plans and the master's, if feasible
+        offer(candidate.to_dict(inst), float(ev["ws"]))
     say(f"patrol heuristic against the bound {bound}")
     res = plan_patrol(inst, seed=seed, time_limit=max(min(PATROL_SHARE * time_limit, PATROL_MAX_S,
                                                           left() - BOUND_RESERVE_S), 1e-3),
