@@ -155,10 +155,12 @@ def solve(
     method: str = typer.Option("auto", help="milp: the MILP | bound: the patrol heuristic for the whole time limit "
                                "with the relaxation bound (for instances whose MILP is too large) | ti: the "
                                "time-indexed flight-column relaxation, the patrol heuristic, then the MILP from "
-                               "the best plan (small instances) | auto: milp when the full model stays small or "
+                               "the best plan (small instances) | cp: CP-SAT on a slot model, exact for instances whose "
+                               "aircraft reach disjoint POIs (relaxed for the bound, restricted for a plan) | auto: milp when the full model stays small or "
                                "caps are given (for ws as stated: the MILP for a quarter of the time, then ti "
                                "with its plan and bound), else bound."),
-    seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound or ti, --warm-start patrol)."),
+    seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound or ti, --warm-start patrol) or of "
+                      "CP-SAT (--method cp)."),
     ea_schedule_space: bool = typer.Option(False, "--ea-space", help="Restrict the schedule to the EA's: integer "
                                            "wait slots of T_h, at most l_max (§2.5.3)."),
     first_wait: str = FIRST_WAIT_OPTION,
@@ -205,7 +207,8 @@ def solve(
         from rich.table import Table
 
         how = {"bound": "patrol heuristic vs relaxation bound",
-               "ti": "time-indexed relaxation, patrol heuristic, MILP"}.get(res.stats.get("method"), f"MILP ({solver})")
+               "ti": "time-indexed relaxation, patrol heuristic, MILP",
+               "cp": "CP-SAT slot models"}.get(res.stats.get("method"), f"MILP ({solver})")
         t = Table(title=f"{inst.name} — max {objective}, {how}, time limit {time_limit:g} s")
         for c in ("status", "objective", "bound", "gap", "f1", "f2", "f3 (h)", "time s", "kappa",
                   "flights per aircraft", "bound scope", "bound source"):
@@ -412,7 +415,7 @@ def bench_bound(
                                   help="Comma list of coverage instances (names or JSON files)."),
     time_limit: float = typer.Option(600.0, "--time-limit", help="Wall time of each `coverage solve` (s, > 0)."),
     seed: int = typer.Option(0, help="Seed of the patrol heuristic (>= 0)."),
-    method: str = typer.Option("auto", help="`coverage solve --method` of every row (auto | milp | bound | ti); "
+    method: str = typer.Option("auto", help="`coverage solve --method` of every row (auto | milp | bound | ti | cp); "
                                "the files are coverage_bound.* for auto, else coverage_bound_METHOD.*."),
     workers: int = typer.Option(1, help="Rows run at once (>= 1; each is single-threaded)."),
     out_dir: Path = typer.Option(work_path("bench"), "--out", help="Folder of coverage_bound[_METHOD].jsonl/.json/.md "

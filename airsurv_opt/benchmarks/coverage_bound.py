@@ -7,7 +7,8 @@ MILP is too large, so the patrol heuristic runs for the whole limit against the 
 from its reports in the same folder when present) is shown beside it.
 
 ``method`` (default ``auto``) is the ``--method`` of every row; ``ti`` (the time-indexed relaxation,
-for small instances such as ``small/seed-N``) writes its own files.
+for small instances such as ``small/seed-N``) and ``cp`` (CP-SAT, for aircraft that reach disjoint POIs)
+write their own files.
 
 Records stream to ``<out>/STEM.jsonl`` (resumable); ``STEM.json`` and ``STEM.md`` hold the summary,
 STEM = :func:`report_stem` (``coverage_bound`` for ``auto`` on the thesis scenarios).
@@ -127,7 +128,10 @@ def _markdown(meta: dict, s: dict) -> str:
              "whose full MILP is small: the MILP for a quarter of the time, then method ti with its plan and bound "
              "when it proves nothing. Method ti: the "
              "time-indexed flight-column relaxation (`solve.coverage_timeindexed`), the patrol heuristic and the "
-             "memetic method against it, then the MILP from the best plan. Every bound here holds for every "
+             "memetic method against it, then the MILP from the best plan. Method cp: CP-SAT on the slot model "
+             "(`solve.coverage_cpsat`; aircraft reaching disjoint POIs), per-aircraft value caps by window "
+             "coverage first when f1 couples aircraft, then the relaxed model (the bound) and the restricted one "
+             "(a plan). Every bound here holds for every "
              "feasible plan of (2.1)-(2.25) (bound scope `full`). Gap = (bound - ws) / ws.", "",
              "| instance | cells | aircraft | status | ws | bound | gap | f1 | f2 | f3 (h) | time s | kicks | "
              "bound source | thesis EA mean f1 / f2, time (bench coverage) |",

@@ -17,6 +17,9 @@ ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.cov
          relaxation again with its visit-sequence flow (the rest of ``TI_SHARE``) and the MILP from the
          best plan for the time left (when ``CLOSING_MILP_MIN_S`` are left); the bound is the smallest
          of these bounds
+cp       CP-SAT on the slot model, relaxed for the bound and restricted for a plan
+         (:mod:`~airsurv_opt.solve.coverage_cpsat`): exact for instances whose aircraft reach disjoint
+         POIs (and flights no longer than a window), refused otherwise
 auto     ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``; for
          ws (2.36) of the problem as stated, the MILP gets ``AUTO_MILP_SHARE`` of the time first
@@ -47,11 +50,13 @@ from airsurv_opt.result import Result, Status, relative_gap
 if TYPE_CHECKING:
     from airsurv_opt.evaluation.coverage import MissionPlan
 
-METHODS = ("auto", "milp", "bound", "ti")
+METHODS = ("auto", "milp", "bound", "ti", "cp")
 TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
 PATROL_SHARE, PATROL_MAX_S = 0.1, 20.0  # of the time limit (at most) for the patrol heuristic (``ti``)
 MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
-MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
+# the memetic method's population and EA generations in ``ti``: 512, not crossval's 128, because at 600 s
+# (150 s for it) 512 found 0.165 on small/twin-20-tr6 (128: 0.1573) and 0.3226 on small/ladder-12x2 (0.319)
+MEMETIC_POP, MEMETIC_GENS = 512, 100
 AUTO_MILP_SHARE = 0.25  # of the time limit for ``auto``'s first MILP before ``ti`` (ws of the problem as stated)
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
@@ -72,11 +77,11 @@ def check_bound_mode(method: str, *, objective: str = "ws", weights: Sequence[fl
     from airsurv_opt.errors import ParameterError
 
     params.choice(method, "method", METHODS)
-    if method in ("bound", "ti") and (objective != "ws" or weights is not None or eps or ea_schedule_space
+    if method in ("bound", "ti", "cp") and (objective != "ws" or weights is not None or eps or ea_schedule_space
                               or revisit != "soft"):
         raise ParameterError(f"method: '{method}' maximises ws (2.36) of the problem as stated (soft revisit, default "
                              "weights, no eps, no --ea-space); use --method milp for the others")
-    if method in ("bound", "ti") and isinstance(warm_start, str):
+    if method in ("bound", "ti", "cp") and isinstance(warm_start, str):
         raise ParameterError(f"warm_start: '{warm_start}' is a MIP start, and method '{method}' runs no MILP from it "
                              "(auto picks 'bound' when the MILP is too large); give a plan file to add a plan")
 
@@ -284,6 +289,11 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
         res = _milp_then_ti(inst, time_limit=time_limit, seed=seed, t0=t0, kappa=kappa, on_phase=on_phase, **milp)
     elif chosen == "ti":
         res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
+    elif chosen == "cp":
+        from airsurv_opt.solve.coverage_cpsat import solve_cpsat
+
+        res = solve_cpsat(inst, time_limit=time_limit, seed=seed, threads=milp.get("threads") or 2, t_start=t0,
+                          on_phase=on_phase, plans=given)
     elif chosen == "bound":
         check_bound_mode(chosen, objective=objective, weights=weights, **milp)
         res = solve_bound(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
