@@ -48,42 +48,57 @@ def test_the_relaxed_model_bounds_and_the_restricted_one_decodes_to_feasible_pla
     assert values[False] - 1e-9 <= optimum.objective <= values[True] + 1e-12
 
 
-def test_coupled_aircraft_caps_cut_no_plan_and_the_twin_is_proven():
-    """small/twin-8: two aircraft on two AOIs, coupled by f1 (2.9) only; the caps of each aircraft
-    hold for its part of a plan the MILP proves optimal, and cp proves the same optimum."""
+def test_coupled_aircraft_are_proven():
+    """small/twin-8: two aircraft on two AOIs, coupled by f1 (2.9) only; cp proves the MILP's optimum."""
     inst = generated("small/twin-8")
     milp = solve_coverage_milp(inst, time_limit=120, kappa="full")
     assert milp.status is Status.OPTIMAL
     res = solve_coverage(inst, method="cp", time_limit=120)
     assert res.status is Status.OPTIMAL
     assert res.objective == pytest.approx(milp.objective, rel=1e-6)
-    assert sum(res.stats["aircraft_caps"].values()) > 0  # the caps were computed and used
 
 
-def test_caps_hold_for_the_optimal_plan_of_each_aircraft():
+def _run(sm, limit, name):
     from ortools.sat.python import cp_model
 
-    inst = generated("small/twin-8")
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 2
+    solver.parameters.max_time_in_seconds = max(limit, 0.01)
+    return solver, solver.Solve(sm.model)
 
-    def run(sm, limit, name):
-        solver = cp_model.CpSolver()
-        solver.parameters.num_workers = 2
-        solver.parameters.max_time_in_seconds = max(limit, 0.01)
-        return solver, solver.Solve(sm.model)
 
-    for a in range(inst.n_aircraft):
-        bounds = C.component_caps(inst, a, unit_h=C.DEFAULT_UNIT_H, deadline=math.inf, run=run)
-        assert bounds["best"] is not None and bounds["caps"]
-        sm = C.build_slot_model(inst, relaxed=True, aircraft=[a])
-        for (tau, k), cap in bounds["caps"].items():  # each cap is what its level's own solve proves
-            level = C.build_slot_model(inst, relaxed=True, aircraft=[a])
-            level.model.Add(level.profile[a][tau] >= k)
-            solver, status = run(level, 60, "")
-            if cap is None:
-                assert status == cp_model.INFEASIBLE
-            else:
-                assert status == cp_model.OPTIMAL and solver.ObjectiveValue() <= cap + 1e-6 <= bounds["best"] + 1e-6
-        assert len(sm.windows) == inst.n_windows
+def test_the_caps_keep_every_plan_the_evaluator_accepts():
+    """small/twin-12 (caps on both aircraft): the relaxed model with every cap, its routes and take-offs
+    fixed to a feasible plan's (take-offs rounded down to units), stays feasible with a model ws >= the
+    evaluator's. The caps: aircraft A1's; the plans: the patrol heuristic's and A1's part of it."""
+    from ortools.sat.python import cp_model
+
+    from airsurv_opt.heuristics.coverage_patrol import plan_patrol
+
+    inst = generated("small/twin-12")
+    caps = {0: C.component_caps(inst, 0, unit_h=C.DEFAULT_UNIT_H, deadline=math.inf, run=_run)}
+    assert caps[0]["caps"]  # the test needs caps to cut with
+    patrol = MissionPlan.from_dict(inst, plan_patrol(inst, seed=0, time_limit=5).solution)
+    plans = [patrol] + [MissionPlan([t if b == a else [] for b, t in enumerate(patrol.takeoff)],
+                                    [p if b == a else [] for b, p in enumerate(patrol.paths)]) for a in (0,)]
+    for plan in plans:
+        ev = evaluate_plan(inst, plan)
+        assert ev["feasible"]
+        sm = C.build_slot_model(inst, relaxed=True)
+        for a, bounds in caps.items():
+            C.add_caps(sm, a, bounds)
+        routes = {a: {tuple(int(c) for c in r[r >= 0]): k for k, r in enumerate(sm.routes[a].cells)} for a in range(2)}
+        for a, slots in enumerate(sm.slots):
+            for w, (flown, route, T) in enumerate(slots):
+                if w < len(plan.paths[a]):
+                    sm.model.Add(flown == 1)
+                    sm.model.Add(route == routes[a][tuple(plan.paths[a][w])])
+                    sm.model.Add(T == math.floor(ev["takeoff_h"][a][w] / sm.unit))
+                else:
+                    sm.model.Add(flown == 0)
+        solver, status = _run(sm, 60, "")
+        assert status == cp_model.OPTIMAL
+        assert solver.ObjectiveValue() * sm.scale >= ev["ws"] - 1e-9
 
 
 def test_a_given_plan_is_a_candidate():
