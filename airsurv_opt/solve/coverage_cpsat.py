@@ -33,8 +33,9 @@ time comparison, which covers the rounding of take-offs and offsets (each < 1 un
   (2.1)-(2.25) maps (take-offs rounded down) to one of its solutions with at least its ws, so its
   dual bound holds for the problem as stated (bound scope ``full``; looser by at most 3u per
   revisit gap and per window edge, and the weights' rounding, about 1e-9 in ws at u = 1e-8 h);
-* the **restricted** model tightens them: each of its solutions, with take-offs T u, is a plan the
-  evaluator accepts. It gets the relaxed model's solution as a hint.
+* the **restricted** model tightens them (but lets (2.17)-(2.19) use the evaluator's tolerance, which
+  plans with take-offs forced to the limit need): each of its solutions, with take-offs T u, is a plan
+  the evaluator accepts. It gets the relaxed model's solution as a hint.
 
 The plan of the Result is the best plan either model's solutions decode to, scored by the one
 evaluator; status ``optimal`` when it reaches the relaxed bound within
@@ -62,6 +63,7 @@ MARGIN = 3  # units added (relaxed) or taken (restricted) on every time comparis
 CAPS_SHARE = 0.35  # of the time limit (at most) for the per-aircraft value bounds when f1 couples aircraft
 CAP_SOLVE_S = 15.0  # at most per level of a cap (s): most take 1-3 s on small/twin-20, a rare one minutes
 RELAXED_SHARE = 0.7  # of the time left for the relaxed model (the bound); the restricted one gets the rest
+MIN_RESTRICTED_S = 0.5  # the restricted model is built and solved only with this much time left
 RESERVE_S = 0.3  # of the time limit kept back for decoding, scoring and the Result
 
 
@@ -155,11 +157,15 @@ def _add_aircraft(out: SlotModel, inst: CoverageInstance, a: int, u: float, sign
                   coef: tuple[int, int, int]) -> set[int]:
     """Aircraft ``a``'s slots, its value (f2 and f3 terms of ws) and window profile in ``out``; the
     POIs it reaches."""
+    from airsurv_opt.evaluation.coverage import TOL as EVAL_TOL
     from airsurv_opt.solve.coverage_timeindexed import flight_routes
 
     m = out.model
     NT, Tm = inst.n_windows, inst.horizon_h
     tm_u, tr_u, slack = round(Tm / u), round(inst.revisit_h / u), sign * MARGIN
+    # (2.17)-(2.19) in the restricted model: the evaluator accepts them within its tolerance, which plans
+    # whose take-offs are forced to the limit need (small/twin-20-tr8); windows get no such tolerance
+    sched = slack if sign > 0 else max(-MARGIN, math.floor(EVAL_TOL / u) - MARGIN)
     routes = flight_routes(inst, a)
     out.routes[a] = routes
     pois = sorted({int(c) for c in routes.cells.ravel() if c >= 0})
@@ -183,12 +189,12 @@ def _add_aircraft(out: SlotModel, inst: CoverageInstance, a: int, u: float, sign
         lastv = {i: m.NewIntVar(0, tm_u, "") for i in pois}
         m.AddAllowedAssignments([route, dur, n, inner] + [x for i in pois for x in (hit[i], first[i], lastv[i])], rows)
         T = m.NewIntVar(0, tm_u + MARGIN, f"takeoff_{a}_{w}")
-        m.Add(T + dur <= tm_u + slack).OnlyEnforceIf(flown)  # (2.19)
+        m.Add(T + dur <= tm_u + sched).OnlyEnforceIf(flown)  # (2.19)
         if prev is not None:
             p_flown, p_T, p_dur = prev
             m.AddImplication(flown, p_flown)
-            m.Add(T >= p_T + p_dur + round(dmin / u) - slack).OnlyEnforceIf(flown)  # (2.17)
-            m.Add(T <= p_T + p_dur + round(dmax / u) + slack).OnlyEnforceIf(flown)  # (2.18)
+            m.Add(T >= p_T + p_dur + round(dmin / u) - sched).OnlyEnforceIf(flown)  # (2.17)
+            m.Add(T <= p_T + p_dur + round(dmax / u) + sched).OnlyEnforceIf(flown)  # (2.18)
         out.slots[a].append((flown, route, T))
         for total, x in ((visits, n), (violations, inner)):  # (2.11); gaps within the flight (2.34)
             y = m.NewIntVar(0, tm_u, "")
@@ -371,27 +377,27 @@ def solve_cpsat(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
             caps[a] = component_caps(inst, a, unit_h=unit_h, deadline=deadline, run=run)
     say("CP-SAT relaxed slot model (the bound)")
     relaxed = build_slot_model(inst, relaxed=True, unit_h=unit_h)
-    restricted = build_slot_model(inst, relaxed=False, unit_h=unit_h)
     for a, bounds in caps.items():
         add_caps(relaxed, a, bounds)
-        add_caps(restricted, a, bounds)
     solver, status = run(relaxed, RELAXED_SHARE * left(), "relaxed")
     found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
-    if status == cp_model.INFEASIBLE:
-        bound = None
-    else:
-        bound = solver.BestObjectiveBound() * relaxed.scale
+    bound = solver.BestObjectiveBound() * relaxed.scale if status != cp_model.INFEASIBLE else None
+    bound = bound if bound is not None and math.isfinite(bound) else None
     stats = {"relaxed": {"status": solver.StatusName(status), "bound": bound, "time_s": solver.WallTime()},
              "aircraft_caps": {inst.aircraft[a].name: len(b["caps"]) for a, b in caps.items()}}
     if found:
         offer(MissionPlan.from_dict(inst, decode(inst, relaxed, solver.Value)))  # often feasible as it is
-        for (_, route, T), (_, r_route, r_T) in zip((s for a in relaxed.slots for s in a),
-                                                    (s for a in restricted.slots for s in a)):
-            restricted.model.AddHint(r_route, solver.Value(route))
-            restricted.model.AddHint(r_T, solver.Value(T))
-    if left() > 0.05 and (best["ws"] is None or bound is None
-                          or relative_gap(best["ws"], bound) > OPTIMALITY_TOLERANCE):
+    if left() > MIN_RESTRICTED_S and (best["ws"] is None or bound is None
+                                      or relative_gap(best["ws"], bound) > OPTIMALITY_TOLERANCE):
         say("CP-SAT restricted slot model (a plan)")
+        restricted = build_slot_model(inst, relaxed=False, unit_h=unit_h)
+        for a, bounds in caps.items():
+            add_caps(restricted, a, bounds)  # they bound its plans too: each is a plan of the relaxed model
+        if found:  # the relaxed solution as a hint
+            for (_, route, T), (_, r_route, r_T) in zip((x for a in relaxed.slots for x in a),
+                                                        (x for a in restricted.slots for x in a)):
+                restricted.model.AddHint(r_route, solver.Value(route))
+                restricted.model.AddHint(r_T, solver.Value(T))
         solver2, status2 = run(restricted, left(), "restricted")
         if status2 in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             offer(MissionPlan.from_dict(inst, decode(inst, restricted, solver2.Value)))

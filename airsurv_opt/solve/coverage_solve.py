@@ -54,9 +54,7 @@ METHODS = ("auto", "milp", "bound", "ti", "cp")
 TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
 PATROL_SHARE, PATROL_MAX_S = 0.1, 20.0  # of the time limit (at most) for the patrol heuristic (``ti``)
 MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
-# the memetic method's population and EA generations in ``ti``: 512, not crossval's 128, because at 600 s
-# (150 s for it) 512 found 0.165 on small/twin-20-tr6 (128: 0.1573) and 0.3226 on small/ladder-12x2 (0.319)
-MEMETIC_POP, MEMETIC_GENS = 512, 100
+MEMETIC_POP, MEMETIC_GENS = 128, 100  # crossval coverage's EA settings
 AUTO_MILP_SHARE = 0.25  # of the time limit for ``auto``'s first MILP before ``ti`` (ws of the problem as stated)
 PROOF_TOL = 1e-9  # a plan within this (relative) of the relaxation bound is proven optimal
 BOUND_RESERVE_S = 0.5  # of the time limit kept back in ``bound`` mode for scoring and the Result
