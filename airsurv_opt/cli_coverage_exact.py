@@ -156,7 +156,8 @@ def solve(
                                "with the relaxation bound (for instances whose MILP is too large) | ti: the "
                                "time-indexed flight-column relaxation, the patrol heuristic, then the MILP from "
                                "the best plan (small instances) | cp: CP-SAT on a slot model, exact for instances whose "
-                               "aircraft reach disjoint POIs (relaxed for the bound, restricted for a plan) | auto: milp when the full model stays small or "
+                               "aircraft reach disjoint POIs (relaxed for the bound, restricted for a plan) | auto: cp for ws as "
+                               "stated when two or more aircraft reach disjoint POIs, else milp when the full model stays small or "
                                "caps are given (for ws as stated: the MILP for a quarter of the time, then ti "
                                "with its plan and bound), else bound."),
     seed: int = typer.Option(0, help="Seed of the patrol heuristic (--method bound or ti, --warm-start patrol) or of "

@@ -126,7 +126,7 @@ def _markdown(meta: dict, s: dict) -> str:
              "(`heuristics.coverage_patrol`) for the whole time limit against the relaxation of (2.16)-(2.19) "
              "with every leg at its smallest length, f1 <= |S|, f3 <= 0 (`solve.coverage_bounds`); on instances "
              "whose full MILP is small: the MILP for a quarter of the time, then method ti with its plan and bound "
-             "when it proves nothing. Method ti: the "
+             "when it proves nothing; where two or more aircraft reach disjoint POIs: method cp. Method ti: the "
              "time-indexed flight-column relaxation (`solve.coverage_timeindexed`), the patrol heuristic and the "
              "memetic method against it, then the MILP from the best plan. Method cp: CP-SAT on the slot model "
              "(`solve.coverage_cpsat`; aircraft reaching disjoint POIs), per-aircraft value caps by window "

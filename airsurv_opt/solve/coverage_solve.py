@@ -20,7 +20,8 @@ ti       the time-indexed flight-column relaxation (:mod:`~airsurv_opt.solve.cov
 cp       CP-SAT on the slot model, relaxed for the bound and restricted for a plan
          (:mod:`~airsurv_opt.solve.coverage_cpsat`): exact for instances whose aircraft reach disjoint
          POIs (and flights no longer than a window), refused otherwise
-auto     ``milp`` when the model with the derived caps (full scope) stays within
+auto     ``cp`` for ws as stated when two or more aircraft reach POIs and no POI is reached by two of
+         them; else ``milp`` when the model with the derived caps (full scope) stays within
          ``models.coverage.AUTO_MAX_ARCS`` arcs or when caps are asked for, else ``bound``; for
          ws (2.36) of the problem as stated, the MILP gets ``AUTO_MILP_SHARE`` of the time first
          and, when it proves nothing, ``ti`` the rest with the MILP's plan and bound (the MILP
@@ -283,7 +284,13 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     as_stated = (objective == "ws" and weights is None and not milp.get("eps") and not milp.get("ea_schedule_space")
                  and milp.get("revisit", "soft") == "soft" and not isinstance(milp.get("warm_start"), str)
                  and flights is None and kappa in ("auto", "full", None))
-    if method == "auto" and chosen == "milp" and as_stated:
+    if method == "auto" and as_stated and _cp_fits(inst):
+        from airsurv_opt.solve.coverage_cpsat import solve_cpsat
+
+        res = solve_cpsat(inst, time_limit=time_limit, seed=seed, threads=milp.get("threads") or 2, t_start=t0,
+                          on_phase=on_phase, plans=given)
+        res = res.model_copy(update={"stats": {**res.stats, "auto": "cp"}})
+    elif method == "auto" and chosen == "milp" and as_stated:
         res = _milp_then_ti(inst, time_limit=time_limit, seed=seed, t0=t0, kappa=kappa, on_phase=on_phase, **milp)
     elif chosen == "ti":
         res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
@@ -301,6 +308,19 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
         if not milp.get("eps") and milp.get("revisit", "soft") == "soft":  # the relaxation bounds only these
             res = with_relaxation_bound(inst, res, objective, weights)
     return with_given_plan(inst, res, given[0]) if given else res
+
+
+def _cp_fits(inst: CoverageInstance) -> bool:
+    """``auto`` takes ``cp`` for aircraft that reach disjoint POIs, two or more of them (coupled by f1
+    only, which neither the MILP nor ``ti`` proves at 20 cells: small/twin-20)."""
+    from airsurv_opt.errors import ParameterError
+    from airsurv_opt.solve.coverage_cpsat import check_cpsat_instance
+
+    try:
+        check_cpsat_instance(inst)
+    except ParameterError:
+        return False
+    return int(inst.poi_reach.any(axis=1).sum()) >= 2
 
 
 def _feasible(inst: CoverageInstance, plans: Sequence[MissionPlan]) -> Iterator[tuple[MissionPlan, dict]]:
