@@ -143,7 +143,8 @@ def test_scip_model_value_equals_evaluator_at_fixed_controls(name, pattern):
         r = es.model_value_at(prob, modes, bank, fpa)
         assert r["n_relaxed"] == 0  # every branch decided: the model is exact here
         # SCIP feastol 1e-7 (relative) on the information equalities × cut gradients ~1e4: ~1e-6 relative
-        np.testing.assert_allclose(r["value"], ref, rtol=5e-6)
+        # with SCIP 9, up to 1.0e-5 below with SCIP 10 (PySCIPOpt 6.x; 8e-8 at feastol 1e-8), module docstring
+        np.testing.assert_allclose(r["value"], ref, rtol=2e-5)
         np.testing.assert_allclose(r["I"], tc.info_at(prob, bank, fpa, modes)[:, modes].reshape(-1, 6), rtol=5e-5,
                                    atol=1e-5)  # (q, h) of the active steps, q-major; entries O(1)
 

@@ -25,14 +25,15 @@ Why the ``≤``/epigraph forms are exact at the optimum and valid always: φ_h i
 I (Loewner), I is Σ r·FIM with FIM ⪰ 0, r(P_d) is nondecreasing (checked at build time), so the model
 minimum over the auxiliary variables at fixed controls equals max_cuts(I(controls)) ≤ the true value,
 with equality when a cut at that point is present (``model_value_at`` adds it; tests compare with
-``evaluate``: agreement to ~1e-6 relative).
+``evaluate``: agreement to ~1e-6 relative with SCIP 9, ~1e-5 with SCIP 10).
 
 Caveats (what "valid" rests on):
 
 * SCIP's tolerances: the solves use ``numerics/feastol`` = ``FEASTOL`` = 1e-7 (relative for large
   values).  The information equalities enter the cuts with gradients ~1e3–1e4 m², so the model's value can
-  sit up to ~1e-6 relative *below* the evaluator (1e-5 with SCIP's default feastol 1e-6).  The bound is
-  therefore valid up to ~1e-6 relative; gaps below that are not resolved.
+  sit up to ~1e-6 relative *below* the evaluator with SCIP 9 (1e-5 with SCIP's default feastol 1e-6), and
+  up to ~1e-5 with SCIP 10 (PySCIPOpt 6.x: measured 1.0e-5 on 4.6.1, 1.3e-4 at feastol 1e-6, 8e-8 at
+  1e-8).  The bound is therefore valid up to that; gaps below it are not resolved.
 * SCIP itself: point boxes make the presolve round to "infeasible", so ``model_value_at`` fixes the
   controls to small boxes.  A solve that ends "infeasible" never contributes a bound (except under
   ``objlimit``, where it is SCIP's proof that no plan beats the limit).
