@@ -43,7 +43,8 @@ def plan(
     method: str = typer.Option("nsga2", help="nsga2 | weighted | nsga3 | method1 | method2 | method3 | method4 | "
                                              "obj13 | obj23 (§2.6.4-§2.6.6) | memetic (beyond the thesis: the "
                                              "EA up to --max-gen, then generations with local search and MILP "
-                                             "fix-and-optimize steps; see --time-limit) | patrol (beyond the "
+                                             "fix-and-optimize steps, a CP-SAT step where aircraft reach disjoint "
+                                             "POIs; see --time-limit) | patrol (beyond the "
                                              "thesis: TSP cycles flown at minimum downtime, local search, kicks; "
                                              "--pop and --max-gen do not apply)."),
     seed: int = typer.Option(0, help="Seed of Algorithm 1 and of the EA (an integer >= 0)."),

@@ -301,7 +301,9 @@ def crossval(
     memetic: bool = typer.Option(False, "--memetic", help="Also the memetic method (same seeds, population and "
                                  "generation cap as the EA), its gaps and, with --front, its hypervolume ratio."),
     exact_method: str = typer.Option("milp", "--exact-method", help="milp: the MILP for --time-limit | ti: "
-                                     "`coverage solve --method ti` (time-indexed relaxation, heuristics, then MILP)."),
+                                     "`coverage solve --method ti` (time-indexed relaxation, heuristics, then MILP) | cp: "
+                                     "`coverage solve --method cp` (CP-SAT, aircraft reaching disjoint POIs) | auto: "
+                                     "`coverage solve`'s default."),
     first_wait: str = FIRST_WAIT_OPTION,
     out: Path = typer.Option(work_path("crossval_coverage.jsonl"), "--out",
                              help="JSON-lines file of the rows (a rerun reuses the rows whose whole task matches; "

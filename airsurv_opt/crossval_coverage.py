@@ -49,7 +49,8 @@ Each row names the bound's scope (``exact_bound_scope``; "full" = (2.1)-(2.25) a
 ``exact_method`` "milp" (default) solves the MILP; "ti" is ``coverage solve --method ti`` (the
 time-indexed flight-column relaxation, the patrol heuristic and memetic method against it, then the
 MILP from the best plan; :func:`~airsurv_opt.solve.coverage_solve.solve_time_indexed`): its proofs
-are the relaxation's or the MILP's, its plan may come from the heuristics.
+are the relaxation's or the MILP's, its plan may come from the heuristics; "cp" and "auto" are
+``coverage solve --method cp`` (CP-SAT slot models, aircraft reaching disjoint POIs) and ``--method auto``.
 
 An issue is recorded when the EA or the memetic method exceeds a proven bound (it never may) or when the
 MILP and the evaluator disagree.
@@ -78,7 +79,7 @@ if TYPE_CHECKING:
     from pathlib import Path
 
 SUITES = ("small", "fixtures")
-EXACT_METHODS = ("milp", "ti")
+EXACT_METHODS = ("milp", "ti", "cp", "auto")
 FRONT_METHODS = ("milp", "ti")
 
 
@@ -105,10 +106,10 @@ def check_crossval_parameters(*, suite: str = "small", seeds: int = 5, time_limi
 
     suite_specs(suite, seeds)
     params.choice(exact_method, "exact_method", EXACT_METHODS)
-    if exact_method == "ti" and warm_start:
+    if exact_method != "milp" and warm_start:
         from airsurv_opt.errors import ParameterError
 
-        raise ParameterError("warm_start: the exact method 'ti' makes its own start; drop --warm-start")
+        raise ParameterError(f"warm_start: the exact method '{exact_method}' makes its own start; drop --warm-start")
     check_milp_parameters(solver=solver, time_limit=time_limit, kappa=kappa, first_wait=first_wait)
     params.time_limit(front_time_limit, "front_time_limit")
     params.choice(front_method, "front_method", FRONT_METHODS)
@@ -168,10 +169,10 @@ def crossval_coverage_row(spec: str, *, time_limit: float = 60.0, solver: str = 
                          first_wait=first_wait) for s in range(ea_seeds)]
     best = _best_feasible(eas)
     start = MissionPlan.from_dict(inst, best.solution) if (warm_start and best is not None) else None
-    if exact_method == "ti":
+    if exact_method != "milp":
         from airsurv_opt.solve.coverage_solve import solve_coverage
 
-        exact = solve_coverage(inst, method="ti", time_limit=time_limit, seed=0)
+        exact = solve_coverage(inst, method=exact_method, time_limit=time_limit, seed=0)
     else:
         exact = solve_coverage_milp(inst, objective="ws", solver=solver, time_limit=time_limit, kappa=kappa,
                                     warm_start=start)

@@ -124,6 +124,8 @@ CASES = [
     (["crossval", "coverage", "--max-gen", "0"], r"--max-gen: must be an integer >= 1, got 0"),
     (["crossval", "coverage", "--front-time-limit", "-1"], r"--front-time-limit: must be a finite number > 0"),
     (["crossval", "coverage", "--front-method", "foo"], r"--front-method: must be one of milp, ti, got 'foo'"),
+    (["crossval", "coverage", "--exact-method", "foo"], r"--exact-method: must be one of milp, ti, cp, auto, got 'foo'"),
+    (["crossval", "coverage", "--exact-method", "cp", "--warm-start"], r"--warm-start: the exact method 'cp' makes"),
     (["crossval", "coverage", "--front-total-limit", "nan"], r"--front-total-limit: must be a finite number > 0"),
     (["crossval", "coverage", "--suite", "foo"], r"--suite: must be one of small, fixtures, got 'foo'"),
     (["crossval", "coverage", "--solver", "foo"], r"--solver: must be one of highs, scip"),

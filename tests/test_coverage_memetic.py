@@ -20,7 +20,7 @@ from airsurv_opt.heuristics.moea.local_search import Scorer, best_shift, local_s
 from airsurv_opt.heuristics.moea.memetic import MemeticParams, run_memetic
 from airsurv_opt.heuristics.single_period import path_library
 from airsurv_opt.instances import load
-from airsurv_opt.instances.coverage_small import fixture, small_instance
+from airsurv_opt.instances.coverage_small import fixture, generated, small_instance
 from airsurv_opt.result import Result
 from airsurv_opt.solve.coverage_memetic import MilpImprover, plan_memetic
 
@@ -132,6 +132,21 @@ def test_aircraft_neighbourhood_keeps_the_other_aircraft():
         assert cand.paths[other] == inc.paths[other]
         assert np.allclose(cand.takeoff[other], inc.takeoff[other], atol=1e-6)
         assert evaluate_plan(inst, cand)["ws"] >= evaluate_plan(inst, inc)["ws"] - 1e-7
+
+
+def test_cp_sat_neighbourhood_on_disjoint_aircraft_is_feasible_and_reproducible():
+    """small/twin-8 (aircraft reaching disjoint POIs): the cp-sat step comes first and returns an
+    evaluator-feasible plan, the same on a second call; elsewhere it is not offered."""
+    inst = generated("small/twin-8")
+    plan = MissionPlan.from_dict(inst, plan_coverage(inst, "nsga2", seed=0, **EA).solution)
+    imp = MilpImprover(inst, seed=0)
+    assert imp.neighbourhoods[0] == ("cp-sat", 0)
+    cand, info = imp(plan, 0, None)
+    assert cand is not None and info["deterministic"] and info["hinted_flights"] > 0, info
+    assert evaluate_plan(inst, cand)["feasible"]
+    assert evaluate_plan(inst, cand)["ws"] >= evaluate_plan(inst, plan)["ws"] - 1e-9
+    assert imp(plan, 0, None)[0].to_dict(inst) == cand.to_dict(inst)
+    assert all(name != "cp-sat" for name, _ in MilpImprover(fixture("two-aircraft")).neighbourhoods)
 
 
 def test_the_exact_step_switches_off_on_a_large_model():

@@ -98,6 +98,19 @@ def check_cpsat_instance(inst: CoverageInstance) -> None:
                              f"> Tc {inst.window_h:g} h); use --method ti or milp")
 
 
+def cp_fits(inst: CoverageInstance) -> bool:
+    """Whether the method fits: aircraft that reach disjoint POIs, two or more of them (coupled by f1
+    only, which neither the MILP nor ``ti`` proves at 20 cells: small/twin-20). ``coverage solve
+    --method auto`` then takes ``cp``, and the memetic method's exact step its ``cp-sat`` neighbourhood."""
+    from airsurv_opt.errors import ParameterError
+
+    try:
+        check_cpsat_instance(inst)
+    except ParameterError:
+        return False
+    return int(inst.poi_reach.any(axis=1).sum()) >= 2
+
+
 def _route_table(inst: CoverageInstance, routes, pois: list[int], u: float, sign: int) -> list[list[int]]:
     """Rows (route, d, n, inner violation, then per POI: visited, F, L) in units; the inner violation
     (gaps within the flight) is rounded down (relaxed, ``sign`` +1) or up (restricted)."""
@@ -420,3 +433,51 @@ def solve_cpsat(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
                   solution=plan, evaluation=ev, stats=stats,
                   message="plan: the CP-SAT slot models' solutions, scored by the evaluator; bound: the relaxed "
                           "slot model")
+
+
+def hint_plan(sm: SlotModel, plan: MissionPlan) -> int:
+    """Hints of ``plan`` (flown, route, take-off per slot) in a slot model; the flights hinted (a
+    path that is not one of the enumerated routes, or a flight beyond the slots, is left out)."""
+    n = 0
+    for a, slots in enumerate(sm.slots):
+        if not slots:
+            continue
+        index = {tuple(int(c) for c in row[row >= 0]): r for r, row in enumerate(sm.routes[a].cells)}
+        flights = list(zip(plan.takeoff[a], plan.paths[a]))
+        for w, (flown, route, T) in enumerate(slots):
+            r = index.get(tuple(int(i) for i in flights[w][1])) if w < len(flights) else None
+            sm.model.AddHint(flown, r is not None)
+            if r is not None:
+                sm.model.AddHint(route, r)
+                sm.model.AddHint(T, math.floor(flights[w][0] / sm.unit))
+                n += 1
+    return n
+
+
+def improve_plan(inst: CoverageInstance, plan: MissionPlan, *, seed: int, effort: float,
+                 time_limit: float) -> tuple[MissionPlan | None, dict]:
+    """The memetic method's CP-SAT step (:class:`~airsurv_opt.solve.coverage_memetic.MilpImprover`):
+    the restricted slot model of every aircraft, hinted with ``plan``, solved by one CP-SAT worker
+    with a fixed seed for ``effort`` units of its deterministic time (reproducible); ``time_limit``
+    (s) is a safety net only (``info["deterministic"]`` False when it strikes). Returns its best
+    solution as a plan (an evaluator-feasible one, module docstring), or None."""
+    from ortools.sat.python import cp_model
+
+    from airsurv_opt.evaluation.coverage import MissionPlan
+
+    t0 = time.perf_counter()
+    sm = build_slot_model(inst, relaxed=False)
+    info = {"hinted_flights": hint_plan(sm, plan)}
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1
+    solver.parameters.random_seed = int(seed)
+    solver.parameters.max_deterministic_time = float(effort)
+    solver.parameters.max_time_in_seconds = max(float(time_limit) - (time.perf_counter() - t0), 0.01)
+    status = solver.Solve(sm.model)
+    info.update({"termination": solver.StatusName(status), "deterministic_time": solver.deterministic_time,
+                 "deterministic": solver.deterministic_time >= float(effort) - 1e-6 or status == cp_model.OPTIMAL,
+                 "objective": solver.ObjectiveValue() * sm.scale if status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+                 else None})
+    if info["objective"] is None:
+        return None, info
+    return MissionPlan.from_dict(inst, decode(inst, sm, solver.Value)), info

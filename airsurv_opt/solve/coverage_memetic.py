@@ -14,7 +14,13 @@ local branching on the visit-indexed MILP (2.1)-(2.25) of :mod:`airsurv_opt.mode
   slice s are free (paths and take-offs), the others fixed; the last slice also frees the unused
   flight indices, so flights can be added;
 * ``branch k``: everything free within Hamming distance k of the incumbent's visit and flight
-  binaries (v, z): sum_{v=1} (1 - v) + sum_{v=0} v <= k (local branching, Fischetti & Lodi 2003).
+  binaries (v, z): sum_{v=1} (1 - v) + sum_{v=0} v <= k (local branching, Fischetti & Lodi 2003);
+* ``cp-sat``, first, on instances whose aircraft reach disjoint POIs (two or more of them, the
+  instances ``coverage solve --method cp`` proves): the restricted CP-SAT slot model of every aircraft,
+  hinted with the incumbent, one worker, a fixed seed and ``CP_EFFORT`` units of CP-SAT's
+  deterministic time (:func:`~airsurv_opt.solve.coverage_cpsat.improve_plan`). Where f1 couples the
+  aircraft, one aircraft re-optimised against the rest cannot raise f1 when both must move
+  (small/twin-20-tr8: the MILP steps stay at ws 0.225, this step reaches the optimum 0.2375).
 
 Each step completes the incumbent to a full MILP solution (:func:`~airsurv_opt.solve.coverage_milp.load_mip_start`),
 gives it to HiGHS as a MIP start, and solves with a fixed seed, one thread and a node limit
@@ -62,6 +68,7 @@ KAPPA = 2
 MAX_ARCS = 40_000
 SLICES = 3
 BRANCH_K = 4
+CP_EFFORT = 10.0  # CP-SAT deterministic time of the cp-sat step (about seconds; 5 reach small/twin-20-tr8's optimum)
 #: the front sweep's proposals (chosen here): routes per aircraft group at most, seconds per master
 #: solve, the masters' clique-grid steps D (h) of a first and of a fine try
 LEVEL_MAX_ROUTES = 20_000
@@ -80,7 +87,11 @@ class MilpImprover:
         self.node_limit, self.time_cap, self.kappa, self.max_arcs = node_limit, time_cap, kappa, max_arcs
         self.weights = None if weights is None else tuple(weights)
         A = inst.n_aircraft
-        self.neighbourhoods: list[tuple[str, int]] = [("aircraft", a) for a in range(A)]
+        from airsurv_opt.solve.coverage_cpsat import cp_fits
+
+        cp = weights is None and cp_fits(inst)  # its slot model scores ws with the instance's weights
+        self.neighbourhoods: list[tuple[str, int]] = [("cp-sat", 0)] if cp else []
+        self.neighbourhoods += [("aircraft", a) for a in range(A)]
         self.neighbourhoods += [("slice", s) for s in range(slices)] + [("branch", branch_k)]
         self.slices = slices
         self.m = None
@@ -146,9 +157,11 @@ class MilpImprover:
         name, arg = self.neighbourhoods[step % len(self.neighbourhoods)]
         info: dict = {"neighbourhood": f"{name} {arg}", "n_neighbourhoods": len(self.neighbourhoods),
                       "deterministic": True}
+        t0 = time.perf_counter()
+        if name == "cp-sat":
+            return self._cp_step(plan, deadline, info)
         if self.disabled:
             return None, {**info, "skipped": self.disabled, "disabled": True}
-        t0 = time.perf_counter()
         plan = canonical_plan(self.inst, plan)
         need = max((p.count(i) for pa in plan.paths for p in pa for i in set(p)), default=1)
         m, built = self._model(need)
@@ -218,6 +231,18 @@ class MilpImprover:
             if hasattr(m, "memetic_branch"):
                 m.del_component("memetic_branch")
             info["time_s"] = time.perf_counter() - t0
+
+
+    def _cp_step(self, plan: MissionPlan, deadline: float | None, info: dict) -> tuple[MissionPlan | None, dict]:
+        """The ``cp-sat`` neighbourhood (module docstring); ``time_cap`` and the deadline are its safety net."""
+        from airsurv_opt.solve.coverage_cpsat import improve_plan
+
+        t0 = time.perf_counter()
+        limit = self.time_cap if deadline is None else min(self.time_cap, deadline - t0 - 0.5)
+        if limit < 0.5:
+            return None, {**info, "skipped": "no time left"}
+        cand, out = improve_plan(self.inst, plan, seed=self.seed, effort=CP_EFFORT, time_limit=limit)
+        return cand, {**info, **out, "time_s": time.perf_counter() - t0}
 
 
 class MasterLevels:

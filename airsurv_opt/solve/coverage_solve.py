@@ -271,6 +271,7 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     """The Result of ``coverage solve`` (module docstring); ``milp``: further arguments of
     :func:`~airsurv_opt.solve.coverage_milp.solve_coverage_milp`. ``time_limit`` is the wall time
     of the whole call."""
+    from airsurv_opt.solve.coverage_cpsat import cp_fits, solve_cpsat
     from airsurv_opt.solve.coverage_milp import check_milp_parameters, solve_coverage_milp
 
     t0 = time.perf_counter()
@@ -284,21 +285,15 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
     as_stated = (objective == "ws" and weights is None and not milp.get("eps") and not milp.get("ea_schedule_space")
                  and milp.get("revisit", "soft") == "soft" and not isinstance(milp.get("warm_start"), str)
                  and flights is None and kappa in ("auto", "full", None))
-    if method == "auto" and as_stated and _cp_fits(inst):
-        from airsurv_opt.solve.coverage_cpsat import solve_cpsat
-
+    if chosen == "cp" or (method == "auto" and as_stated and cp_fits(inst)):
         res = solve_cpsat(inst, time_limit=time_limit, seed=seed, threads=milp.get("threads") or 2, t_start=t0,
                           on_phase=on_phase, plans=given)
-        res = res.model_copy(update={"stats": {**res.stats, "auto": "cp"}})
+        if method == "auto":
+            res = res.model_copy(update={"stats": {**res.stats, "auto": "cp"}})
     elif method == "auto" and chosen == "milp" and as_stated:
         res = _milp_then_ti(inst, time_limit=time_limit, seed=seed, t0=t0, kappa=kappa, on_phase=on_phase, **milp)
     elif chosen == "ti":
         res = solve_time_indexed(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
-    elif chosen == "cp":
-        from airsurv_opt.solve.coverage_cpsat import solve_cpsat
-
-        res = solve_cpsat(inst, time_limit=time_limit, seed=seed, threads=milp.get("threads") or 2, t_start=t0,
-                          on_phase=on_phase, plans=given)
     elif chosen == "bound":
         check_bound_mode(chosen, objective=objective, weights=weights, **milp)
         res = solve_bound(inst, time_limit=time_limit, seed=seed, t_start=t0, on_phase=on_phase, plans=given)
@@ -308,19 +303,6 @@ def solve_coverage(inst: CoverageInstance, *, method: str = "auto", objective: s
         if not milp.get("eps") and milp.get("revisit", "soft") == "soft":  # the relaxation bounds only these
             res = with_relaxation_bound(inst, res, objective, weights)
     return with_given_plan(inst, res, given[0]) if given else res
-
-
-def _cp_fits(inst: CoverageInstance) -> bool:
-    """``auto`` takes ``cp`` for aircraft that reach disjoint POIs, two or more of them (coupled by f1
-    only, which neither the MILP nor ``ti`` proves at 20 cells: small/twin-20)."""
-    from airsurv_opt.errors import ParameterError
-    from airsurv_opt.solve.coverage_cpsat import check_cpsat_instance
-
-    try:
-        check_cpsat_instance(inst)
-    except ParameterError:
-        return False
-    return int(inst.poi_reach.any(axis=1).sum()) >= 2
 
 
 def _feasible(inst: CoverageInstance, plans: Sequence[MissionPlan]) -> Iterator[tuple[MissionPlan, dict]]:
