@@ -232,7 +232,6 @@ class MilpImprover:
                 m.del_component("memetic_branch")
             info["time_s"] = time.perf_counter() - t0
 
-
     def _cp_step(self, plan: MissionPlan, deadline: float | None, info: dict) -> tuple[MissionPlan | None, dict]:
         """The ``cp-sat`` neighbourhood (module docstring); ``time_cap`` and the deadline are its safety net."""
         from airsurv_opt.solve.coverage_cpsat import improve_plan
