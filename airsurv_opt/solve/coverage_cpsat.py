@@ -332,6 +332,17 @@ def decode(inst: CoverageInstance, sm: SlotModel, value: Callable) -> dict:
     return {"instance": inst.name, "aircraft": aircraft}
 
 
+def _cp_solver(seed: int, workers: int, seconds: float):
+    """A CP-SAT solver with ``workers`` workers, seed ``seed`` and a wall-time limit (>= 0.01 s)."""
+    from ortools.sat.python import cp_model
+
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(float(seconds), 0.01)
+    solver.parameters.num_workers = int(workers)
+    solver.parameters.random_seed = int(seed)
+    return solver
+
+
 def solve_cpsat(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int = 0, threads: int = 2,
                 unit_h: float = DEFAULT_UNIT_H, t_start: float | None = None,
                 on_phase: Callable[[str], None] | None = None, plans: Sequence[MissionPlan] = ()) -> Result:
@@ -365,10 +376,7 @@ def solve_cpsat(inst: CoverageInstance, *, time_limit: float = 60.0, seed: int =
         offer(given)
 
     def run(sm: SlotModel, limit: float, name: str) -> tuple[object, object]:
-        solver = cp_model.CpSolver()
-        solver.parameters.max_time_in_seconds = max(limit, 0.01)
-        solver.parameters.num_workers = int(threads)
-        solver.parameters.random_seed = int(seed)
+        solver = _cp_solver(seed, threads, limit)
 
         class Progress(cp_model.CpSolverSolutionCallback):
             def on_solution_callback(self) -> None:
@@ -468,11 +476,8 @@ def improve_plan(inst: CoverageInstance, plan: MissionPlan, *, seed: int, effort
     t0 = time.perf_counter()
     sm = build_slot_model(inst, relaxed=False)
     info = {"hinted_flights": hint_plan(sm, plan)}
-    solver = cp_model.CpSolver()
-    solver.parameters.num_workers = 1
-    solver.parameters.random_seed = int(seed)
+    solver = _cp_solver(seed, 1, float(time_limit) - (time.perf_counter() - t0))
     solver.parameters.max_deterministic_time = float(effort)
-    solver.parameters.max_time_in_seconds = max(float(time_limit) - (time.perf_counter() - t0), 0.01)
     status = solver.Solve(sm.model)
     info.update({"termination": solver.StatusName(status), "deterministic_time": solver.deterministic_time,
                  "deterministic": solver.deterministic_time >= float(effort) - 1e-6 or status == cp_model.OPTIMAL,

@@ -157,11 +157,11 @@ class MilpImprover:
         name, arg = self.neighbourhoods[step % len(self.neighbourhoods)]
         info: dict = {"neighbourhood": f"{name} {arg}", "n_neighbourhoods": len(self.neighbourhoods),
                       "deterministic": True}
-        t0 = time.perf_counter()
         if name == "cp-sat":
             return self._cp_step(plan, deadline, info)
         if self.disabled:
             return None, {**info, "skipped": self.disabled, "disabled": True}
+        t0 = time.perf_counter()
         plan = canonical_plan(self.inst, plan)
         need = max((p.count(i) for pa in plan.paths for p in pa for i in set(p)), default=1)
         m, built = self._model(need)

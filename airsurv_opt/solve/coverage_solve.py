@@ -52,6 +52,7 @@ if TYPE_CHECKING:
     from airsurv_opt.evaluation.coverage import MissionPlan
 
 METHODS = ("auto", "milp", "bound", "ti", "cp")
+WS_AS_STATED_METHODS = ("bound", "ti", "cp")  # methods for ws (2.36) of the problem as stated only
 TI_SHARE = 0.5  # of the time limit for the time-indexed relaxation (``ti``)
 PATROL_SHARE, PATROL_MAX_S = 0.1, 20.0  # of the time limit (at most) for the patrol heuristic (``ti``)
 MEMETIC_SHARE = 0.25  # of the time limit for the memetic method (``ti``), when the patrol misses the bound
@@ -72,15 +73,15 @@ TIME_INDEXED = "time-indexed relaxation"
 def check_bound_mode(method: str, *, objective: str = "ws", weights: Sequence[float] | None = None,
                      eps: dict | None = None, ea_schedule_space: bool = False, revisit: str = "soft",
                      warm_start: object = None, **_: object) -> None:
-    """Refuse options that ``bound`` and ``ti`` modes cannot honour (one-line ParameterError)."""
+    """Refuse options that ``bound``, ``ti`` and ``cp`` modes cannot honour (one-line ParameterError)."""
     from airsurv_opt.errors import ParameterError
 
     params.choice(method, "method", METHODS)
-    if method in ("bound", "ti", "cp") and (objective != "ws" or weights is not None or eps or ea_schedule_space
+    if method in WS_AS_STATED_METHODS and (objective != "ws" or weights is not None or eps or ea_schedule_space
                               or revisit != "soft"):
         raise ParameterError(f"method: '{method}' maximises ws (2.36) of the problem as stated (soft revisit, default "
                              "weights, no eps, no --ea-space); use --method milp for the others")
-    if method in ("bound", "ti", "cp") and isinstance(warm_start, str):
+    if method in WS_AS_STATED_METHODS and isinstance(warm_start, str):
         raise ParameterError(f"warm_start: '{warm_start}' is a MIP start, and method '{method}' runs no MILP from it "
                              "(auto picks 'bound' when the MILP is too large); give a plan file to add a plan")
 
